@@ -1,0 +1,376 @@
+"""Discrete linear ADRC in output form (oADRC) and error form (eADRC), and a PID baseline.
+
+Every controller follows one protocol:
+
+- ``ts`` : sample time (s); ``ref_derivatives`` : how many reference derivatives ``step``
+  expects (``rd = (r', r'', ...)``);
+- ``u = ctrl.step(r, y, rd=())`` : one sample: reference, measured output, derivatives in,
+  applied (saturated) control signal out;
+- ``ctrl.reset(y0=0.0)`` : start at rest at the first measurement, so there is no kick;
+- ``ctrl.state`` : a copy of the internal state.
+
+The ADRC ``step`` is generated once per instance as straight-line Python with the gains
+folded in as constants (see :func:`_step_source`): one implementation for every order,
+observer form and structure, and as fast as hand-unrolled code.
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+
+from adrc_mj import tuning
+
+__all__ = ["OutputADRC", "ErrorADRC", "PID"]
+
+
+def _check_limits(u_min, u_max):
+    u_min, u_max = float(u_min), float(u_max)
+    if math.isnan(u_min) or math.isnan(u_max) or not u_min < u_max:
+        raise ValueError(f"u_min must be < u_max (both not NaN), got u_min={u_min}, u_max={u_max}")
+    return u_min, u_max
+
+
+def _check_b0(b0):
+    try:
+        b0 = float(b0)
+    except (TypeError, ValueError):
+        raise ValueError(f"b0 must be a finite nonzero number, got {b0!r}") from None
+    if not math.isfinite(b0) or b0 == 0.0:
+        raise ValueError(f"b0 must be finite and nonzero, got {b0!r}")
+    return b0
+
+
+def _raise_bad_input(r, y, rd, m):
+    """Name the first offending argument of ``step`` (called only on the error path)."""
+    for name, value in (("r", r), ("y", y)):
+        if not isinstance(value, (int, float, np.number)) or not math.isfinite(value):
+            raise ValueError(f"{name} must be a finite number, got {value!r}")
+    if len(rd) != m:
+        raise ValueError(f"rd must hold {m} reference derivatives (r' ... r^({m})), got {len(rd)}")
+    raise ValueError(f"rd must hold finite numbers, got {list(rd)!r}")
+
+
+def _lin(coefs, names):
+    """Source text of ``sum(c * v)`` over the nonzero coefficients (exact float reprs)."""
+    terms = [v if c == 1.0 else f"{float(c)!r} * {v}" for c, v in zip(coefs, names) if c != 0.0]
+    return " + ".join(terms) if terms else "0.0"
+
+
+def _step_source(Ad, Bd, L, g, g_ref, structure, observer, u_min, u_max):
+    """Python source of a factory returning ``(step, reset, get_state)`` for one ADRC.
+
+    The ESO runs in output-form coordinates ``z`` on the measured signal ``v``: ``v = y`` for
+    oADRC, ``v = y - r`` for eADRC. The error-form ESO (eqn:eADRC_CT_SS_Observer, input term
+    ``-b u``, measuring e) is exactly ``xhat_e = -z`` of this one, and its control law
+    (eqn:eADRC_CT_SS_Controller) is ``u = -(k^T 1) z / b0``: the oADRC law with no reference
+    channel. So both structures share one update; only ``v`` and the reference terms differ.
+
+    ``g = (k^T 1) / b0``; ``g_ref = (k_1, k_r...) / b0`` over ``(r, r', ...)`` (empty for eADRC).
+    """
+    n1 = len(L)
+    x = [f"x{i}" for i in range(n1)]
+    m = len(g_ref) - 1 if g_ref else 0
+    rds = [f"rd{j}" for j in range(m)]
+    v = "y - r" if structure == "error" else "y"
+    ff = _lin(g_ref, ["r", *rds]) if g_ref else ""
+    law = f"u = {ff} - ({_lin(g, x)})"
+    clip = []
+    if math.isfinite(u_max):
+        clip.append(f"if u > {u_max!r}: u = {u_max!r}")
+    if math.isfinite(u_min):
+        clip.append(f"if u < {u_min!r}: u = {u_min!r}")
+    checks = ["r", "y", *rds]
+    lines = [
+        "def factory(isfinite, bad_input):",
+        f"    {', '.join(x)}, up = {', '.join(['0.0'] * n1)}, 0.0",
+        "    def step(r, y, rd=()):",
+        f"        nonlocal {', '.join(x)}, up",
+    ]
+    if m:
+        lines += [f"        if len(rd) != {m}: bad_input(r, y, rd, {m})",
+                  f"        {', '.join(rds)}, = rd"]
+    else:
+        lines += ["        if len(rd): bad_input(r, y, rd, 0)"]
+    lines += [f"        if not ({' and '.join(f'isfinite({c})' for c in checks)}):"
+              f" bad_input(r, y, rd, {m})",
+              f"        v = {v}"]
+    predicted = [_lin(list(Ad[i]) + [Bd[i]], x + ["up"]) for i in range(n1)]
+    if observer == "current":
+        # xm = Ad xhat[k-1] + Bd u[k-1]; xhat[k] = xm + L (v[k] - c xm); then u[k] from xhat[k]
+        lines += [f"        m{i} = {predicted[i]}" for i in range(n1)]
+        lines += ["        innov = v - m0"]
+        lines += [f"        {x[i]} = m{i} + {float(L[i])!r} * innov" for i in range(n1)]
+        lines += [f"        {law}", *(f"        {c}" for c in clip), "        up = u"]
+    else:
+        # u[k] from xhat[k]; xhat[k+1] = Ad xhat[k] + Bd u[k] + L (v[k] - c xhat[k])
+        lines += [f"        {law}", *(f"        {c}" for c in clip), "        up = u",
+                  "        innov = v - x0"]
+        lines += [f"        {', '.join(x)} = " + ", ".join(
+            f"{predicted[i]} + {float(L[i])!r} * innov" for i in range(n1))]
+    lines += [
+        "        return u",
+        "    def reset(y0):",
+        f"        nonlocal {', '.join(x)}, up",
+        f"        {', '.join(x)}, up = y0, {', '.join(['0.0'] * n1)}",
+        "    def get_state():",
+        f"        return [{', '.join(x)}]",
+        "    return step, reset, get_state",
+    ]
+    return "\n".join(lines)
+
+
+class _DiscreteADRC:
+    """Common part of :class:`OutputADRC` and :class:`ErrorADRC` (not public)."""
+
+    structure = "output"
+
+    def __init__(self, order, b0, omega_cl, k_eso, ts, *, ref_derivatives, observer,
+                 u_min, u_max):
+        self.order = n = tuning.check_order(order)
+        self.b0 = _check_b0(b0)
+        self.omega_cl = tuning.check_positive("omega_cl", omega_cl)
+        self.k_eso = tuning.check_positive("k_eso", k_eso)
+        self.ts = tuning.check_positive("ts", ts)
+        if observer not in tuning.OBSERVERS:
+            raise ValueError(f"observer must be one of {tuning.OBSERVERS}, got {observer!r}")
+        self.observer = observer
+        if (isinstance(ref_derivatives, bool) or not isinstance(ref_derivatives, (int, np.integer))
+                or not 0 <= ref_derivatives <= n):
+            raise ValueError(f"ref_derivatives must be an integer in 0..{n} (order), "
+                             f"got {ref_derivatives!r}")
+        self.ref_derivatives = int(ref_derivatives)
+        self.u_min, self.u_max = _check_limits(u_min, u_max)
+        self.k = tuning.controller_gains(n, self.omega_cl)
+        # k_r = (k_2 ... k_n 1) on (r', ..., r^(n)); the first ref_derivatives of them are used
+        self.kr = np.append(self.k[1:], 1.0)[: self.ref_derivatives]
+        self.l = tuning.discrete_observer_gains(n, self.omega_cl, self.k_eso, self.ts, observer)
+        self.Ad, self.Bd, self.c = tuning.eso_model(n, self.b0, self.ts)
+        g = np.append(self.k, 1.0) / self.b0
+        g_ref = () if self.structure == "error" else tuple(np.append(self.k[0], self.kr) / self.b0)
+        source = _step_source(self.Ad, self.Bd, self.l, g, g_ref, self.structure, observer,
+                              self.u_min, self.u_max)
+        namespace = {}
+        exec(compile(source, f"<{type(self).__name__} step, order {n}>", "exec"), namespace)
+        self.step, self._reset, self._get_state = namespace["factory"](math.isfinite,
+                                                                       _raise_bad_input)
+        self.step.__doc__ = _STEP_DOC
+
+    def reset(self, y0=0.0):
+        """Start the ESO at rest at the first measurement ``y0`` (no kick), previous u = 0.
+
+        For eADRC the reference is taken as 0 at reset, so the error estimate starts at -y0.
+        """
+        y0 = float(y0)
+        if not math.isfinite(y0):
+            raise ValueError(f"y0 must be finite, got {y0!r}")
+        self._reset(y0)
+
+    def transfer_functions(self):
+        """Discrete transfer functions of this controller: :func:`adrc_mj.transfer.transfer_functions`."""
+        from adrc_mj.transfer import transfer_functions  # transfer builds on this module
+
+        return transfer_functions(self.order, self.b0, self.omega_cl, self.k_eso,
+                                  ref_derivatives=self.ref_derivatives, structure=self.structure,
+                                  ts=self.ts, observer=self.observer)
+
+    @property
+    def label(self):
+        """Case name as in the paper: ``oADRC-A``, ``oADRC-A1`` ..., ``oADRC-B``, ``eADRC``."""
+        if self.structure == "error":
+            return "eADRC"
+        m = self.ref_derivatives
+        return "oADRC-A" if m == 0 else "oADRC-B" if m == self.order else f"oADRC-A{m}"
+
+    def config(self):
+        """Plain-data description of this controller (for trajectories and results files)."""
+        return {"controller": type(self).__name__, "label": self.label, "order": self.order,
+                "b0": self.b0, "omega_cl": self.omega_cl, "k_eso": self.k_eso, "ts": self.ts,
+                "ref_derivatives": self.ref_derivatives, "observer": self.observer,
+                "u_min": self.u_min, "u_max": self.u_max}
+
+    def __repr__(self):
+        args = ", ".join(f"{k}={v!r}" for k, v in self.config().items()
+                         if k not in ("controller", "label"))
+        return f"{type(self).__name__}({args})"
+
+
+_STEP_DOC = """One controller sample.
+
+Parameters
+----------
+r : float
+    Reference r[k].
+y : float
+    Measured output y[k].
+rd : sequence of float, length ``ref_derivatives``
+    Reference derivatives (r'[k], r''[k], ...).
+
+Returns
+-------
+u : float
+    Control signal u[k], clipped to [u_min, u_max]; the ESO is fed this clipped value
+    (anti-windup).
+"""
+
+
+class OutputADRC(_DiscreteADRC):
+    """Discrete output-based linear ADRC (oADRC), cases A, A1, A2, ..., B.
+
+    Control law (eqn:ADRC_CT_SS_Controller)
+    ``u = (k_1 r + k_r^T r_d - (k^T 1) xhat) / b0`` with ``k_r = (k_2 ... k_n 1)`` truncated to
+    the first ``ref_derivatives`` reference derivatives (table tab:ConsideredControlSchemesEXT),
+    and a discrete ESO (eqn:ADRC_CT_SS_Observer): exact ZOH model of the extended integrator
+    chain, all observer poles at ``exp(-k_eso omega_cl ts)``.
+
+    Parameters
+    ----------
+    order : int
+        Plant order n >= 1.
+    b0 : float
+        Estimate of the high-frequency gain (nonzero).
+    omega_cl : float
+        Closed-loop bandwidth (rad/s).
+    k_eso : float
+        Observer-to-controller bandwidth ratio.
+    ts : float
+        Sample time (s).
+    ref_derivatives : int, 0..order
+        0 = case A, order = case B, in between = A1, A2, ...
+    observer : {"current", "predictive"}
+    u_min, u_max : float
+        Saturation limits of the control signal.
+
+    Attributes
+    ----------
+    k : ndarray (n,)
+        Controller gains k_1..k_n (quasi-continuous, eqn:ADRC_CT_SS_Controller_K_OutputBased).
+    kr : ndarray (ref_derivatives,)
+        Gains of the reference derivatives used.
+    l : ndarray (n+1,)
+        Discrete observer gain.
+    Ad, Bd, c : ndarray
+        ZOH model of the ESO.
+    state : ndarray (n+1,)
+        Copy of the ESO state: estimates of y, y', ..., y^(n-1) and the total disturbance f.
+    """
+
+    def __init__(self, order, b0, omega_cl, k_eso, ts, *, ref_derivatives=0,
+                 observer="current", u_min=-math.inf, u_max=math.inf):
+        super().__init__(order, b0, omega_cl, k_eso, ts, ref_derivatives=ref_derivatives,
+                         observer=observer, u_min=u_min, u_max=u_max)
+        self.reset()
+
+    @property
+    def state(self):
+        return np.array(self._get_state())
+
+
+class ErrorADRC(_DiscreteADRC):
+    """Discrete error-based linear ADRC (eADRC) on the tracking error ``e = r - y``.
+
+    Control law ``u = (k^T 1) xhat_e / b0`` (eqn:eADRC_CT_SS_Controller) with the error-based
+    ESO (eqn:eADRC_CT_SS_Observer, input term ``-b u``); same tuning and discretisation as
+    :class:`OutputADRC`. It uses no reference derivatives (``ref_derivatives`` is 0).
+
+    Parameters are those of :class:`OutputADRC` without ``ref_derivatives``.
+
+    Attributes
+    ----------
+    state : ndarray (n+1,)
+        Copy of the ESO state: estimates of e, e', ..., e^(n-1) and of the error-domain total
+        disturbance ``f_e = r^(n) - f`` (so f is recovered as ``r^(n) - state[-1]``).
+    """
+
+    structure = "error"
+
+    def __init__(self, order, b0, omega_cl, k_eso, ts, *, observer="current",
+                 u_min=-math.inf, u_max=math.inf):
+        super().__init__(order, b0, omega_cl, k_eso, ts, ref_derivatives=0,
+                         observer=observer, u_min=u_min, u_max=u_max)
+        self.reset()
+
+    @property
+    def state(self):
+        return -np.array(self._get_state())
+
+
+class PID:
+    """Discrete PID with filtered derivative on the measurement and anti-windup.
+
+    ``u = kp e + ki * integral(e) - kd * D_f(y)``, with ``e = r - y``, the derivative of the
+    measurement filtered by ``1/(derivative_filter_tau s + 1)`` and both integrator and
+    filter discretised by backward Euler. The derivative acts on -y rather than on e, so a
+    reference step gives no derivative kick. Anti-windup by conditional integration: the
+    integrator is frozen while u is saturated and e would drive it further into saturation.
+
+    Parameters
+    ----------
+    kp : float
+        Proportional gain (units of u per unit of y).
+    ki : float
+        Integral gain (per second).
+    kd : float
+        Derivative gain (seconds).
+    ts : float
+        Sample time (s).
+    derivative_filter_tau : float
+        Time constant of the derivative filter (s), > 0.
+    u_min, u_max : float
+        Saturation limits.
+
+    Attributes
+    ----------
+    state : ndarray (2,)
+        Integrator term and filtered derivative term.
+    """
+
+    ref_derivatives = 0
+    label = "PID"
+
+    def __init__(self, kp, ki, kd, ts, *, derivative_filter_tau, u_min=-math.inf,
+                 u_max=math.inf):
+        for name, value in (("kp", kp), ("ki", ki), ("kd", kd)):
+            if not (math.isfinite(float(value)) and float(value) >= 0.0):
+                raise ValueError(f"{name} must be finite and >= 0, got {value!r}")
+        self.kp, self.ki, self.kd = float(kp), float(ki), float(kd)
+        self.ts = tuning.check_positive("ts", ts)
+        self.derivative_filter_tau = tuning.check_positive("derivative_filter_tau",
+                                                           derivative_filter_tau)
+        self.u_min, self.u_max = _check_limits(u_min, u_max)
+        self._a = self.derivative_filter_tau / (self.derivative_filter_tau + self.ts)
+        self.reset()
+
+    def reset(self, y0=0.0):
+        """Zero integrator and derivative filter; the derivative starts at ``y0`` (no kick)."""
+        y0 = float(y0)
+        if not math.isfinite(y0):
+            raise ValueError(f"y0 must be finite, got {y0!r}")
+        self._i, self._d, self._y_prev = 0.0, 0.0, y0
+
+    def step(self, r, y, rd=()):
+        """One sample: ``u[k]`` from ``r[k]`` and ``y[k]`` (``rd`` must be empty)."""
+        if len(rd) or not (math.isfinite(r) and math.isfinite(y)):
+            _raise_bad_input(r, y, rd, 0)
+        e = r - y
+        # backward Euler of kd s / (tau s + 1) acting on -y
+        self._d = self._a * self._d - self.kd * (y - self._y_prev) / (
+            self.derivative_filter_tau + self.ts)
+        self._y_prev = y
+        v = self.kp * e + self._i + self._d
+        u = min(max(v, self.u_min), self.u_max)
+        if u == v or (u > v) == (e > 0.0):  # conditional integration (anti-windup)
+            self._i += self.ki * self.ts * e
+        return u
+
+    @property
+    def state(self):
+        return np.array([self._i, self._d])
+
+    def config(self):
+        """Plain-data description of this controller."""
+        return {"controller": "PID", "label": self.label, "kp": self.kp, "ki": self.ki,
+                "kd": self.kd, "ts": self.ts,
+                "derivative_filter_tau": self.derivative_filter_tau,
+                "u_min": self.u_min, "u_max": self.u_max}

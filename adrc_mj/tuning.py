@@ -1,0 +1,158 @@
+"""Bandwidth tuning of linear ADRC: controller and (continuous or discrete) observer gains.
+
+The plant class is ``y^(n) = f + b0 u``. The controller places the n poles of the canonical
+integrator chain at ``-omega_cl``; the extended state observer (ESO) places its n+1 poles at
+``-k_eso * omega_cl`` (continuous) or at ``z = exp(-k_eso * omega_cl * ts)`` (discrete).
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+
+__all__ = [
+    "controller_gains",
+    "observer_gains",
+    "eso_model",
+    "discrete_observer_gains",
+    "check_order",
+    "check_positive",
+    "OBSERVERS",
+]
+
+#: Discrete observer forms: "current" corrects with y[k] before computing u[k];
+#: "predictive" computes u[k] from the one-step prediction made at k-1.
+OBSERVERS = ("current", "predictive")
+
+
+def check_order(order):
+    """Return ``order`` as int, or raise ``ValueError`` if it is not an integer >= 1."""
+    if isinstance(order, bool) or not isinstance(order, (int, np.integer)) or order < 1:
+        raise ValueError(f"order must be an integer >= 1, got {order!r}")
+    return int(order)
+
+
+def check_positive(name, value):
+    """Return ``value`` as float, or raise ``ValueError`` unless it is finite and > 0."""
+    try:
+        value = float(value)
+    except (TypeError, ValueError):
+        raise ValueError(f"{name} must be a finite number > 0, got {value!r}") from None
+    if not (math.isfinite(value) and value > 0.0):
+        raise ValueError(f"{name} must be finite and > 0, got {value!r}")
+    return value
+
+
+def controller_gains(order, omega_cl):
+    """Controller gains ``k = (k_1, ..., k_n)`` of bandwidth tuning.
+
+    Parameters
+    ----------
+    order : int
+        Plant order n >= 1.
+    omega_cl : float
+        Desired closed-loop bandwidth (rad/s); all n poles at ``-omega_cl``.
+
+    Returns
+    -------
+    k : ndarray, shape (n,)
+        ``k_i = n! / ((n-i+1)! (i-1)!) * omega_cl^(n-i+1)``, so that
+        ``s^n + k_n s^(n-1) + ... + k_1 = (s + omega_cl)^n``.
+    """
+    n = check_order(order)
+    w = check_positive("omega_cl", omega_cl)
+    # eqn:ADRC_CT_SS_Controller_K_OutputBased
+    return np.array([math.comb(n, i - 1) * w ** (n - i + 1) for i in range(1, n + 1)])
+
+
+def observer_gains(order, omega_cl, k_eso):
+    """Continuous ESO gains ``l = (l_1, ..., l_(n+1))`` of bandwidth tuning.
+
+    Parameters
+    ----------
+    order : int
+        Plant order n >= 1 (the ESO has n+1 states).
+    omega_cl : float
+        Closed-loop bandwidth (rad/s).
+    k_eso : float
+        Ratio of observer to controller bandwidth; all n+1 poles at ``-k_eso * omega_cl``.
+
+    Returns
+    -------
+    l : ndarray, shape (n+1,)
+        ``l_i = (n+1)! / ((n-i+1)! i!) * (k_eso omega_cl)^i``.
+    """
+    n = check_order(order)
+    w_eso = check_positive("k_eso", k_eso) * check_positive("omega_cl", omega_cl)
+    # eqn:ADRC_CT_SS_Observer_L_OutputBased
+    return np.array([math.comb(n + 1, i) * w_eso**i for i in range(1, n + 2)])
+
+
+def eso_model(order, b0, ts):
+    """Exact zero-order-hold model of the extended integrator chain.
+
+    The continuous ESO model is ``x' = A x + b u``, ``y = c x`` with A the (n+1)-integrator
+    chain and ``b = b0 e_n`` (eqn:ADRC_CT_SS_Observer). Its ZOH discretisation is exact:
+    ``Ad[i, j] = ts^(j-i) / (j-i)!`` for j >= i and ``Bd[i] = b0 ts^(n-i) / (n-i)!``
+    for i < n, ``Bd[n] = 0``.
+
+    Returns
+    -------
+    Ad : ndarray, shape (n+1, n+1)
+    Bd : ndarray, shape (n+1,)
+    c : ndarray, shape (n+1,)
+        ``(1, 0, ..., 0)``.
+    """
+    n = check_order(order)
+    ts = check_positive("ts", ts)
+    Ad = np.zeros((n + 1, n + 1))
+    for i in range(n + 1):
+        for j in range(i, n + 1):
+            Ad[i, j] = ts ** (j - i) / math.factorial(j - i)
+    Bd = np.array([b0 * ts ** (n - i) / math.factorial(n - i) for i in range(n)] + [0.0])
+    c = np.zeros(n + 1)
+    c[0] = 1.0
+    return Ad, Bd, c
+
+
+def discrete_observer_gains(order, omega_cl, k_eso, ts, observer="current"):
+    """Discrete ESO gain L placing all n+1 observer poles at ``z = exp(-k_eso omega_cl ts)``.
+
+    The "current" observer ``xhat[k] = xm + L (y[k] - c xm)``, ``xm = Ad xhat[k-1] + Bd u[k-1]``
+    has error dynamics ``Ad - L c Ad``; the "predictive" one ``Ad - L c``. Both are placed with
+    Ackermann's formula on time-scaled states ``x~ = S x``, ``S = diag(ts^i)``, in which the
+    chain matrix ``S Ad S^-1`` (entries ``1/(j-i)!``) does not depend on ts: this keeps the
+    observability matrix well conditioned for any order and sample time, where placing the
+    repeated poles on the raw matrices fails (scipy refuses repeated poles; Ackermann on the
+    raw matrices loses rank at order 4 with ts <= 0.2 ms).
+
+    Parameters
+    ----------
+    order : int
+        Plant order n >= 1.
+    omega_cl, k_eso : float
+        Bandwidth tuning (rad/s, ratio).
+    ts : float
+        Sample time (s).
+    observer : {"current", "predictive"}
+
+    Returns
+    -------
+    L : ndarray, shape (n+1,)
+    """
+    n = check_order(order)
+    ts = check_positive("ts", ts)
+    z_eso = math.exp(-check_positive("k_eso", k_eso) * check_positive("omega_cl", omega_cl) * ts)
+    if observer not in OBSERVERS:
+        raise ValueError(f"observer must be one of {OBSERVERS}, got {observer!r}")
+    A_scaled, _, c = eso_model(n, 1.0, 1.0)  # S Ad S^-1: the chain with ts = 1
+    c_obs = c @ A_scaled if observer == "current" else c
+    # Observability matrix of (A_scaled, c_obs) and Ackermann's formula for the observer.
+    O = np.vstack([c_obs @ np.linalg.matrix_power(A_scaled, i) for i in range(n + 1)])
+    p = np.poly(np.full(n + 1, z_eso))  # (z - z_eso)^(n+1)
+    p_of_A = sum(coef * np.linalg.matrix_power(A_scaled, n + 1 - i) for i, coef in enumerate(p))
+    e_last = np.zeros(n + 1)
+    e_last[-1] = 1.0
+    L_scaled = p_of_A @ np.linalg.solve(O, e_last)
+    return L_scaled / ts ** np.arange(n + 1)  # L = S^-1 L~

@@ -1,0 +1,183 @@
+"""Controllers against a literal numpy transcription of the paper's equations, and their
+protocol and bad-input behaviour."""
+
+import math
+
+import numpy as np
+import pytest
+import scipy.signal
+
+from adrc_mj import PID, ErrorADRC, OutputADRC, tuning
+
+
+def reference_adrc(n, b0, w, k_eso, ts, m, structure, observer, r, y, rd, u_lim=math.inf):
+    """Second implementation, written from the equations with matrices and no tricks.
+
+    oADRC: ESO on y with +b u (eqn:ADRC_CT_SS_Observer), u = (k1 r + kr^T rd - [k 1] xhat)/b0.
+    eADRC: ESO on e = r - y with -b u (eqn:eADRC_CT_SS_Observer), u = [k 1] xhat_e / b0.
+    Discrete: ZOH model from scipy, gain L from the tuning module.
+    """
+    A = np.diag(np.ones(n), 1)
+    b = np.zeros((n + 1, 1))
+    b[n - 1] = b0
+    Ad, Bd, *_ = scipy.signal.cont2discrete((A, b, np.eye(1, n + 1), [[0.0]]), ts, "zoh")
+    Bd = Bd[:, 0]
+    L = tuning.discrete_observer_gains(n, w, k_eso, ts, observer)
+    k = tuning.controller_gains(n, w)
+    kk1 = np.append(k, 1.0)
+    kr = np.append(k[1:], 1.0)[:m]
+    sign = 1.0 if structure == "output" else -1.0
+    meas = y if structure == "output" else r - y
+    x = np.zeros(n + 1)
+    x[0] = meas[0] if structure == "output" else -y[0]  # at rest at the first sample (r = 0)
+    u_prev, us = 0.0, []
+    for j in range(len(y)):
+        if observer == "current":
+            xm = Ad @ x + sign * Bd * u_prev
+            x = xm + L * (meas[j] - xm[0])
+        if structure == "output":
+            u = (k[0] * r[j] + kr @ rd[j][:m] - kk1 @ x) / b0
+        else:
+            u = kk1 @ x / b0
+        u = min(max(u, -u_lim), u_lim)
+        if observer == "predictive":
+            x = Ad @ x + sign * Bd * u + L * (meas[j] - x[0])
+        u_prev = u
+        us.append(u)
+    return np.array(us), x
+
+
+def _signals(n_samples, n_deriv, seed=1):
+    rng = np.random.default_rng(seed)
+    r = np.cumsum(rng.normal(size=n_samples)) * 0.01
+    y = np.cumsum(rng.normal(size=n_samples)) * 0.01
+    rd = rng.normal(size=(n_samples, n_deriv))
+    return r, y, rd
+
+
+@pytest.mark.parametrize("observer", tuning.OBSERVERS)
+@pytest.mark.parametrize("n", [1, 2, 3, 4])
+def test_output_adrc_matches_reference_equations(n, observer):
+    r, y, rd = _signals(400, n)
+    for m in range(n + 1):
+        ctrl = OutputADRC(n, 2.0, 3.0, 8.0, 1e-3, ref_derivatives=m, observer=observer,
+                          u_min=-40.0, u_max=40.0)
+        ctrl.reset(y[0])
+        u = np.array([ctrl.step(r[j], y[j], rd[j, :m].tolist()) for j in range(len(y))])
+        u_ref, x_ref = reference_adrc(n, 2.0, 3.0, 8.0, 1e-3, m, "output", observer, r, y, rd,
+                                      40.0)
+        np.testing.assert_allclose(u, u_ref, rtol=1e-9, atol=1e-9 * np.abs(u_ref).max())
+        np.testing.assert_allclose(ctrl.state, x_ref, rtol=1e-9, atol=1e-9)
+
+
+@pytest.mark.parametrize("observer", tuning.OBSERVERS)
+@pytest.mark.parametrize("n", [1, 2, 3, 4])
+def test_error_adrc_matches_reference_equations(n, observer):
+    r, y, rd = _signals(400, n)
+    ctrl = ErrorADRC(n, 2.0, 3.0, 8.0, 1e-3, observer=observer, u_min=-40.0, u_max=40.0)
+    ctrl.reset(y[0])
+    u = np.array([ctrl.step(r[j], y[j]) for j in range(len(y))])
+    u_ref, x_ref = reference_adrc(n, 2.0, 3.0, 8.0, 1e-3, 0, "error", observer, r, y, rd, 40.0)
+    np.testing.assert_allclose(u, u_ref, rtol=1e-9, atol=1e-9 * np.abs(u_ref).max())
+    np.testing.assert_allclose(ctrl.state, x_ref, rtol=1e-9, atol=1e-9)
+
+
+@pytest.mark.parametrize("observer", tuning.OBSERVERS)
+@pytest.mark.parametrize("n", [1, 2, 3])
+def test_error_form_and_case_a_share_the_feedback_path(n, observer):
+    """Paper sect. 3.1: with r = 0 both structures give the same u for the same y."""
+    _, y, _ = _signals(500, 0, seed=7)
+    o = OutputADRC(n, 1.0, 3.0, 8.0, 1e-3, observer=observer)
+    e = ErrorADRC(n, 1.0, 3.0, 8.0, 1e-3, observer=observer)
+    o.reset(y[0])
+    e.reset(y[0])
+    u_o = [o.step(0.0, yj) for yj in y]
+    u_e = [e.step(0.0, yj) for yj in y]
+    np.testing.assert_allclose(u_o, u_e, rtol=1e-12, atol=1e-12)
+    # and the structures do differ once there is a reference
+    assert o.step(1.0, y[-1]) != pytest.approx(e.step(1.0, y[-1]), rel=1e-3)
+
+
+def test_reset_gives_no_kick():
+    """Reset at y0 and held there: oADRC at r = y0 applies nothing; the ESO's derivative and
+    disturbance estimates stay zero (eADRC acts on e = -y0 only through k_1, like case A)."""
+    for ctrl, r, u0 in ((OutputADRC(2, 1.0, 3.0, 8.0, 1e-3), 0.7, 0.0),
+                        (OutputADRC(2, 1.0, 3.0, 8.0, 1e-3, observer="predictive"), 0.7, 0.0),
+                        (ErrorADRC(2, 1.0, 3.0, 8.0, 1e-3), 0.0, -9.0 * 0.7)):
+        ctrl.reset(0.7)
+        assert ctrl.step(r, 0.7) == pytest.approx(u0, abs=1e-12)
+        assert ctrl.state[1:] == pytest.approx(np.zeros(2), abs=1e-12)
+
+
+def test_saturation_and_clipped_u_fed_to_observer():
+    ctrl = OutputADRC(1, 1.0, 3.0, 8.0, 1e-3, u_min=-0.5, u_max=0.25)
+    ctrl.reset(0.0)
+    assert ctrl.step(10.0, 0.0) == 0.25
+    assert ctrl.step(-10.0, 0.0) == -0.5
+
+
+def test_labels_and_attributes():
+    assert OutputADRC(3, 1, 1, 5, 1e-3).label == "oADRC-A"
+    assert OutputADRC(3, 1, 1, 5, 1e-3, ref_derivatives=1).label == "oADRC-A1"
+    assert OutputADRC(3, 1, 1, 5, 1e-3, ref_derivatives=2).label == "oADRC-A2"
+    assert OutputADRC(3, 1, 1, 5, 1e-3, ref_derivatives=3).label == "oADRC-B"
+    e = ErrorADRC(2, 1, 3, 8, 1e-3)
+    assert e.label == "eADRC" and e.ref_derivatives == 0
+    assert e.k.shape == (2,) and e.l.shape == (3,) and e.state.shape == (3,)
+
+
+@pytest.mark.parametrize("kwargs, match", [
+    (dict(order=0), "order"), (dict(order=1.5), "order"), (dict(order=True), "order"),
+    (dict(b0=0.0), "b0"), (dict(b0=math.inf), "b0"),
+    (dict(omega_cl=-1.0), "omega_cl"), (dict(k_eso=math.nan), "k_eso"), (dict(ts=0.0), "ts"),
+    (dict(u_min=1.0, u_max=1.0), "u_min"), (dict(u_min=math.nan), "u_min"),
+    (dict(ref_derivatives=3), "ref_derivatives"), (dict(ref_derivatives=-1), "ref_derivatives"),
+    (dict(observer="kalman"), "observer"),
+])
+def test_bad_constructor_input(kwargs, match):
+    args = dict(order=2, b0=1.0, omega_cl=3.0, k_eso=8.0, ts=1e-3) | kwargs
+    with pytest.raises(ValueError, match=match):
+        OutputADRC(**args)
+
+
+@pytest.mark.parametrize("call, match", [
+    (lambda c: c.step(math.nan, 0.0, [0.0]), "r must be"),
+    (lambda c: c.step(0.0, math.inf, [0.0]), "y must be"),
+    (lambda c: c.step(0.0, 0.0, []), "rd must hold 1"),
+    (lambda c: c.step(0.0, 0.0, [0.0, 1.0]), "rd must hold 1"),
+    (lambda c: c.step(0.0, 0.0, [math.nan]), "rd must hold finite"),
+    (lambda c: c.reset(math.nan), "y0"),
+])
+def test_bad_step_input(call, match):
+    with pytest.raises(ValueError, match=match):
+        call(OutputADRC(2, 1.0, 3.0, 8.0, 1e-3, ref_derivatives=1))
+
+
+def test_error_adrc_rejects_reference_derivatives():
+    with pytest.raises(ValueError, match="rd must hold 0"):
+        ErrorADRC(2, 1.0, 3.0, 8.0, 1e-3).step(0.0, 0.0, [1.0])
+
+
+def test_pid_matches_its_difference_equations():
+    """Against the textbook backward-Euler PID with derivative on -y, unsaturated."""
+    kp, ki, kd, tau, ts = 2.0, 3.0, 0.5, 0.01, 1e-3
+    pid = PID(kp, ki, kd, ts, derivative_filter_tau=tau)
+    r, y, _ = _signals(300, 0, seed=3)
+    pid.reset(y[0])
+    integ, d, y_prev, ref = 0.0, 0.0, y[0], []
+    for rj, yj in zip(r, y):
+        d = (tau * d - kd * (yj - y_prev)) / (tau + ts)
+        ref.append(kp * (rj - yj) + integ + d)
+        integ += ki * ts * (rj - yj)
+        y_prev = yj
+    got = [pid.step(rj, yj) for rj, yj in zip(r, y)]
+    np.testing.assert_allclose(got, ref, rtol=1e-12, atol=1e-14)
+
+
+def test_pid_integrator_frozen_in_saturation():
+    pid = PID(1.0, 10.0, 0.0, 1e-3, derivative_filter_tau=0.01, u_max=1.0)
+    for _ in range(1000):
+        assert pid.step(5.0, 0.0) == 1.0
+    assert pid.state[0] == pytest.approx(0.0)  # never integrated while saturated high, e > 0
+    with pytest.raises(ValueError, match="kp"):
+        PID(-1.0, 1.0, 0.0, 1e-3, derivative_filter_tau=0.01)

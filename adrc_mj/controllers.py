@@ -22,7 +22,7 @@ import numpy as np
 
 from adrc_mj import tuning
 
-__all__ = ["OutputADRC", "ErrorADRC", "PID"]
+__all__ = ["OutputADRC", "ErrorADRC", "PID", "adrc_from_label", "case_label"]
 
 
 def _check_limits(u_min, u_max):
@@ -178,10 +178,7 @@ class _DiscreteADRC:
     @property
     def label(self):
         """Case name as in the paper: ``oADRC-A``, ``oADRC-A1`` ..., ``oADRC-B``, ``eADRC``."""
-        if self.structure == "error":
-            return "eADRC"
-        m = self.ref_derivatives
-        return "oADRC-A" if m == 0 else "oADRC-B" if m == self.order else f"oADRC-A{m}"
+        return case_label(self.structure, self.order, self.ref_derivatives)
 
     def config(self):
         """Plain-data description of this controller (for trajectories and results files)."""
@@ -374,3 +371,24 @@ class PID:
                 "kd": self.kd, "ts": self.ts,
                 "derivative_filter_tau": self.derivative_filter_tau,
                 "u_min": self.u_min, "u_max": self.u_max}
+
+
+def case_label(structure, order, ref_derivatives=0):
+    """The paper's case name: ``eADRC``, ``oADRC-A``, ``oADRC-A1``, ..., ``oADRC-B``."""
+    if structure == "error":
+        return "eADRC"
+    m = ref_derivatives
+    return "oADRC-A" if m == 0 else "oADRC-B" if m == order else f"oADRC-A{m}"
+
+
+def adrc_from_label(label, order, b0, omega_cl, k_eso, ts, **kwargs):
+    """Build the ADRC named by its case ``label`` (``eADRC``, ``oADRC-A``, ``oADRC-A<m>``,
+    ``oADRC-B``); ``kwargs`` go to the constructor (observer, u_min, u_max)."""
+    order = tuning.check_order(order)
+    cases = {case_label("output", order, m): m for m in range(order + 1)}
+    if label == "eADRC":
+        return ErrorADRC(order, b0, omega_cl, k_eso, ts, **kwargs)
+    if label not in cases:
+        raise ValueError(f"label must be one of {['eADRC', *cases]} for order {order}, "
+                         f"got {label!r}")
+    return OutputADRC(order, b0, omega_cl, k_eso, ts, ref_derivatives=cases[label], **kwargs)

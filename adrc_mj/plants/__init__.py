@@ -1,0 +1,5 @@
+"""Plants: LTI transfer functions with dead time (the paper's test plants) and MuJoCo models."""
+
+from adrc_mj.plants.lti import PAPER_PLANTS, LTIPlant, paper_plant
+
+__all__ = ["LTIPlant", "PAPER_PLANTS", "paper_plant"]

@@ -1,0 +1,246 @@
+"""Performance metrics of one closed-loop run.
+
+Every function takes a Trajectory-like object with 1-D arrays ``t`` (s), ``r``, ``y``, ``u``
+of one length (duck typing: :class:`adrc_mj.simulate.Trajectory` or anything with those
+attributes). The tracking error is ``e = r - y`` (true output). A ``window`` is a pair
+``(t0, t1)`` in seconds with ``t[0] <= t0 < t1 <= t[-1]`` and selects the samples with
+``t0 <= t <= t1`` (edges matched to sample times within a relative 1e-9); ``None`` is the whole
+run. Integrals use the trapezoidal rule over the selected samples. Times that depend on a
+band (settling, recovery) have the resolution of one sample period and are ``math.inf`` when
+the signal is still outside the band at the end of the window.
+"""
+
+import math
+from typing import NamedTuple
+
+import numpy as np
+
+__all__ = ["iae", "ise", "itae", "overshoot_pct", "settling_time", "u_peak",
+           "total_variation", "disturbance_peak", "recovery_time", "u_noise_std", "summary"]
+
+_TIME_TOL = 1e-9  # relative tolerance when matching window edges to sample times
+
+
+class _Window(NamedTuple):
+    """Samples of a trajectory inside a window; ``t0`` is the window start (s)."""
+
+    t: np.ndarray
+    e: np.ndarray
+    r: np.ndarray
+    y: np.ndarray
+    u: np.ndarray
+    t0: float
+
+
+def _time_tol(t):
+    return _TIME_TOL * max(1.0, abs(float(t[-1])))
+
+
+def _windowed(traj, window):
+    """Restrict ``traj`` to ``window`` (see module docstring); ValueError naming window."""
+    t = np.asarray(traj.t, dtype=float)
+    r, y, u = (np.asarray(getattr(traj, name), dtype=float) for name in ("r", "y", "u"))
+    if t.ndim != 1 or t.size < 2 or any(a.shape != t.shape for a in (r, y, u)):
+        raise ValueError(f"traj.t, traj.r, traj.y, traj.u must be 1-D arrays of one length "
+                         f">= 2, got shapes {t.shape}, {r.shape}, {y.shape}, {u.shape}")
+    if window is None:
+        return _Window(t, r - y, r, y, u, float(t[0]))
+    try:
+        t0, t1 = (float(edge) for edge in window)
+    except (TypeError, ValueError):
+        raise ValueError(f"window must be a pair (t0, t1) of times in s, got {window!r}") from None
+    tol = _time_tol(t)
+    if not (t[0] - tol <= t0 < t1 <= t[-1] + tol):
+        raise ValueError(f"window must be (t0, t1) with {t[0]} <= t0 < t1 <= {t[-1]} s, "
+                         f"got {window!r}")
+    inside = (t >= t0 - tol) & (t <= t1 + tol)
+    if np.count_nonzero(inside) < 2:
+        raise ValueError(f"window must contain at least 2 samples, got {window!r}")
+    return _Window(t[inside], (r - y)[inside], r[inside], y[inside], u[inside], t0)
+
+
+def _trapezoid(f, t):
+    return float(np.sum(np.diff(t) * (f[1:] + f[:-1])) / 2.0)
+
+
+def _check_band(band):
+    if not (math.isfinite(band) and 0.0 < band < 1.0):
+        raise ValueError(f"band must be in (0, 1), got {band}")
+
+
+def _settled_after(t, deviation, limit, t_start):
+    """Time from ``t_start`` after which ``deviation <= limit`` holds to the end (inf if never)."""
+    outside = np.flatnonzero(deviation > limit)
+    if outside.size == 0:
+        return 0.0
+    if outside[-1] == t.size - 1:
+        return math.inf
+    return float(t[outside[-1] + 1] - t_start)
+
+
+def _reference_step(w, window):
+    """Reference change over the window, ValueError if there is none."""
+    step = float(w.r[-1] - w.r[0])
+    if abs(step) <= 1e-12 * max(1.0, float(np.max(np.abs(w.r)))):
+        raise ValueError(f"the reference has no step in window {window!r}: "
+                         f"r goes from {w.r[0]} to {w.r[-1]}")
+    return step
+
+
+def iae(traj, window=None):
+    """Integral of the absolute error ``int |e| dt`` over the window."""
+    w = _windowed(traj, window)
+    return _trapezoid(np.abs(w.e), w.t)
+
+
+def ise(traj, window=None):
+    """Integral of the squared error ``int e^2 dt`` over the window."""
+    w = _windowed(traj, window)
+    return _trapezoid(w.e ** 2, w.t)
+
+
+def itae(traj, window=None):
+    """Integral of time-weighted absolute error ``int (t - t0) |e| dt``, t0 = window start."""
+    w = _windowed(traj, window)
+    return _trapezoid((w.t - w.t0) * np.abs(w.e), w.t)
+
+
+def overshoot_pct(traj, window=None):
+    """Overshoot (%) of ``y`` past the final reference value, relative to the reference step.
+
+    The step goes from ``r`` at the window start to ``r`` at the window end. The overshoot is
+    the largest excursion of ``y`` beyond the final value in the step direction, in % of
+    ``|step|``; 0 if ``y`` never passes the final value. ValueError if ``r`` has no step in
+    the window.
+    """
+    w = _windowed(traj, window)
+    step = _reference_step(w, window)
+    excess = float(np.max(math.copysign(1.0, step) * (w.y - w.r[-1])))
+    return max(0.0, excess) / abs(step) * 100.0
+
+
+def settling_time(traj, window=None, band=0.02):
+    """Settling time (s) from the window start into ``|y - r_final| <= band |step|``.
+
+    ``r_final`` and ``step`` are as in :func:`overshoot_pct`. Returns the time of the first
+    sample after which ``y`` stays in the band until the window end, measured from the window
+    start; ``math.inf`` if ``y`` is outside the band at the window end.
+    """
+    _check_band(band)
+    w = _windowed(traj, window)
+    step = _reference_step(w, window)
+    return _settled_after(w.t, np.abs(w.y - w.r[-1]), band * abs(step), w.t0)
+
+
+def u_peak(traj, window=None):
+    """Peak control magnitude ``max |u|`` over the window."""
+    return float(np.max(np.abs(_windowed(traj, window).u)))
+
+
+def total_variation(traj, window=None):
+    """Total variation of the control signal ``sum |u[k+1] - u[k]|`` over the window."""
+    return float(np.sum(np.abs(np.diff(_windowed(traj, window).u))))
+
+
+def _disturbance_deviation(traj, t_d, window_end):
+    """Times from ``t_d`` on and ``|e - e(t_d^-)|`` there; e(t_d^-) is the last sample < t_d."""
+    run = _windowed(traj, None)
+    before = np.flatnonzero(run.t < t_d - _time_tol(run.t))
+    if before.size == 0 or t_d >= run.t[-1]:
+        raise ValueError(f"t_d must lie inside the run ({run.t[0]} < t_d < {run.t[-1]} s), "
+                         f"got {t_d}")
+    e_before = run.e[before[-1]]
+    w = _windowed(traj, (t_d, run.t[-1] if window_end is None else window_end))
+    return w.t, np.abs(w.e - e_before)
+
+
+def disturbance_peak(traj, t_d, window_end=None):
+    """Peak error deviation after a disturbance step at ``t_d`` (s).
+
+    Returns ``max |e(t) - e(t_d^-)|`` over ``t_d <= t <= window_end`` (None: end of run), where
+    ``e(t_d^-)`` is the error at the last sample before ``t_d``, so a steady residual error is
+    not counted.
+    """
+    _, deviation = _disturbance_deviation(traj, t_d, window_end)
+    return float(np.max(deviation))
+
+
+def recovery_time(traj, t_d, window_end=None, band=0.02):
+    """Recovery time (s) after a disturbance step at ``t_d``.
+
+    The time after ``t_d`` from which ``|e - e(t_d^-)|`` stays within ``band`` times the peak
+    deviation (:func:`disturbance_peak`) until ``window_end``; ``math.inf`` if it never
+    recovers, 0.0 if the disturbance causes no deviation.
+    """
+    _check_band(band)
+    t, deviation = _disturbance_deviation(traj, t_d, window_end)
+    return _settled_after(t, deviation, band * float(np.max(deviation)), t_d)
+
+
+def u_noise_std(traj, twin, window=None):
+    """Noise-induced standard deviation of ``u``: std of ``u - twin.u`` over the window.
+
+    Parameters
+    ----------
+    traj : Trajectory-like
+        Run with measurement noise.
+    twin : Trajectory-like
+        Noise-free run of the same scenario, on the same time grid.
+    window : (float, float) or None
+        Window in s (None: whole run).
+
+    Returns
+    -------
+    float
+        Population standard deviation (ddof=0) of the control difference.
+    """
+    t, t_twin = np.asarray(traj.t, dtype=float), np.asarray(twin.t, dtype=float)
+    if t.shape != t_twin.shape or not np.allclose(t, t_twin, rtol=0.0, atol=_time_tol(t)):
+        raise ValueError(f"twin must have the same time grid as traj, got {t_twin.size} "
+                         f"samples on [{t_twin[0]}, {t_twin[-1]}] s vs {t.size} samples on "
+                         f"[{t[0]}, {t[-1]}] s")
+    w = _windowed(traj, window)
+    w_twin = _windowed(twin, window)
+    return float(np.std(w.u - w_twin.u))
+
+
+def summary(traj, *, t_step_window, t_disturbance=None, twin=None, noise_window=None,
+            disturbance_window_end=None):
+    """All metrics of one run as a dict.
+
+    Parameters
+    ----------
+    traj : Trajectory-like
+    t_step_window : (float, float)
+        Window of the reference step response (s): iae, ise, itae, overshoot_pct,
+        settling_time_s, u_peak and total_variation_u are taken over it.
+    t_disturbance : float or None
+        Time of the disturbance step (s); None leaves the disturbance entries None.
+    twin : Trajectory-like or None
+        Noise-free twin run; None leaves ``u_noise_std`` None.
+    noise_window : (float, float) or None
+        Window of ``u_noise_std`` (None: whole run).
+    disturbance_window_end : float or None
+        End of the disturbance-rejection window (s); None: end of run.
+
+    Returns
+    -------
+    dict
+        Keys iae, ise, itae, overshoot_pct, settling_time_s, u_peak, total_variation_u,
+        disturbance_peak, disturbance_recovery_s, u_noise_std.
+    """
+    disturbed = t_disturbance is not None
+    return {
+        "iae": iae(traj, t_step_window),
+        "ise": ise(traj, t_step_window),
+        "itae": itae(traj, t_step_window),
+        "overshoot_pct": overshoot_pct(traj, t_step_window),
+        "settling_time_s": settling_time(traj, t_step_window),
+        "u_peak": u_peak(traj, t_step_window),
+        "total_variation_u": total_variation(traj, t_step_window),
+        "disturbance_peak": (disturbance_peak(traj, t_disturbance, disturbance_window_end)
+                             if disturbed else None),
+        "disturbance_recovery_s": (recovery_time(traj, t_disturbance, disturbance_window_end)
+                                   if disturbed else None),
+        "u_noise_std": u_noise_std(traj, twin, noise_window) if twin is not None else None,
+    }

@@ -1,0 +1,574 @@
+"""Scenario signals: references with exact derivatives, disturbance schedules, sensor models.
+
+A :class:`Scenario` bundles what one closed-loop run is fed: a :class:`Reference` ``r(t)``
+with its derivatives ``r', r'', ...`` (oADRC case B uses them, eqn:ADRC_CT_SS_Controller), a
+:class:`Disturbance` schedule ``d(t)`` (plant-input disturbance or load torque), a
+:class:`SensorModel` (delay, quantization, noise) and a random seed. Everything here is plain
+data: frozen dataclasses that ``dataclasses.replace`` can vary and :func:`to_dict` can record.
+
+Event times (steps, the start of noise, the ends of a motion) are compared with sample times
+``t = k * ts`` computed in floating point. A sample counts as at or after an event at ``T``
+when ``t >= T - TIME_TOL * max(1, |T|)``: far above the rounding error of ``k * ts``
+(about 1e-16 |t|), far below any sample period (>= 1 us for event times below 1000 s). So an
+event placed on the sample grid lands on its sample, never one sample late.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import math
+from collections import deque
+from collections.abc import Callable
+from dataclasses import dataclass, field
+from itertools import repeat
+from numbers import Integral, Real
+
+import numpy as np
+
+__all__ = [
+    "TIME_TOL",
+    "Reference",
+    "FilteredSteps",
+    "FilteredStep",
+    "Sine",
+    "MotionProfile",
+    "CallableReference",
+    "Disturbance",
+    "NoDisturbance",
+    "StepDisturbance",
+    "SensorModel",
+    "Sensor",
+    "Scenario",
+    "to_dict",
+]
+
+#: Relative tolerance (per second of event time, at least 1 s) of the event rule above.
+TIME_TOL = 1e-9
+
+
+# --- validation -------------------------------------------------------------------------
+
+
+def _real(name, value, *, positive=False, nonnegative=False):
+    """Return ``value`` as a finite float, or raise ``ValueError`` naming ``name``."""
+    what = "> 0" if positive else ">= 0" if nonnegative else ""
+    ok = isinstance(value, Real) and not isinstance(value, bool) and math.isfinite(value)
+    if ok and positive:
+        ok = value > 0
+    if ok and nonnegative:
+        ok = value >= 0
+    if not ok:
+        raise ValueError(f"{name} must be a finite number {what}".rstrip() + f", got {value!r}")
+    return float(value)
+
+
+def _integer(name, value, minimum):
+    """Return ``value`` as int, or raise ``ValueError`` unless it is an integer >= minimum."""
+    if isinstance(value, bool) or not isinstance(value, Integral) or value < minimum:
+        raise ValueError(f"{name} must be an integer >= {minimum}, got {value!r}")
+    return int(value)
+
+
+def _floats(name, values):
+    """Return ``values`` as a tuple of finite floats, or raise ``ValueError``."""
+    arr = np.asarray(values, dtype=float)
+    if arr.ndim != 1 or not np.all(np.isfinite(arr)):
+        raise ValueError(f"{name} must be a 1-D sequence of finite numbers, got {values!r}")
+    return tuple(arr.tolist())
+
+
+def _set(obj, **values):
+    """Store normalised values on a frozen dataclass from its ``__post_init__``."""
+    for name, value in values.items():
+        object.__setattr__(obj, name, value)
+
+
+def _time_array(t):
+    """Return ``t`` as a 1-D float array of finite times (s)."""
+    arr = np.asarray(t, dtype=float)
+    if arr.ndim != 1 or not np.all(np.isfinite(arr)):
+        raise ValueError(f"t must be a 1-D array of finite times, got shape {arr.shape}")
+    return arr
+
+
+def _reached(t, event):
+    """Boolean mask of the samples ``t`` at or after ``event`` (the module's event rule)."""
+    return t >= event - TIME_TOL * max(1.0, abs(event))
+
+
+# --- references ---------------------------------------------------------------------------
+
+
+class Reference:
+    """Reference signal ``r(t)`` with exact time derivatives.
+
+    Subclasses set ``max_derivatives`` (int, or ``math.inf`` for smooth signals) and
+    implement ``_evaluate(t, m)``.
+    """
+
+    max_derivatives: float
+
+    def evaluate(self, t, m=0):
+        """Reference and its first ``m`` derivatives.
+
+        Parameters
+        ----------
+        t : array_like, shape (N,)
+            Times (s).
+        m : int
+            Number of derivatives, ``0 <= m <= max_derivatives``.
+
+        Returns
+        -------
+        ndarray, shape (N, m+1)
+            Columns ``r, r', ..., r^(m)`` (units of r per s^j).
+        """
+        top = self.max_derivatives
+        if isinstance(m, bool) or not isinstance(m, Integral) or not 0 <= m <= top:
+            allowed = "an integer >= 0" if top == math.inf else f"an integer in [0, {top}]"
+            raise ValueError(f"m must be {allowed} for {type(self).__name__}, got {m!r}")
+        return self._evaluate(_time_array(t), int(m))
+
+    def _evaluate(self, t, m):
+        raise NotImplementedError
+
+
+def _filtered_step_columns(x, n, m):
+    """Step response of ``1/(s+1)^n`` and its first m derivatives at normalised time x >= 0.
+
+    With ``g_k = x^k e^(-x) / k!`` the response is ``1 - sum_{k<n} g_k`` and, since
+    ``g_k' = g_(k-1) - g_k`` (``g_(-1) = 0``), its j-th derivative (1 <= j <= n) is
+    ``sum_i C(j-1, i) (-1)^(j-1-i) g_(n-1-i)``: the closed form of the filter's chain state.
+    """
+    g = np.empty((x.size, n))
+    g[:, 0] = np.exp(-x)
+    for k in range(1, n):
+        g[:, k] = g[:, k - 1] * x / k
+    cols = [1.0 - g.sum(axis=1)]
+    for j in range(1, m + 1):
+        cols.append(sum(math.comb(j - 1, i) * (-1) ** (j - 1 - i) * g[:, n - 1 - i]
+                        for i in range(j)))
+    return np.column_stack(cols)
+
+
+@dataclass(frozen=True)
+class FilteredSteps(Reference):
+    """Steps to absolute levels, each filtered by ``1/(tau s + 1)^filter_order``.
+
+    ``r`` is 0 before ``times[0]``; the unfiltered target jumps to ``levels[i]`` at
+    ``times[i]``, e.g. ``FilteredSteps(times=(0, 5, 10), levels=(1.0, 0.0, -0.5))``. This is
+    the paper's reference: a step through ``G_F(s) = 1/(0.2 s + 1)^2``
+    (fig:Time_domain_analyses_ADRC_eADRC_Gp1).
+    Derivatives up to ``filter_order`` are exact; the last one jumps at each step time.
+
+    Parameters
+    ----------
+    times : sequence of float
+        Strictly increasing step times (s).
+    levels : sequence of float
+        Target level after each step (same length as ``times``).
+    tau : float
+        Filter time constant (s), > 0.
+    filter_order : int
+        Number of first-order lags, >= 1.
+    """
+
+    times: tuple = (0.0,)
+    levels: tuple = (1.0,)
+    tau: float = 0.2
+    filter_order: int = 2
+
+    def __post_init__(self):
+        times, levels = _floats("times", self.times), _floats("levels", self.levels)
+        if len(times) != len(levels) or not times:
+            raise ValueError(f"times and levels must be non-empty and of equal length, "
+                             f"got {len(times)} and {len(levels)}")
+        if any(b <= a for a, b in zip(times, times[1:])):
+            raise ValueError(f"times must be strictly increasing, got {times!r}")
+        _set(self, times=times, levels=levels, tau=_real("tau", self.tau, positive=True),
+             filter_order=_integer("filter_order", self.filter_order, 1))
+
+    @property
+    def max_derivatives(self):
+        return self.filter_order
+
+    def _evaluate(self, t, m):
+        out = np.zeros((t.size, m + 1))
+        scale = self.tau ** -np.arange(m + 1)  # d/dt = (1/tau) d/dx
+        for t_i, step in zip(self.times, np.diff(self.levels, prepend=0.0)):
+            on = _reached(t, t_i)
+            x = np.maximum(t[on] - t_i, 0.0) / self.tau
+            out[on] += step * scale * _filtered_step_columns(x, self.filter_order, m)
+        return out
+
+
+@dataclass(frozen=True)
+class FilteredStep(Reference):
+    """One step of ``amplitude`` at ``t_step`` filtered by ``1/(tau s + 1)^filter_order``.
+
+    The one-step case of :class:`FilteredSteps` (same parameters, same validation).
+    """
+
+    amplitude: float = 1.0
+    tau: float = 0.2
+    filter_order: int = 2
+    t_step: float = 0.0
+    _steps: FilteredSteps = field(init=False, repr=False, compare=False)
+
+    def __post_init__(self):
+        amplitude, t_step = _real("amplitude", self.amplitude), _real("t_step", self.t_step)
+        steps = FilteredSteps((t_step,), (amplitude,), self.tau, self.filter_order)
+        _set(self, amplitude=amplitude, t_step=t_step, tau=steps.tau,
+             filter_order=steps.filter_order, _steps=steps)
+
+    @property
+    def max_derivatives(self):
+        return self.filter_order
+
+    def _evaluate(self, t, m):
+        return self._steps._evaluate(t, m)
+
+
+@dataclass(frozen=True)
+class Sine(Reference):
+    """``r(t) = offset + amplitude * sin(omega t + phase)``; all derivatives exist.
+
+    Parameters
+    ----------
+    amplitude : float
+    omega : float
+        Angular frequency (rad/s).
+    phase : float
+        Phase (rad).
+    offset : float
+    """
+
+    amplitude: float = 1.0
+    omega: float = 1.0
+    phase: float = 0.0
+    offset: float = 0.0
+    max_derivatives = math.inf
+
+    def __post_init__(self):
+        _set(self, **{name: _real(name, getattr(self, name))
+                      for name in ("amplitude", "omega", "phase", "offset")})
+
+    def _evaluate(self, t, m):
+        arg = self.omega * t + self.phase
+        s, c = np.sin(arg), np.cos(arg)
+        cycle = (s, c, -s, -c)  # d/dt sin = omega cos, ...
+        out = np.column_stack([self.amplitude * self.omega ** j * cycle[j % 4]
+                               for j in range(m + 1)])
+        out[:, 0] += self.offset
+        return out
+
+
+def _motion_coefficients(p):
+    """Coefficients (ascending) of the degree 2p+1 polynomial s(x) on [0, 1] with s(0) = 0,
+    s(1) = 1 and derivatives 1..p zero at both ends: the regularised incomplete beta
+    function ``I_x(p+1, p+1) = sum_i (-1)^i C(p+i, i) C(2p+1, p-i) x^(p+1+i)``."""
+    c = np.zeros(2 * p + 2)
+    for i in range(p + 1):
+        c[p + 1 + i] = (-1) ** i * math.comb(p + i, i) * math.comb(2 * p + 1, p - i)
+    return c
+
+
+@dataclass(frozen=True)
+class MotionProfile(Reference):
+    """Point-to-point motion from ``start`` to ``end`` during ``[t_start, t_end]``.
+
+    ``r = start + (end - start) s(x)``, ``x = (t - t_start) / (t_end - t_start)``, with s the
+    polynomial of degree ``2 smoothness + 1`` whose derivatives 1..smoothness vanish at both
+    ends (smoothness 1: cubic, 2: quintic, 3: 7th-order "minimum snap"). ``r`` is held
+    constant outside the interval and rises monotonically inside it. Derivative
+    ``smoothness + 1`` is bounded but jumps at both ends (taken as right-continuous).
+
+    Parameters
+    ----------
+    start, end : float
+        Initial and final value.
+    t_start, t_end : float
+        Start and end of the motion (s), ``t_end > t_start``.
+    smoothness : int
+        Number of derivatives that vanish at the ends, >= 1.
+    """
+
+    start: float = 0.0
+    end: float = 1.0
+    t_start: float = 0.0
+    t_end: float = 1.0
+    smoothness: int = 3
+    _poly: np.polynomial.Polynomial = field(init=False, repr=False, compare=False)
+
+    def __post_init__(self):
+        values = {name: _real(name, getattr(self, name))
+                  for name in ("start", "end", "t_start", "t_end")}
+        if not values["t_end"] > values["t_start"]:
+            raise ValueError(f"t_end must be > t_start, got t_end={self.t_end!r}, "
+                             f"t_start={self.t_start!r}")
+        p = _integer("smoothness", self.smoothness, 1)
+        _set(self, **values, smoothness=p,
+             _poly=np.polynomial.Polynomial(_motion_coefficients(p)))
+
+    @property
+    def max_derivatives(self):
+        return self.smoothness + 1
+
+    def _evaluate(self, t, m):
+        duration = self.t_end - self.t_start
+        inside = _reached(t, self.t_start) & ~_reached(t, self.t_end)
+        x = np.clip((t - self.t_start) / duration, 0.0, 1.0)
+        out = np.zeros((t.size, m + 1))
+        out[:, 0] = self.start + (self.end - self.start) * self._poly(x)
+        for j in range(1, m + 1):
+            scale = (self.end - self.start) / duration ** j
+            out[inside, j] = scale * self._poly.deriv(j)(x[inside])
+        return out
+
+
+@dataclass(frozen=True)
+class CallableReference(Reference):
+    """User-supplied reference: ``fn(t, m)`` returns ``r, ..., r^(m)`` as shape (len(t), m+1).
+
+    Parameters
+    ----------
+    fn : callable
+        ``fn(t, m) -> array_like (len(t), m+1)``, ``t`` a 1-D float array (s).
+    max_derivatives : int or math.inf
+        Highest derivative order ``fn`` provides.
+    """
+
+    fn: Callable
+    max_derivatives: float = 0
+
+    def __post_init__(self):
+        if not callable(self.fn):
+            raise ValueError(f"fn must be callable, got {self.fn!r}")
+        if self.max_derivatives != math.inf:
+            _set(self, max_derivatives=_integer("max_derivatives", self.max_derivatives, 0))
+
+    def _evaluate(self, t, m):
+        out = np.asarray(self.fn(t, m), dtype=float)
+        if out.shape != (t.size, m + 1):
+            raise ValueError(f"fn(t, {m}) must return shape {(t.size, m + 1)}, "
+                             f"got {out.shape}")
+        return out
+
+
+# --- disturbances ---------------------------------------------------------------------------
+
+
+class Disturbance:
+    """Disturbance schedule ``d(t)``; ``evaluate(t)`` returns shape (len(t),)."""
+
+    def evaluate(self, t):
+        """Disturbance at times ``t`` (s), shape (len(t),)."""
+        return self._evaluate(_time_array(t))
+
+    def _evaluate(self, t):
+        raise NotImplementedError
+
+
+@dataclass(frozen=True)
+class NoDisturbance(Disturbance):
+    """``d(t) = 0``."""
+
+    def _evaluate(self, t):
+        return np.zeros(t.size)
+
+
+@dataclass(frozen=True)
+class StepDisturbance(Disturbance):
+    """Piecewise constant ``d(t) = sum of amplitudes[i] over times[i] <= t`` (increments).
+
+    A sample at ``t = times[i]`` (within the module's event rule) already includes step i.
+
+    Parameters
+    ----------
+    times : sequence of float
+        Step times (s).
+    amplitudes : sequence of float
+        Step increments (same length as ``times``).
+    """
+
+    times: tuple = ()
+    amplitudes: tuple = ()
+
+    def __post_init__(self):
+        times, amplitudes = _floats("times", self.times), _floats("amplitudes", self.amplitudes)
+        if len(times) != len(amplitudes):
+            raise ValueError(f"times and amplitudes must have equal length, "
+                             f"got {len(times)} and {len(amplitudes)}")
+        _set(self, times=times, amplitudes=amplitudes)
+
+    def _evaluate(self, t):
+        d = np.zeros(t.size)
+        for t_i, a_i in zip(self.times, self.amplitudes):
+            d[_reached(t, t_i)] += a_i
+        return d
+
+
+# --- sensors ---------------------------------------------------------------------------------
+
+
+@dataclass(frozen=True)
+class SensorModel:
+    """Measurement model ``y_meas[k] = quantize(y[k - delay]) + noise[k]``.
+
+    Quantization acts on the (delayed) true value, as an encoder quantizes the true angle;
+    the Gaussian noise is added after it, as the additive measurement noise ``n`` of the
+    paper's noise-sensitivity analysis (eqn:noise_sensitivity_tf). In this order the two
+    effects stay separable: ``noise_std`` is the exact std of ``y_meas - quantize(y)``
+    whatever the resolution, and with no noise the error is bounded by ``resolution / 2``.
+
+    Parameters
+    ----------
+    noise_std : float
+        Standard deviation of the white Gaussian noise (units of y), >= 0.
+    noise_start : float
+        Time (s) from which noise is added (the paper: 15 s).
+    resolution : float
+        Quantization step (units of y), >= 0; 0 turns quantization off.
+    delay : int
+        Measurement delay in samples, >= 0.
+    """
+
+    noise_std: float = 0.0
+    noise_start: float = 0.0
+    resolution: float = 0.0
+    delay: int = 0
+
+    def __post_init__(self):
+        _set(self, noise_std=_real("noise_std", self.noise_std, nonnegative=True),
+             noise_start=_real("noise_start", self.noise_start),
+             resolution=_real("resolution", self.resolution, nonnegative=True),
+             delay=_integer("delay", self.delay, 0))
+
+    def make(self, ts, rng):
+        """A fresh :class:`Sensor` for one run with sample period ``ts`` (s).
+
+        Parameters
+        ----------
+        ts : float
+            Sample period (s), > 0.
+        rng : numpy.random.Generator
+            Source of the noise (see :meth:`Scenario.rng`).
+        """
+        ts = _real("ts", ts, positive=True)
+        if not isinstance(rng, np.random.Generator):
+            raise ValueError(f"rng must be a numpy.random.Generator, got {rng!r}")
+        start = self.noise_start - TIME_TOL * max(1.0, abs(self.noise_start))
+        return Sensor(self, max(0, math.ceil(start / ts)), rng)
+
+
+class Sensor:
+    """Stateful sensor of one run; made by :meth:`SensorModel.make`.
+
+    ``measure(y)`` is called once per sample k = 0, 1, ... and costs well under 1 us. The
+    noise is drawn from the generator in chunks (the same sequence as one
+    ``standard_normal()`` call per sample, about 4x faster).
+    """
+
+    __slots__ = ("_res", "_delay", "_buf", "_noise")
+    CHUNK = 4096
+
+    def __init__(self, model, k_noise, rng):
+        self._res, self._delay, self._buf = model.resolution, model.delay, None
+        self._noise = (_noise_stream(model.noise_std, k_noise, rng, self.CHUNK).__next__
+                       if model.noise_std else None)
+
+    def measure(self, y):
+        """Measured value (float) of the true output ``y`` at the current sample."""
+        y = float(y)
+        if self._delay:
+            if self._buf is None:  # pre-filled with the first y
+                self._buf = deque([y] * (self._delay + 1), maxlen=self._delay + 1)
+            self._buf.append(y)
+            y = self._buf[0]
+        if self._res:
+            y = self._res * round(y / self._res)
+        if self._noise:
+            y += self._noise()
+        return y
+
+
+def _noise_stream(std, k_noise, rng, chunk):
+    """Noise of samples k = 0, 1, ...: zero before sample ``k_noise``, then N(0, std^2)."""
+    yield from repeat(0.0, k_noise)
+    while True:
+        yield from (std * rng.standard_normal(chunk)).tolist()
+
+
+# --- scenario --------------------------------------------------------------------------------
+
+
+@dataclass(frozen=True)
+class Scenario:
+    """Everything one closed-loop run is fed besides controller and plant.
+
+    Parameters
+    ----------
+    reference : Reference
+    duration : float
+        Run length (s), > 0; a whole number of sample periods.
+    disturbance : Disturbance
+    sensor : SensorModel
+    seed : int
+        Seed of the run's random generator, >= 0.
+    """
+
+    reference: Reference
+    duration: float
+    disturbance: Disturbance = NoDisturbance()
+    sensor: SensorModel = SensorModel()
+    seed: int = 0
+
+    def __post_init__(self):
+        for name, kind in (("reference", Reference), ("disturbance", Disturbance),
+                           ("sensor", SensorModel)):
+            if not isinstance(getattr(self, name), kind):
+                raise ValueError(f"{name} must be a {kind.__name__}, "
+                                 f"got {getattr(self, name)!r}")
+        _set(self, duration=_real("duration", self.duration, positive=True),
+             seed=_integer("seed", self.seed, 0))
+
+    def times(self, ts):
+        """Sample times ``t = k ts``, k = 0..N, ``N = duration / ts`` (s), shape (N+1,)."""
+        ts = _real("ts", ts, positive=True)
+        n = round(self.duration / ts)
+        if abs(n * ts - self.duration) > 1e-9 * self.duration:
+            raise ValueError(f"duration must be a whole number of sample periods, "
+                             f"got duration={self.duration!r}, ts={ts!r}")
+        return np.arange(n + 1) * ts
+
+    def rng(self):
+        """A fresh ``numpy.random.Generator`` seeded with ``seed``."""
+        return np.random.default_rng(self.seed)
+
+    def to_dict(self):
+        """JSON-able description (see :func:`to_dict`)."""
+        return to_dict(self)
+
+
+def _plain(value):
+    if dataclasses.is_dataclass(value) and not isinstance(value, type):
+        return to_dict(value)
+    if isinstance(value, (tuple, list, np.ndarray)):
+        return [_plain(v) for v in value]
+    if isinstance(value, np.generic):
+        return value.item()
+    if callable(value):
+        return f"{getattr(value, '__module__', '?')}.{getattr(value, '__qualname__', value)}"
+    return value
+
+
+def to_dict(obj):
+    """JSON-able dict of a dataclass: ``{"class": name, field: value, ...}``, recursively.
+
+    Only init fields are recorded; callables become their qualified name.
+    """
+    out = {"class": type(obj).__name__}
+    for f in dataclasses.fields(obj):
+        if f.init:
+            out[f.name] = _plain(getattr(obj, f.name))
+    return out

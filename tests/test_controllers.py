@@ -181,3 +181,21 @@ def test_pid_integrator_frozen_in_saturation():
     assert pid.state[0] == pytest.approx(0.0)  # never integrated while saturated high, e > 0
     with pytest.raises(ValueError, match="kp"):
         PID(-1.0, 1.0, 0.0, 1e-3, derivative_filter_tau=0.01)
+
+
+@pytest.mark.parametrize("order", [1, 2])
+def test_case_a_matches_pyadrc_state_space(order):
+    """pyadrc (Herbst's discrete ADRC, current observer) is an independent implementation."""
+    pyadrc = pytest.importorskip("pyadrc")
+    ts, b0, w, k_eso = 1e-3, 2.0, 3.0, 8.0
+    peer = pyadrc.StateSpace(order, ts, b0, w, k_eso, m_lim=(-5.0, 5.0))
+    ours = OutputADRC(order, b0, w, k_eso, ts, u_min=-5.0, u_max=5.0)
+    ours.reset(0.0)
+    r, y, _ = _signals(2000, 0, seed=11)
+    u_peer, u_ours, u_prev = [], [], 0.0
+    for rj, yj in zip(r * 20, y):
+        u_prev = float(np.squeeze(peer(yj, u_prev, rj)))
+        u_peer.append(u_prev)
+        u_ours.append(ours.step(rj, yj))
+    assert max(np.abs(u_peer)) == 5.0  # the limiter was exercised
+    np.testing.assert_allclose(u_ours, u_peer, rtol=1e-9, atol=1e-9)

@@ -167,6 +167,11 @@ class _DiscreteADRC:
             raise ValueError(f"y0 must be finite, got {y0!r}")
         self._reset(y0)
 
+    def with_limits(self, u_min, u_max):
+        """A fresh copy of this controller with saturation limits ``[u_min, u_max]``."""
+        return adrc_from_label(self.label, self.order, self.b0, self.omega_cl, self.k_eso,
+                               self.ts, observer=self.observer, u_min=u_min, u_max=u_max)
+
     def transfer_functions(self):
         """Discrete transfer functions of this controller: :func:`adrc_mj.transfer.transfer_functions`."""
         from adrc_mj.transfer import transfer_functions  # transfer builds on this module
@@ -364,6 +369,11 @@ class PID:
     @property
     def state(self):
         return np.array([self._i, self._d])
+
+    def with_limits(self, u_min, u_max):
+        """A fresh copy of this controller with saturation limits ``[u_min, u_max]``."""
+        return PID(self.kp, self.ki, self.kd, self.ts,
+                   derivative_filter_tau=self.derivative_filter_tau, u_min=u_min, u_max=u_max)
 
     def config(self):
         """Plain-data description of this controller."""

@@ -199,3 +199,13 @@ def test_case_a_matches_pyadrc_state_space(order):
         u_ours.append(ours.step(rj, yj))
     assert max(np.abs(u_peer)) == 5.0  # the limiter was exercised
     np.testing.assert_allclose(u_ours, u_peer, rtol=1e-9, atol=1e-9)
+
+
+def test_with_limits_copies_everything_but_the_limits():
+    for ctrl in (OutputADRC(3, 2.0, 3.0, 8.0, 1e-3, ref_derivatives=2, observer="predictive"),
+                 ErrorADRC(1, 2.0, 3.0, 8.0, 1e-3),
+                 PID(1.0, 2.0, 0.1, 1e-3, derivative_filter_tau=0.01)):
+        limited = ctrl.with_limits(-1.0, 2.0)
+        assert type(limited) is type(ctrl)
+        expected = ctrl.config() | {"u_min": -1.0, "u_max": 2.0}
+        assert limited.config() == expected

@@ -1,0 +1,387 @@
+"""Tests of adrc_mj.recording, read back with rerun's own reader (rr.chunk.RrdReader).
+
+The reader helpers here are written against rerun's chunk API directly, independent of
+``recording.load``; the expected values come from the synthetic trajectories themselves and
+from closed forms (r = sin t, so r'' = -sin t).
+"""
+
+import json
+import math
+import subprocess
+import sys
+import textwrap
+import warnings
+
+import numpy as np
+import pytest
+import rerun as rr
+
+from adrc_mj import recording
+from adrc_mj.simulate import Trajectory
+
+TS = 1e-3 / 3  # t = k ts is not a whole number of ns: the timeline rounds, the data must not
+N = 400
+GAIN = 2.5  # disturbance_gain used in the tests
+
+
+def make_run(label, controller, m=0, seed=0, n=2, u_min=-2.0, u_max=3.0, outputs=True):
+    """A synthetic run of order n with random signals and r = sin t (r' = cos t, r'' = -sin t)."""
+    rng = np.random.default_rng(seed)
+    t = np.arange(N) * TS
+    derivs = np.column_stack([np.cos(t), -np.sin(t)])
+    ctrl = {"controller": controller, "label": label, "order": n, "b0": np.float64(1.5),
+            "ref_derivatives": m, "u_min": u_min, "u_max": u_max}
+    return Trajectory(
+        t=t, r=np.sin(t), rd=derivs[:, :m], y=rng.normal(size=N), y_meas=rng.normal(size=N),
+        u=rng.normal(size=N), d=np.where(t > 0.05, 0.4, 0.0),
+        x_hat=None if controller == "PID" else rng.normal(size=(N, n + 1)),
+        outputs={"theta_motor": rng.normal(size=N), "q/joint": rng.normal(size=(N, 2))}
+        if outputs else {},
+        config={"controller": ctrl, "plant": {"name": "two_mass", "J": [1e-3, 2e-3]},
+                "scenario": "filtered steps"},
+        label=label)
+
+
+def comparison():
+    return [make_run("oADRC-A", "OutputADRC", 0, seed=1),
+            make_run("oADRC-B", "OutputADRC", 2, seed=2),
+            make_run("eADRC", "ErrorADRC", 0, seed=3, u_min=-math.inf),
+            make_run("PID", "PID", 0, seed=4, u_min=-math.inf, u_max=math.inf)]
+
+
+def reference_columns(t):
+    return np.column_stack([np.sin(t), np.cos(t), -np.sin(t)])
+
+
+def make_poses(n_p=60, phase=0.0):
+    tp = np.linspace(0.0, (N - 1) * TS, n_p)
+    angle = np.linspace(0.0, 2.0, n_p) + phase
+    quat = np.column_stack([np.zeros(n_p), np.zeros(n_p), np.sin(angle / 2), np.cos(angle / 2)])
+    return recording.BodyPoses(tp, {"motor": (np.zeros((n_p, 3)), quat),
+                                    "load": (np.tile([0.1, 0.0, 0.0], (n_p, 1)), quat)})
+
+
+def esc(label):
+    return rr.escape_entity_path_part(label)
+
+
+def read_rrd(path):
+    """Per entity path: static components and temporal (times ns, component -> rows)."""
+    static, temporal = {}, {}
+    for chunk in rr.chunk.RrdReader(path).stream():
+        batch = chunk.to_record_batch()
+        if chunk.is_static:
+            for name in batch.schema.names:
+                if not name.startswith("rerun."):
+                    static.setdefault(chunk.entity_path, {})[name] = batch.column(name).to_pylist()
+            continue
+        entry = temporal.setdefault(chunk.entity_path, {})
+        times = batch.column("sim_time").cast("int64").to_numpy()
+        entry["sim_time"] = np.concatenate([entry.get("sim_time", []), times]).astype(np.int64)
+        for name in batch.schema.names:
+            if name not in ("sim_time",) and not name.startswith("rerun."):
+                entry.setdefault(name, []).extend(batch.column(name).to_pylist())
+    return static, temporal
+
+
+def scalars(temporal, entity):
+    return np.array(temporal[entity]["Scalars:scalars"], dtype=float)
+
+
+@pytest.fixture(scope="module")
+def written(tmp_path_factory):
+    runs = comparison()
+    path = tmp_path_factory.mktemp("rec") / "compare.rrd"
+    poses = {"oADRC-A": make_poses(), "eADRC": make_poses(phase=1.0)}
+    out = recording.record(runs, path, poses=poses, disturbance_gain=GAIN,
+                           reference=reference_columns(runs[0].t), extra_series=["theta_motor"],
+                           geometry={"load": ("capsule", (0.2, 0.02))})
+    return runs, poses, out, read_rrd(out)
+
+
+# --- what rerun's reader sees -----------------------------------------------------------------
+
+
+def test_entity_paths_and_sample_counts(written):
+    runs, poses, path, (static, temporal) = written
+    assert path.name == "compare.rrd" and not recording.partial_path(path).exists()
+    expected = {"/reference/r", "/disturbance/f_load"}
+    for run in runs:
+        root = f"/runs/{esc(run.label)}"
+        expected |= {f"{root}/{name}" for name in ("y", "u", "e", "data", "outputs/theta_motor")}
+        if run.label != "PID":
+            expected |= {f"{root}/f_hat", f"{root}/u_limits"}
+    expected |= {f"/runs/{label}/bodies/{body}" for label in poses for body in ("motor", "load")}
+    assert set(temporal) == expected
+    for entity, columns in temporal.items():
+        if entity.endswith("u_limits"):
+            assert len(columns["sim_time"]) == 2
+        elif "/bodies/" in entity:
+            assert len(columns["sim_time"]) == 60
+        else:
+            assert len(columns["sim_time"]) == N, entity
+    assert {f"/runs/{esc(r.label)}/config" for r in runs} <= set(static)
+
+
+def test_signal_values_equal_the_trajectories(written):
+    runs, _, _, (static, temporal) = written
+    np.testing.assert_array_equal(scalars(temporal, "/reference/r")[:, 0], runs[0].r)
+    np.testing.assert_array_equal(scalars(temporal, "/disturbance/f_load")[:, 0],
+                                  GAIN * runs[0].d)
+    for run in runs:
+        root = f"/runs/{esc(run.label)}"
+        for name in ("y", "u"):
+            np.testing.assert_array_equal(scalars(temporal, f"{root}/{name}")[:, 0],
+                                          getattr(run, name))
+        np.testing.assert_array_equal(scalars(temporal, f"{root}/e")[:, 0], run.r - run.y)
+        np.testing.assert_array_equal(scalars(temporal, f"{root}/outputs/theta_motor")[:, 0],
+                                      run.outputs["theta_motor"])
+        # the packed series, columns found by the names the viewer shows
+        names = static[f"{root}/data"]["SeriesLines:names"][0]
+        data = scalars(temporal, f"{root}/data")
+        column = {name: data[:, i] for i, name in enumerate(names)}
+        for field in ("t", "r", "y_meas", "d"):
+            np.testing.assert_array_equal(column[field], getattr(run, field))
+        for j in range(run.rd.shape[1]):
+            np.testing.assert_array_equal(column[f"rd[{j}]"], run.rd[:, j])
+        for j in range(0 if run.x_hat is None else run.x_hat.shape[1]):
+            np.testing.assert_array_equal(column[f"x_hat[{j}]"], run.x_hat[:, j])
+        np.testing.assert_array_equal(column["q/joint[1]"], run.outputs["q/joint"][:, 1])
+        assert len(names) == data.shape[1]
+
+
+def test_disturbance_estimates_in_plant_units(written):
+    runs, _, _, (_, temporal) = written
+    by_label = {r.label: r for r in runs}
+    f_hat = {label: scalars(temporal, f"/runs/{label}/f_hat")[:, 0]
+             for label in ("oADRC-A", "oADRC-B", "eADRC")}
+    np.testing.assert_array_equal(f_hat["oADRC-A"], by_label["oADRC-A"].x_hat[:, 2])
+    np.testing.assert_array_equal(f_hat["oADRC-B"], by_label["oADRC-B"].x_hat[:, 2])
+    # eADRC estimates f_e = r'' - f, and r'' = -sin t
+    t = by_label["eADRC"].t
+    np.testing.assert_allclose(f_hat["eADRC"], -np.sin(t) - by_label["eADRC"].x_hat[:, 2],
+                               rtol=0, atol=1e-15)
+
+
+def test_saturation_limits_only_where_finite(written):
+    _, _, _, (static, temporal) = written
+    np.testing.assert_array_equal(scalars(temporal, "/runs/oADRC-A/u_limits"), [[-2, 3], [-2, 3]])
+    np.testing.assert_array_equal(scalars(temporal, "/runs/eADRC/u_limits"), [[3.0], [3.0]])
+    assert static["/runs/eADRC/u_limits"]["SeriesLines:names"] == [["eADRC u_max"]]
+
+
+def test_timeline_is_integer_ns_within_one_ns(written):
+    runs, _, _, (_, temporal) = written
+    ns = temporal["/runs/oADRC-A/y"]["sim_time"]
+    assert np.max(np.abs(ns - runs[0].t * 1e9)) <= 1.0
+    assert not np.array_equal(ns * 1e-9, runs[0].t)  # why load needs t as data
+
+
+def test_body_poses_and_geometry(written):
+    _, poses, _, (static, temporal) = written
+    entity = "/runs/eADRC/bodies/load"
+    pos, quat = poses["eADRC"].bodies["load"]
+    logged = temporal[entity]
+    np.testing.assert_allclose(np.array(logged["Transform3D:translation"])[:, 0], pos, atol=1e-7)
+    np.testing.assert_allclose(np.array(logged["Transform3D:quaternion"])[:, 0], quat, atol=1e-7)
+    np.testing.assert_allclose(logged["sim_time"] * 1e-9, poses["eADRC"].t, atol=1e-9)
+    np.testing.assert_allclose(static[entity]["Capsules3D:lengths"], [[0.2]])
+    assert "Boxes3D:half_sizes" in static["/runs/eADRC/bodies/motor"]
+
+
+def test_blueprint_panels(written):
+    _, _, path, _ = written
+    reader = rr.chunk.RrdReader(path)
+    views = {}
+    [store] = reader.blueprints()
+    for chunk in reader.stream(store=store):
+        batch = chunk.to_record_batch()
+        for name in ("ViewBlueprint:display_name", "ViewContents:query"):
+            if name in batch.schema.names:
+                view = chunk.entity_path.split("/")[2]
+                views.setdefault(view, {})[name] = batch.column(name).to_pylist()[0]
+    panels = {v["ViewBlueprint:display_name"][0]: set(v["ViewContents:query"])
+              for v in views.values()}
+    labels = ("oADRC-A", "oADRC-B", "eADRC", "PID")
+    assert panels["Reference and outputs y"] == {"/reference/r", *(f"/runs/{x}/y" for x in labels)}
+    assert panels["Tracking error e = r - y"] == {f"/runs/{x}/e" for x in labels}
+    assert panels["Control signal u and saturation limits"] == {
+        *(f"/runs/{x}/u" for x in labels), *(f"/runs/{x}/u_limits" for x in labels[:3])}
+    assert panels["Total disturbance f: ESO estimates and load contribution"] == {
+        "/disturbance/f_load", *(f"/runs/{x}/f_hat" for x in labels[:3])}
+    assert panels["theta_motor"] == {f"/runs/{x}/outputs/theta_motor" for x in labels}
+    assert {name for name in panels if name.endswith("bodies")} == {"oADRC-A bodies",
+                                                                    "eADRC bodies"}
+
+
+# --- load -----------------------------------------------------------------------------------
+
+
+def assert_same_run(back, run):
+    assert back.label == run.label
+    for field in ("t", "r", "rd", "y", "y_meas", "u", "d"):
+        value = getattr(back, field)
+        assert value.dtype == np.float64 and value.shape == getattr(run, field).shape, field
+        np.testing.assert_array_equal(value, getattr(run, field))
+    if run.x_hat is None:
+        assert back.x_hat is None
+    else:
+        np.testing.assert_array_equal(back.x_hat, run.x_hat)
+    assert back.outputs.keys() == run.outputs.keys()
+    for key, value in run.outputs.items():
+        assert back.outputs[key].shape == value.shape
+        np.testing.assert_array_equal(back.outputs[key], value)
+    assert back.config == json.loads(json.dumps(run.config, default=float))
+
+
+def test_load_round_trip_exact(written):
+    runs, _, path, _ = written
+    back = recording.load(path)
+    assert [b.label for b in back] == [r.label for r in runs]
+    for b, r in zip(back, runs):
+        assert_same_run(b, r)
+    assert back[2].config["controller"]["u_min"] == -math.inf
+
+
+def test_load_odd_labels_and_keys(tmp_path):
+    run = make_run("a b/c (ω=1.5)", "OutputADRC", 1)
+    run.outputs["x.y z"] = run.outputs.pop("theta_motor")
+    back = recording.load(recording.record([run], tmp_path / "odd.rrd", blueprint=False))
+    assert_same_run(back[0], run)
+
+
+def test_load_refuses_missing_and_corrupt_files(tmp_path):
+    missing = tmp_path / "missing.rrd"
+    with pytest.raises(FileNotFoundError, match="missing.rrd"):
+        recording.load(missing)
+    for name, content in (("junk.rrd", b"not a recording " * 64), ("empty.rrd", b"")):
+        (tmp_path / name).write_bytes(content)
+        with pytest.raises(ValueError, match=name):
+            recording.load(tmp_path / name)
+    good = recording.record([make_run("A", "OutputADRC")], tmp_path / "good.rrd")
+    cut = tmp_path / "cut.rrd"
+    cut.write_bytes(good.read_bytes()[: good.stat().st_size // 2])
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore")  # rerun warns that the cut file has no footer
+        with pytest.raises(ValueError, match="cut.rrd"):
+            recording.load(cut)
+
+
+# --- crash safety ---------------------------------------------------------------------------
+
+
+def test_failed_run_leaves_partial_and_keeps_earlier_log(tmp_path):
+    path = tmp_path / "compare.rrd"
+    earlier = recording.record([make_run("old", "PID")], path)
+    earlier_bytes = earlier.read_bytes()
+    first = make_run("oADRC-A", "OutputADRC", seed=5)
+
+    def simulate_second():
+        raise RuntimeError("plant diverged")
+
+    with pytest.raises(RuntimeError, match="plant diverged"):
+        with recording.Recorder(path) as recorder:
+            recorder.add(first)
+            recorder.add(simulate_second())
+    assert path.read_bytes() == earlier_bytes
+    partial = tmp_path / "compare.partial.rrd"
+    _, temporal = read_rrd(partial)
+    assert len(temporal["/runs/oADRC-A/y"]["sim_time"]) == N
+    assert not any(e.startswith("/runs/old") for e in temporal)
+    [back] = recording.load(partial)
+    assert_same_run(back, first)
+    # the next clean run replaces the log and its .partial.rrd
+    assert len(rr.chunk.RrdReader(partial).blueprints()) == 1  # it opens on the comparison
+    recording.record([first], path)
+    assert not partial.exists()
+    assert [r.label for r in recording.load(path)] == ["oADRC-A"]
+
+
+def test_partial_survives_a_hard_crash(tmp_path):
+    """A process killed in its next run (no __exit__, no footer) leaves a readable file."""
+    path = tmp_path / "crash.rrd"
+    script = textwrap.dedent(f"""
+        import os, sys
+        sys.path.insert(0, {str(tmp_path)!r})
+        from adrc_mj import recording
+        from test_helper_runs import run
+        recorder = recording.Recorder({str(path)!r}).__enter__()
+        recorder.add(run)
+        os._exit(3)
+    """)
+    (tmp_path / "test_helper_runs.py").write_text(textwrap.dedent("""
+        import numpy as np
+        from adrc_mj.simulate import Trajectory
+        t = np.arange(300) * 1e-3
+        run = Trajectory(t=t, r=np.sin(t), rd=np.empty((300, 0)), y=np.cos(t), y_meas=t,
+                         u=t ** 2, d=0 * t, x_hat=None, outputs={}, config={}, label="A")
+    """))
+    proc = subprocess.run([sys.executable, "-c", script], capture_output=True, timeout=120)
+    assert proc.returncode == 3, proc.stderr.decode()
+    assert not path.exists()
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore")  # no footer: rerun falls back to a full scan
+        [back] = recording.load(tmp_path / "crash.partial.rrd")
+    t = np.arange(300) * 1e-3
+    np.testing.assert_array_equal(back.u, t ** 2)
+    np.testing.assert_array_equal(back.y, np.cos(t))
+
+
+def test_unwritable_path_is_reported_before_anything_runs(tmp_path):
+    blocker = tmp_path / "file.txt"
+    blocker.write_text("x")
+    with pytest.raises(OSError, match="file.txt"):
+        recording.check_writable(blocker / "sub" / "out.rrd")
+    with pytest.raises(OSError, match="file.txt"):
+        recording.Recorder(blocker / "out.rrd")
+    for bad in (tmp_path / "out.txt", tmp_path / "x.partial.rrd"):
+        with pytest.raises(ValueError, match=r"\.rrd"):
+            recording.check_writable(bad)
+    (tmp_path / "dir.rrd").mkdir()
+    with pytest.raises(ValueError, match="directory"):
+        recording.check_writable(tmp_path / "dir.rrd")
+    nested = tmp_path / "runs" / "deep" / "out.rrd"
+    assert recording.check_writable(nested) == nested
+    assert not (tmp_path / "runs").exists()  # checking creates nothing
+    recording.record([make_run("A", "PID")], nested)
+    assert nested.is_file()
+
+
+# --- bad input ------------------------------------------------------------------------------
+
+
+def test_bad_input_is_refused_before_writing(tmp_path):
+    path = tmp_path / "bad.rrd"
+    runs = [make_run("A", "PID"), make_run("A", "PID")]
+    with pytest.raises(ValueError, match="unique"):
+        recording.record(runs, path)
+    assert not path.exists()
+    with pytest.raises(ValueError, match="poses"):
+        recording.record(runs[:1], path, poses={"B": make_poses()})
+    assert not path.exists() and not recording.partial_path(path).exists()
+    with pytest.raises(ValueError, match="disturbance_gain .* got 'b'"):
+        recording.Recorder(path, disturbance_gain="b")
+    with pytest.raises(ValueError, match="geometry"):
+        recording.Recorder(path, geometry={"load": ("cone", (1.0,))})
+    with pytest.raises(ValueError, match="motor"):
+        recording.BodyPoses(np.zeros(3), {"motor": (np.zeros((3, 3)), np.zeros((2, 4)))})
+    short = make_run("S", "PID")
+    short.u = short.u[:-1]
+    with pytest.raises(ValueError, match=f"S u must have shape \\({N},\\)"):
+        recording.record([short], path)
+
+
+def test_eadrc_without_r_n_leaves_f_hat_out_with_a_warning(tmp_path):
+    run = make_run("eADRC", "ErrorADRC")
+    with pytest.warns(UserWarning, match=r"r\^\(2\)"):
+        path = recording.record([run], tmp_path / "e.rrd")
+    _, temporal = read_rrd(path)
+    assert "/runs/eADRC/f_hat" not in temporal and "/runs/eADRC/y" in temporal
+    with pytest.raises(ValueError, match="reference"):
+        recording.disturbance_estimate(run, reference=np.zeros((N, 2)))
+
+
+def test_logging_cost_is_reported(tmp_path):
+    runs = comparison()[:2]
+    cost = recording.measure_logging_cost(runs, repeat=1)
+    assert cost["samples"] == 2 * N and cost["bytes"] > 2 * N * 8 and cost["seconds"] > 0

@@ -1,0 +1,422 @@
+"""MuJoCo plants: the DC-motor joint and the torsional two-mass systems of ``models/``.
+
+A :class:`MujocoPlant` follows the plant protocol: ``step(u, d)`` holds the terminal voltage
+``u`` (clipped to the actuator's ctrlrange) and the load torque ``d`` over one control period,
+runs all physics substeps and returns the chosen output. ``linear_model()`` is the analytic
+linear model built from the compiled model's own parameters (inertias, dampings, tendon
+spring, gravity, dcmotor constants), so it follows any edit of the MJCF file.
+
+Sign convention: ``d`` is an external torque about the load joint's axis, positive in the
+joint's positive direction (the same sense as a positive motor torque), so it enters like
+a plant-input disturbance.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import math
+import os
+from importlib import resources
+from typing import NamedTuple
+
+import control
+import mujoco
+import numpy as np
+
+__all__ = ["MujocoPlant", "BUNDLED_MODELS"]
+
+
+@dataclasses.dataclass(frozen=True)
+class _Layout:
+    """Names a model kind needs: joints (motor side first), tendons, sensors, outputs."""
+
+    motor_joint: str
+    load_joint: str
+    tendons: tuple[str, ...]
+    sensors: tuple[str, ...]  # jointpos / jointvel sensors, reported by outputs()
+    outputs: tuple[str, ...]  # controllable outputs, each the name of one of the sensors
+
+
+_DC_MOTOR = _Layout("shaft", "shaft", (), ("angle", "speed"), ("angle", "speed"))
+_TWO_MASS = _Layout("motor", "load", ("shaft",),
+                    ("motor_angle", "motor_speed", "load_angle", "load_speed"),
+                    ("load_angle", "motor_angle"))
+
+class _Motor(NamedTuple):
+    """Compiled ``<dcmotor>`` constants: resistance (ohm), motor constant sqrt(Kt Ke),
+    gear ratio, inductance (H, 0 for a quasi-static armature), rotor damping (motor side)."""
+
+    R: float
+    K: float
+    N: float
+    L: float
+    damping: float
+
+
+#: Bundled models (files ``models/<name>.xml``) and their layouts.
+BUNDLED_MODELS = {"dc_motor": _DC_MOTOR, "two_mass": _TWO_MASS, "two_mass_vertical": _TWO_MASS}
+
+def _load(model):
+    """Compile ``model`` (bundled name or MJCF path); return ``(MjModel, source, layout)``."""
+    if isinstance(model, str) and model in BUNDLED_MODELS:
+        path = resources.files("adrc_mj.models").joinpath(f"{model}.xml")
+        with resources.as_file(path) as file:
+            return mujoco.MjModel.from_xml_path(os.fspath(file)), str(file), BUNDLED_MODELS[model]
+    try:
+        path = os.fspath(model)
+    except TypeError:
+        raise ValueError(f"model must be a bundled model name {sorted(BUNDLED_MODELS)} or a "
+                         f"path to an MJCF file, got {model!r}") from None
+    try:
+        return mujoco.MjModel.from_xml_path(path), path, None
+    except ValueError as err:
+        hint = "" if os.path.exists(path) else (
+            f" (not a file, nor a bundled model {sorted(BUNDLED_MODELS)})")
+        raise ValueError(f"cannot load MJCF file {path!r}{hint}: MuJoCo says: {err}") from err
+
+
+def _layout_for(layout, output, name):
+    """The layout of model ``name`` (known if bundled, else implied by ``output``)."""
+    if layout is not None:
+        if output not in layout.outputs:
+            raise ValueError(f"output must be one of {list(layout.outputs)} for model "
+                             f"{name!r}, got {output!r}")
+        return layout
+    for candidate in (_DC_MOTOR, _TWO_MASS):
+        if output in candidate.outputs:
+            return candidate
+    allowed = list(_DC_MOTOR.outputs) + list(_TWO_MASS.outputs)
+    raise ValueError(f"output must be one of {allowed} (DC motor: angle, speed; two-mass: "
+                     f"load_angle, motor_angle), got {output!r}")
+
+
+def _check_elements(model, layout, source):
+    """ValueError listing every required actuator, joint, tendon or sensor that is missing."""
+    def has(kind, name):
+        return mujoco.mj_name2id(model, kind, name) >= 0
+
+    obj = mujoco.mjtObj
+    missing = [] if has(obj.mjOBJ_ACTUATOR, "motor") else ["actuator 'motor'"]
+    missing += [f"joint {name!r}" for name in dict.fromkeys((layout.motor_joint, layout.load_joint))
+                if not has(obj.mjOBJ_JOINT, name)]
+    missing += [f"tendon {name!r}" for name in layout.tendons if not has(obj.mjOBJ_TENDON, name)]
+    missing += [f"sensor {name!r}" for name in layout.sensors if not has(obj.mjOBJ_SENSOR, name)]
+    if missing:
+        raise ValueError(f"MJCF model {source!r} lacks required elements: {', '.join(missing)}")
+    problems = []
+    act = model.actuator("motor")
+    motor = model.joint(layout.motor_joint)
+    if (act.gaintype[0] != mujoco.mjtGain.mjGAIN_DCMOTOR
+            or act.trntype[0] != mujoco.mjtTrn.mjTRN_JOINT or act.trnid[0] != motor.id):
+        problems.append(f"actuator 'motor' must be a <dcmotor> on joint {layout.motor_joint!r}")
+    problems += [f"joint {model.joint(j).name!r} must be a hinge" for j in range(model.njnt)
+                 if model.jnt_type[j] != mujoco.mjtJoint.mjJNT_HINGE]
+    for name in layout.sensors:
+        sensor = model.sensor(name)
+        tag, want = (("jointvel", mujoco.mjtSensor.mjSENS_JOINTVEL) if name.endswith("speed")
+                     else ("jointpos", mujoco.mjtSensor.mjSENS_JOINTPOS))
+        if sensor.type[0] != want or sensor.objtype[0] != obj.mjOBJ_JOINT:
+            problems.append(f"sensor {name!r} must be a <{tag}> on a joint")
+    if problems:
+        raise ValueError(f"MJCF model {source!r}: {'; '.join(problems)}")
+
+
+def _check_positive(name, value):
+    value = float(value)
+    if not (math.isfinite(value) and value > 0):
+        raise ValueError(f"{name} must be finite and > 0, got {value!r}")
+    return value
+
+
+def _determinant(P):
+    """Determinant of a square matrix of polynomials (highest power first), by cofactors."""
+    if len(P) == 1:
+        return np.asarray(P[0][0], dtype=float)
+    total = np.zeros(1)
+    for c in range(len(P)):
+        term = np.polymul(P[0][c], _determinant(_minor(P, 0, c)))
+        total = np.polyadd(total, term if c % 2 == 0 else -term)
+    return total
+
+
+def _minor(P, row, col):
+    return [[p for c, p in enumerate(line) if c != col] for r, line in enumerate(P) if r != row]
+
+
+def _cofactor(P, row, col):
+    """Entry ``(col, row)`` of the adjugate of ``P``: ``(-1)^(row+col) det(minor(row, col))``."""
+    if len(P) == 1:
+        return np.ones(1)
+    minor = _determinant(_minor(P, row, col))
+    return minor if (row + col) % 2 == 0 else -minor
+
+
+class MujocoPlant:
+    """A bundled or user MJCF model driven by a ``<dcmotor>``, as a sampled plant.
+
+    Parameters
+    ----------
+    model : str or path-like
+        ``"dc_motor"``, ``"two_mass"``, ``"two_mass_vertical"`` (files in ``models/``) or
+        the path of an MJCF file with the same element names (see Notes).
+    output : str
+        Controlled output: ``"angle"`` or ``"speed"`` (DC motor, rad, rad/s) or
+        ``"load_angle"`` or ``"motor_angle"`` (two-mass models, rad).
+    control_dt : float, optional
+        Control period ``ts`` in s (default 1 ms); a whole multiple of ``physics_dt``.
+    physics_dt : float, optional
+        MuJoCo time step in s; default: the model's ``<option timestep>``.
+
+    Attributes
+    ----------
+    ts : float
+        Control period (s).
+    delay : float
+        Input dead time, 0.0.
+    physics_dt : float
+        Physics time step (s).
+    n_substeps : int
+        Physics steps per control period.
+    output : str
+    model : mujoco.MjModel
+    data : mujoco.MjData
+    nominal_b0 : float
+        High-frequency gain for ADRC, in (output unit)/s^order per volt: ``N K / (R J)``
+        with ``J`` the motor-side inertia (speed, angle, motor_angle) or, for the load angle,
+        the rigid-body inertia (all inertias summed); inductance neglected. Computed from
+        the model as constructed.
+
+    Notes
+    -----
+    A DC-motor model needs actuator ``motor`` (``<dcmotor>``) on hinge ``shaft`` and sensors
+    ``angle`` (jointpos) and ``speed`` (jointvel). A two-mass model needs the actuator on
+    hinge ``motor``, hinge ``load``, tendon ``shaft`` and sensors ``motor_angle``,
+    ``motor_speed``, ``load_angle``, ``load_speed``. Every joint must be a hinge. Outputs
+    are read from ``qpos``/``qvel`` at the end of the period (``sensordata`` lags one
+    physics step behind); the sensors name which joints the encoders measure.
+    """
+
+    def __init__(self, model, *, output, control_dt=1e-3, physics_dt=None):
+        self.model, source, layout = _load(model)
+        self._source = model if isinstance(model, str) and model in BUNDLED_MODELS else source
+        self._layout = layout = _layout_for(layout, output, self._source)
+        _check_elements(self.model, layout, source)
+        self.output = output
+        self.ts = _check_positive("control_dt", control_dt)
+        if physics_dt is not None:
+            self.model.opt.timestep = _check_positive("physics_dt", physics_dt)
+        self.physics_dt = float(self.model.opt.timestep)
+        ratio = self.ts / self.physics_dt
+        self.n_substeps = round(ratio)
+        if self.n_substeps < 1 or abs(ratio - self.n_substeps) > 1e-9 * ratio:
+            below = max(1, math.floor(ratio))
+            raise ValueError(f"control_dt must be a whole multiple of physics_dt = "
+                             f"{self.physics_dt:g} s (e.g. {below * self.physics_dt:g} or "
+                             f"{(below + 1) * self.physics_dt:g} s), got {control_dt!r} s")
+        self.delay = 0.0
+        self.data = mujoco.MjData(self.model)
+        self._bind()
+        self.nominal_b0 = self._nominal_b0()
+        self.reset()
+
+    # -- set-up ------------------------------------------------------------------------
+    def _bind(self):
+        """Cache the arrays and indices ``step`` and ``outputs`` touch."""
+        m, d = self.model, self.data
+        act = m.actuator("motor")
+        self._ctrl = d.ctrl
+        lo, hi = act.ctrlrange if act.ctrllimited[0] else (-math.inf, math.inf)
+        self._u_min, self._u_max = float(lo), float(hi)
+        self._qfrc = d.qfrc_applied
+        self._motor_dof = int(m.joint(self._layout.motor_joint).dofadr[0])
+        self._load_dof = int(m.joint(self._layout.load_joint).dofadr[0])
+        self._reads, self._sensor_dof = {}, {}
+        for name in self._layout.sensors:
+            joint = m.joint(int(m.sensor(name).objid[0]))
+            self._sensor_dof[name] = int(joint.dofadr[0])
+            self._reads[name] = (d.qvel, int(joint.dofadr[0])) if name.endswith("speed") else \
+                (d.qpos, int(joint.qposadr[0]))
+        self._y_arr, self._y_idx = self._reads[self.output]
+        self._twist = ((self._reads["motor_angle"], self._reads["load_angle"])
+                       if "load_angle" in self._reads else None)
+        R, K = (float(v) for v in act.gainprm[:2])  # dcmotor: gainprm = (R, sqrt(Kt Ke))
+        self._motor = _Motor(R, K, float(act.gear[0]),
+                             float(act.dynprm[0]) * R if act.actnum[0] else 0.0,  # L/R
+                             float(m.actuator_damping[act.id]))
+        self._act_adr = int(act.actadr[0]) if act.actnum[0] else -1
+        self._qvel = d.qvel
+        self._act = d.act
+
+    def _inertia(self):
+        """Mass matrix (nv, nv) at qpos0, with joint and reflected rotor armature, and the
+        scratch MjData it was computed on."""
+        data = mujoco.MjData(self.model)
+        mujoco.mj_forward(self.model, data)
+        M = np.zeros((self.model.nv, self.model.nv))
+        mujoco.mj_fullM(self.model, data, M)
+        return M, data
+
+    def _nominal_b0(self):
+        M, _ = self._inertia()
+        mot = self._motor
+        out_dof = self._sensor_dof[self.output]
+        J = M[self._motor_dof, self._motor_dof] if out_dof == self._motor_dof else M.sum()
+        return mot.N * mot.K / (mot.R * J)
+
+    # -- plant protocol -----------------------------------------------------------------
+    def reset(self):
+        """Put the model at rest at qpos0 (ctrl, load torque and current zero).
+
+        Returns
+        -------
+        float
+            The initial output.
+        """
+        mujoco.mj_resetData(self.model, self.data)
+        mujoco.mj_forward(self.model, self.data)
+        self._d = 0.0
+        return float(self._y_arr[self._y_idx])
+
+    def step(self, u, d=0.0):
+        """Hold voltage ``u`` and load torque ``d`` over one control period.
+
+        Parameters
+        ----------
+        u : float
+            Terminal voltage (V), clipped to the actuator's ctrlrange.
+        d : float, optional
+            Torque about the load joint's axis (N m), positive in the joint's direction.
+
+        Returns
+        -------
+        float
+            The output at the end of the period.
+        """
+        u, d = float(u), float(d)
+        if not (math.isfinite(u) and math.isfinite(d)):
+            raise ValueError(f"u and d must be finite, got u={u}, d={d}")
+        self._ctrl[0] = min(max(u, self._u_min), self._u_max)
+        self._qfrc[self._load_dof] = d
+        self._d = d
+        mujoco.mj_step(self.model, self.data, self.n_substeps)
+        return float(self._y_arr[self._y_idx])
+
+    def outputs(self):
+        """Every measured quantity now (floats): the sensors' joint angles (rad) and speeds
+        (rad/s), ``shaft_twist`` (two-mass, motor minus load angle, rad), ``current`` (A),
+        ``voltage`` (applied, V) and ``load_torque`` (N m)."""
+        out = {name: float(arr[idx]) for name, (arr, idx) in self._reads.items()}
+        if self._twist is not None:
+            (ma, mi), (la, li) = self._twist
+            out["shaft_twist"] = float(ma[mi] - la[li])
+        v = float(self._ctrl[0])
+        out["current"] = self._current(v)
+        out["voltage"] = v
+        out["load_torque"] = self._d
+        return out
+
+    def _current(self, v):
+        if self._act_adr >= 0:
+            return float(self._act[self._act_adr])
+        mot = self._motor  # quasi-static armature: v = R i + K N omega
+        return (v - mot.K * mot.N * float(self._qvel[self._motor_dof])) / mot.R
+
+    def body_poses(self):
+        """World poses of every body except the world, for 3-D logging.
+
+        Returns
+        -------
+        dict of str to (ndarray (3,), ndarray (4,))
+            Body name to ``(position, quaternion xyzw)``.
+        """
+        mujoco.mj_kinematics(self.model, self.data)
+        return {self.model.body(b).name: (self.data.xpos[b].copy(),
+                                          self.data.xquat[b][[1, 2, 3, 0]].copy())
+                for b in range(1, self.model.nbody)}
+
+    # -- linear model -------------------------------------------------------------------
+    def _matrices(self):
+        """Second-order model ``M q'' + D q' + K q = tau`` at qpos0, shapes (nv, nv).
+
+        D: joint, tendon and reflected actuator damping. K: joint and tendon springs and the
+        gravity stiffness of each hinge's subtree (assumes hinges on separate bodies, as in
+        the bundled models). The disable flags for springs, dampers and gravity are honoured;
+        frictionloss is left out (not linear).
+        """
+        m, off = self.model, self.model.opt.disableflags
+        M, data = self._inertia()
+        D, K = np.diag(m.dof_damping.astype(float)), np.zeros((m.nv, m.nv))
+        D[self._motor_dof, self._motor_dof] += self._motor.damping * self._motor.N ** 2
+        dof = m.jnt_dofadr
+        K[dof, dof] += m.jnt_stiffness
+        for t in range(m.ntendon):
+            c = self._tendon_coef(t)
+            D += m.tendon_damping[t] * np.outer(c, c)
+            K += m.tendon_stiffness[t] * np.outer(c, c)
+        if off & mujoco.mjtDisableBit.mjDSBL_DAMPER:
+            D[:] = 0.0
+        if off & mujoco.mjtDisableBit.mjDSBL_SPRING:
+            K[:] = 0.0
+        if not off & mujoco.mjtDisableBit.mjDSBL_GRAVITY:
+            for j in range(m.njnt):  # -d/dtheta of the gravity torque about the hinge axis
+                axis, arm = data.xaxis[j], data.subtree_com[m.jnt_bodyid[j]] - data.xanchor[j]
+                weight = m.body_subtreemass[m.jnt_bodyid[j]] * m.opt.gravity
+                K[dof[j], dof[j]] -= axis @ np.cross(np.cross(axis, arm), weight)
+        return M, D, K
+
+    def _tendon_coef(self, t):
+        m = self.model
+        c = np.zeros(m.nv)
+        for w in range(m.tendon_adr[t], m.tendon_adr[t] + m.tendon_num[t]):
+            if m.wrap_type[w] != mujoco.mjtWrap.mjWRAP_JOINT:
+                raise ValueError(f"linear_model needs fixed tendons, tendon {m.tendon(t).name!r} "
+                                 "is spatial")
+            c[m.jnt_dofadr[m.wrap_objid[w]]] += m.wrap_prm[w]
+        return c
+
+    def linear_model(self, input="u"):
+        """Analytic linear model from ``input`` to the output, about qpos0 at rest.
+
+        With ``P(s) q = tau`` (``P(s) = M s^2 + D s + K``, see ``_matrices``), the armature
+        ``(L s + R) i = u - N K s q_motor`` and the motor torque ``N K i`` on the motor
+        joint: multiplying the motor joint's row by ``(L s + R)`` and adding
+        ``N^2 K^2 s`` to its diagonal gives ``Q(s) q = N K u`` (motor row) and ``d`` on
+        the load row (times ``L s + R`` if that is the motor row). ``Q^-1`` is formed from
+        exact polynomial cofactors, and a common factor ``s`` (no spring on the output's
+        joint) is divided out, so no numerical pole-zero pairs remain.
+
+        Parameters
+        ----------
+        input : {"u", "d"}, optional
+            ``"u"``: terminal voltage (V); ``"d"``: load torque (N m).
+
+        Returns
+        -------
+        control.TransferFunction
+            Continuous transfer function (ctrlrange saturation and friction left out).
+        """
+        if input not in ("u", "d"):
+            raise ValueError(f"input must be 'u' or 'd', got {input!r}")
+        M, D, K = self._matrices()
+        mot = self._motor
+        nv = M.shape[0]
+        armature = np.array([mot.L, mot.R])  # L s + R
+        m_dof, out_dof = self._motor_dof, self._sensor_dof[self.output]
+        Q = [[np.polymul(armature if r == m_dof else [1.0], [M[r, c], D[r, c], K[r, c]])
+              for c in range(nv)] for r in range(nv)]
+        Q[m_dof][m_dof] = np.polyadd(Q[m_dof][m_dof], [(mot.N * mot.K) ** 2, 0.0])
+        in_dof, gain = (m_dof, [mot.N * mot.K]) if input == "u" else \
+            (self._load_dof, armature if self._load_dof == m_dof else [1.0])
+        num = np.polymul(gain, _cofactor(Q, in_dof, out_dof))  # (Q^-1)[out, in] = cof / det
+        if self.output.endswith("speed"):
+            num = np.polymul(num, [1.0, 0.0])
+        den = _determinant(Q)
+        while len(num) > 1 and num[-1] == 0.0 and den[-1] == 0.0:  # common factor s
+            num, den = num[:-1], den[:-1]
+        num, den = np.trim_zeros(num, "f"), np.trim_zeros(den, "f")
+        return control.tf(num / den[0], den / den[0])
+
+    def config(self):
+        """Plain-data description for run metadata."""
+        return {"type": "MujocoPlant", "model": self._source, "output": self.output,
+                "control_dt": self.ts, "physics_dt": self.physics_dt}

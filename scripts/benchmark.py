@@ -75,7 +75,46 @@ def _naive_step(c):
     return step
 
 
-SECTIONS = {"controllers": bench_controllers}
+def bench_plants(quick):
+    """One control period of each MuJoCo plant (all substeps) against a bare ``mj_step`` loop
+    of the same model, and a full closed-loop step through ``simulate`` (plant + ADRC +
+    sensor with noise and quantization)."""
+    import mujoco
+
+    from adrc_mj import simulate
+    from adrc_mj.plants import BUNDLED_MODELS, MujocoPlant
+    from adrc_mj.signals import FilteredStep, Scenario, SensorModel
+
+    n_calls, repeat = (500, 3) if quick else (2000, 5)
+    outputs = {"dc_motor": "angle", "two_mass": "load_angle", "two_mass_vertical": "load_angle"}
+    out = {}
+    for name in BUNDLED_MODELS:
+        plant = MujocoPlant(name, output=outputs[name])
+        model, data = plant.model, mujoco.MjData(plant.model)
+        data.ctrl[0] = 1.0
+        nsub = plant.n_substeps
+
+        def bare(model=model, data=data, nsub=nsub):
+            for _ in range(nsub):
+                mujoco.mj_step(model, data)
+
+        bare_us = per_call_us("bare()", {"bare": bare}, n_calls, repeat)
+        plant.reset()
+        plant_us = per_call_us("step(1.0, 0.01)", {"step": plant.step}, n_calls, repeat)
+        ctrl = OutputADRC(2, plant.nominal_b0, 10.0, 5.0, plant.ts, u_min=-10, u_max=10)
+        duration = 0.5 if quick else 2.0
+        scenario = Scenario(FilteredStep(1.0, tau=0.1), duration,
+                            sensor=SensorModel(noise_std=1e-3, resolution=2 * math.pi / 4096))
+        loop_us = min(timeit.repeat(lambda: simulate(ctrl, plant, scenario), number=1,
+                                    repeat=repeat)) / (round(duration / plant.ts) + 1) * 1e6
+        out[name] = {"substeps": nsub, "bare_mj_step_loop_us": bare_us,
+                     "plant_step_us": plant_us, "closed_loop_step_us": loop_us,
+                     "plant_step_to_bare": plant_us / bare_us,
+                     "closed_loop_to_bare": loop_us / bare_us}
+    return {"unit": "us per 1 ms control period", "plants": out}
+
+
+SECTIONS = {"controllers": bench_controllers, "plants": bench_plants}
 
 
 def machine():

@@ -180,3 +180,9 @@ def test_non_finite_input_rejected(u, d):
     plant = paper_plant("GP2", 0.01)
     with pytest.raises(ValueError, match="finite"):
         plant.step(u, d)
+
+
+def test_nominal_b0_is_the_high_frequency_gain():
+    """y'' + 2 y' + y = 3 (u + d) / 2 is y'' = f + 1.5 u with f = -2y' - y + 1.5 d."""
+    plant = LTIPlant([3.0], [2.0, 4.0, 2.0], ts=1e-3)
+    assert plant.nominal_b0 == 1.5 and plant.disturbance_gain == 1.5

@@ -193,6 +193,17 @@ def test_two_mass_locked_motor_twists_by_torque_over_stiffness():
     assert abs(out["motor_angle"]) < 1e-7
 
 
+def test_disturbance_gain_is_the_rigid_body_acceleration_per_load_torque():
+    """A load torque on the free two-mass system accelerates the pair as one rigid body:
+    the load angle grows as 0.5 (tau / (J1 + J2)) t^2 plus a bounded shaft oscillation
+    (amplitude about tau/k, 0.2 % of the parabola at 2 s)."""
+    plant = free_two_mass()
+    tau, seconds = 0.01, 2.0
+    run(plant, 0.0, tau, seconds=seconds)
+    accel = 2.0 * plant.outputs()["load_angle"] / seconds**2
+    assert accel / tau == pytest.approx(plant.disturbance_gain, rel=1e-2)
+
+
 # --- frequency response --------------------------------------------------------------
 def measured_gain(plant, omega, amplitude, channel, settle, periods=4):
     """Complex gain of the sampled response to a ZOH sine on u or d, after ``settle`` s.

@@ -85,6 +85,12 @@ class LTIPlant:
         Discrete ZOH model ``x[k+1] = Ad x[k] + Bd v[k - delay_samples]``, ``y[k] = C x[k]``
         of the delay-free part (controllable canonical realisation), with ``v = u + d``.
 
+    nominal_b0 : float
+        High-frequency gain ``num[0] / den[0]`` (leading nonzero coefficients): the b of
+        ``y^(r) = f + b u`` with r the relative degree.
+    disturbance_gain : float
+        What a unit disturbance adds to that f: the same b, since d enters at the input.
+
     Notes
     -----
     ``step(u, d)`` holds ``u + d`` for one sample period and returns the output at the end of
@@ -114,6 +120,7 @@ class LTIPlant:
         A, B, C, _ = signal.tf2ss(num_arr, den_arr)
         self.Ad, self.Bd = _zoh(A, B, self.ts)
         self.C = C[0].copy()
+        self.nominal_b0 = self.disturbance_gain = float(num_arr[0] / den_arr[0])
         # Plain-float copies: the per-sample update runs on Python floats (fast for small n).
         self._rows = tuple(zip(map(tuple, self.Ad.tolist()), self.Bd.tolist()))
         self._c = tuple(self.C.tolist())

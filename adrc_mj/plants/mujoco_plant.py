@@ -185,6 +185,9 @@ class MujocoPlant:
         with ``J`` the motor-side inertia (speed, angle, motor_angle) or, for the load angle,
         the rigid-body inertia (all inertias summed); inductance neglected. Computed from
         the model as constructed.
+    disturbance_gain : float
+        ``1 / J`` with the same ``J``: what a load torque of 1 N m adds to the total
+        disturbance f of ``y^(n) = f + b0 u`` (rigid-body model), in (output unit)/s^order.
 
     Notes
     -----
@@ -217,6 +220,8 @@ class MujocoPlant:
         self.data = mujoco.MjData(self.model)
         self._bind()
         self.nominal_b0 = self._nominal_b0()
+        mot = self._motor
+        self.disturbance_gain = self.nominal_b0 * mot.R / (mot.N * mot.K)  # 1 / J
         self.reset()
 
     # -- set-up ------------------------------------------------------------------------

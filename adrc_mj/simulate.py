@@ -122,6 +122,11 @@ class ClosedLoop:
         """True once every sample of the scenario has been applied."""
         return self.k == len(self.t)
 
+    @property
+    def outputs(self):
+        """``plant.outputs()`` as recorded by the last :meth:`observe` (true values)."""
+        return self._outputs[-1]
+
     def observe(self):
         """Sample k: return ``(r[k], rd[k], y_meas[k])`` and record the true output."""
         k, y = self.k, self._y

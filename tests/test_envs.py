@@ -1,0 +1,312 @@
+"""The gymnasium envs: API conformance, seeding, observation layout, actions, reward, ends."""
+
+import importlib
+import math
+import os
+import subprocess
+import sys
+import textwrap
+import warnings
+
+import gymnasium as gym
+import numpy as np
+import pytest
+from gymnasium.utils.env_checker import check_env
+
+import adrc_mj.envs
+from adrc_mj.envs.tracking import RandomLoadSteps, TrackingEnv
+from adrc_mj.plants.mujoco_plant import MujocoPlant
+from adrc_mj.policies import ADRCPolicy, default_tuning, run_episode
+from adrc_mj.signals import (CallableReference, FilteredSteps, MotionProfile, Sine,
+                             StepDisturbance)
+from adrc_mj.simulate import simulate
+
+ENV_IDS = tuple(adrc_mj.envs.ENV_MODELS)
+ENCODER_STEP = 2 * math.pi / 4096  # rad, the default 4096 counts per revolution
+#: the warnings check_env gives for an env in physical units, and no others
+EXPECTED_WARNINGS = ("symmetric and normalized", "minimum value is -infinity",
+                     "maximum value is infinity")
+
+
+def rollout(env, actions, seed):
+    """Observations, rewards, flags and infos of one seeded run of ``actions``."""
+    out = [env.reset(seed=seed)]
+    out += [env.step(a) for a in actions]
+    return out
+
+
+def test_registration_is_idempotent():
+    with warnings.catch_warnings():
+        warnings.simplefilter("error")
+        importlib.reload(adrc_mj.envs)
+        importlib.reload(adrc_mj.envs)
+    for env_id, model in adrc_mj.envs.ENV_MODELS.items():
+        spec = gym.spec(env_id)
+        assert spec.entry_point == "adrc_mj.envs.tracking:TrackingEnv"
+        assert spec.kwargs == {"model": model}
+
+
+@pytest.mark.parametrize("env_id", ENV_IDS)
+def test_check_env_passes_with_only_the_physical_units_warnings(env_id):
+    with warnings.catch_warnings(record=True) as caught:
+        warnings.simplefilter("always")
+        check_env(gym.make(env_id).unwrapped, skip_render_check=True)  # rendering: below
+    unexpected = [str(w.message) for w in caught
+                  if not any(text in str(w.message) for text in EXPECTED_WARNINGS)]
+    assert unexpected == []
+
+
+def test_make_vec_sync_steps_independent_seeded_copies():
+    envs = gym.make_vec("adrc_mj/TwoMass-v0", num_envs=2, vectorization_mode="sync")
+    obs, info = envs.reset(seed=5)
+    assert obs.shape == (2, 7)
+    for _ in range(20):
+        obs, reward, terminated, truncated, info = envs.step(np.full((2, 1), 2.0))
+    assert reward.shape == (2,) and not terminated.any() and not truncated.any()
+    np.testing.assert_array_equal(info["u"], [2.0, 2.0])
+    # same plant and action: equal true state, different noise (seeds 5 and 6)
+    assert info["outputs"]["load_angle"][0] == info["outputs"]["load_angle"][1]
+    assert obs[0, 5] != obs[1, 5]
+    envs.close()
+
+
+def test_observation_layout_and_info():
+    env = gym.make("adrc_mj/TwoMass-v0", ref_derivatives=2, noise_std=0.0, encoder_counts=0)
+    names = env.get_wrapper_attr("observation_names")
+    assert names == ("r", "r'", "r''", "load_angle", "motor_angle")
+    obs, info = env.reset(seed=0)
+    for _ in range(50):
+        obs, _, _, _, info = env.step(np.array([3.0]))
+    r = env.get_wrapper_attr("reference").evaluate(np.array([info["t"]]), 2)[0]
+    np.testing.assert_array_equal(obs[:3], r)
+    np.testing.assert_array_equal(info["rd"], r[1:])
+    assert info["t"] == pytest.approx(50e-3, rel=1e-12)
+    # a perfect sensor shows the true angles
+    assert obs[3] == info["y"] == info["outputs"]["load_angle"]
+    assert obs[4] == info["outputs"]["motor_angle"]
+    assert info["u"] == 3.0 and info["outputs"]["voltage"] == 3.0
+    assert env.observation_space.contains(obs)
+
+
+@pytest.mark.parametrize("env_id", ENV_IDS)
+def test_observation_carries_no_true_state(env_id):
+    """With the default (noisy, quantised) sensor every measured entry differs from the true
+    value of its output, by at most half an encoder step plus 6 noise stds."""
+    env = gym.make(env_id)
+    names = env.get_wrapper_attr("observation_names")
+    m = env.get_wrapper_attr("ref_derivatives")
+    obs, _ = env.reset(seed=1)
+    for k in range(300):
+        obs, _, _, _, info = env.step(np.array([4.0 * math.sin(0.02 * k)]))
+        for i, name in enumerate(names[m + 1:], start=m + 1):
+            true = info["outputs"][name]
+            assert obs[i] != true
+            assert abs(obs[i] - true) <= ENCODER_STEP / 2 + 6 * 2e-4
+        true_values = set(info["outputs"].values())
+        assert not true_values & set(obs[m + 1:].tolist())
+
+
+@pytest.mark.parametrize("env_id", ENV_IDS)
+def test_same_seed_and_actions_give_a_bitwise_identical_episode(env_id):
+    env = gym.make(env_id, duration=0.2, load=RandomLoadSteps(2, (0.0, 0.2), (-0.05, 0.05)))
+    actions = np.random.default_rng(0).uniform(-10, 10, (200, 1))
+    first, second = rollout(env, actions, seed=7), rollout(env, actions, seed=7)
+    for a, b in zip(first, second):
+        for x, y in zip(a, b):
+            np.testing.assert_equal(x, y)  # arrays, floats, flags and info dicts, exactly
+    assert first[-1][3]  # truncated after duration / control_dt steps
+    other = rollout(env, actions, seed=8)
+    assert not np.array_equal(first[5][0], other[5][0])  # other noise ...
+    loads = [[step[-1]["load_torque"] for step in run[1:]] for run in (first, other)]
+    assert loads[0] != loads[1]  # ... and other random loads
+
+
+def test_random_load_steps_are_drawn_in_their_ranges():
+    spec = RandomLoadSteps(count=3, times=(0.1, 0.4), torques=(0.02, 0.08))
+    env = gym.make("adrc_mj/DCMotor-v0", duration=0.5, load=spec)
+    seen = set()
+    for seed in range(3):
+        env.reset(seed=seed)
+        load = env.get_wrapper_attr("scenario").disturbance
+        assert isinstance(load, StepDisturbance) and len(load.times) == 3
+        assert all(0.1 <= t <= 0.4 for t in load.times) and list(load.times) == sorted(load.times)
+        assert all(0.02 <= a <= 0.08 for a in load.amplitudes)
+        seen.add(load.times)
+        torques = [env.step(np.zeros(1))[-1]["load_torque"] for _ in range(500)]
+        # the torque held over [t_k, t_k + ts) is the sum of the steps at or before t_k
+        t = np.arange(500) * 1e-3
+        expected = [sum(a for ti, a in zip(load.times, load.amplitudes) if ti <= tk + 1e-12)
+                    for tk in t]
+        np.testing.assert_allclose(torques, expected, rtol=0, atol=1e-15)
+    assert len(seen) == 3
+    with pytest.raises(ValueError, match="load.times"):
+        TrackingEnv("dc_motor", duration=0.5, load=RandomLoadSteps(times=(0.1, 0.9)))
+
+
+def test_action_is_validated_and_saturated_at_the_ctrlrange():
+    env = gym.make("adrc_mj/DCMotor-v0", duration=0.1)
+    env.reset(seed=0)
+    for bad in (np.array([np.nan]), np.array([1.0, 2.0]), np.float64(1.0), np.zeros((1, 1))):
+        with pytest.raises(ValueError, match="action"):
+            env.step(bad)
+    lo, hi = env.action_space.low[0], env.action_space.high[0]
+    assert (lo, hi) == (-10.0, 10.0)  # models/dc_motor.xml ctrlrange
+    _, _, _, _, info = env.step(np.array([25.0]))
+    assert info["u"] == hi and info["outputs"]["voltage"] == hi
+    _, _, _, _, info = env.step(np.array([-np.inf]))
+    assert info["u"] == lo
+    traj = env.get_wrapper_attr("trajectory")("open loop")
+    np.testing.assert_array_equal(traj.u, [hi, lo])
+
+
+def test_reward_is_the_weighted_true_error_and_voltage():
+    w = 0.3
+    env = gym.make("adrc_mj/DCMotor-v0", reward_weight=w, duration=0.05)
+    env.reset(seed=0)
+    for u in np.linspace(-12, 12, 50):
+        _, reward, _, _, info = env.step(np.array([u]))
+        e = info["r"] - info["outputs"]["angle"]
+        assert reward == pytest.approx(-(e**2 + w * min(max(u, -10), 10) ** 2) * 1e-3,
+                                       rel=1e-12)
+
+
+def test_terminates_when_leaving_the_safe_range_when_the_linear_model_says():
+    """At 10 V the free shaft's angle follows the step response of the linear model; the
+    episode terminates at the first sample past 0.5 rad (friction shifts it by < 1 %)."""
+    env = gym.make("adrc_mj/DCMotor-v0", safe_range={"angle": 0.5}, noise_std=0.0)
+    env.reset(seed=0)
+    steps = 0
+    while True:
+        _, _, terminated, truncated, info = env.step(np.array([10.0]))
+        steps += 1
+        if terminated or truncated:
+            break
+    assert terminated and not truncated
+    assert "angle" in info["termination"] and info["outputs"]["angle"] > 0.5
+    import control
+    G = MujocoPlant("dc_motor", output="angle").linear_model()
+    t = np.arange(0, 1.0, 1e-4)
+    _, y = control.step_response(10.0 * G, t)
+    t_cross = t[np.argmax(y > 0.5)]
+    assert steps * 1e-3 == pytest.approx(t_cross, abs=0.01 * t_cross + 1e-3)
+    with pytest.raises(RuntimeError, match="reset"):
+        env.unwrapped.step(np.array([0.0]))
+
+
+def test_truncates_after_duration_over_control_dt_steps():
+    env = gym.make("adrc_mj/TwoMassVertical-v0", duration=0.25, control_dt=5e-4)
+    env.reset(seed=0)
+    flags = [env.step(np.zeros(1))[2:5] for _ in range(500)]
+    assert all(not t and not tr for t, tr, _ in flags[:-1])
+    terminated, truncated, info = flags[-1]
+    assert truncated and not terminated and info["t"] == pytest.approx(0.25)
+
+
+def test_episode_is_the_foundations_closed_loop_run():
+    """run_episode through gym.make equals simulate() on the episode's own scenario, bitwise
+    (noise included: the scenario's seed drives the controlled output's sensor)."""
+    env = gym.make("adrc_mj/DCMotor-v0", duration=0.5, load=StepDisturbance((0.25,), (0.2,)))
+    tuning = default_tuning(env)
+    traj = run_episode(env, ADRCPolicy(tuning.adrc("oADRC-B"), env), seed=11)
+    scenario = env.get_wrapper_attr("scenario")
+    ref = simulate(tuning.adrc("oADRC-B", u_min=-10.0, u_max=10.0),
+                   MujocoPlant("dc_motor", output="angle"), scenario)
+    n = traj.t.size
+    assert n == ref.t.size - 1  # simulate also applies u at t = duration
+    for name in ("t", "r", "rd", "y", "y_meas", "u", "d", "x_hat"):
+        np.testing.assert_array_equal(getattr(traj, name), getattr(ref, name)[:n])
+
+
+@pytest.mark.parametrize("reference, m", [
+    (Sine(0.5, 3.0), 3),
+    (MotionProfile(0.0, 1.0, 0.1, 0.4, smoothness=3), 4),
+    (FilteredSteps((0.0, 0.2), (1.0, -0.5), tau=0.05, filter_order=2), 2),
+    (CallableReference(lambda t, m: np.column_stack([t**2, 2 * t, 2 + 0 * t][:m + 1]), 2), 2),
+])
+def test_references_with_their_derivatives_reach_the_observation(reference, m):
+    env = gym.make("adrc_mj/DCMotor-v0", reference=reference, ref_derivatives=m, duration=0.3)
+    obs, _ = env.reset(seed=0)
+    rows = [obs]
+    for _ in range(300):
+        rows.append(env.step(np.zeros(1))[0])
+    expected = reference.evaluate(np.arange(301) * 1e-3, m)
+    np.testing.assert_array_equal(np.array(rows)[:, :m + 1], expected)
+
+
+def test_bad_task_arguments_raise_value_errors():
+    cases = [
+        (dict(model="pendulum"), "model"),
+        (dict(reference=lambda t: t), "reference"),
+        (dict(reference=Sine(), ref_derivatives=-1), "ref_derivatives"),
+        (dict(ref_derivatives=3), "derivatives"),  # default FilteredStep has 2
+        (dict(load=0.1), "load"),
+        (dict(noise_std=-1.0), "noise_std"),
+        (dict(encoder_counts=2.5), "encoder_counts"),
+        (dict(sensor_delay=-1), "sensor_delay"),
+        (dict(duration=0.0105), "duration"),
+        (dict(control_dt=1.5e-4), "control_dt"),
+        (dict(reward_weight=math.nan), "reward_weight"),
+        (dict(safe_range={"torque": 1.0}), "safe_range"),
+        (dict(safe_range={"speed": 0.0}), "safe_range"),
+        (dict(render_mode="human"), "render_mode"),
+    ]
+    for kwargs, name in cases:
+        with pytest.raises(ValueError, match=name):
+            TrackingEnv(**{"model": "dc_motor", **kwargs})
+
+
+def test_sensor_delay_shifts_the_measurement():
+    env = gym.make("adrc_mj/DCMotor-v0", sensor_delay=3, noise_std=0.0, encoder_counts=0,
+                   duration=0.1)
+    obs, info = env.reset(seed=0)
+    measured, true = [obs[3]], [info["y"]]
+    for _ in range(60):
+        obs, _, _, _, info = env.step(np.array([5.0]))
+        measured.append(obs[3])
+        true.append(info["y"])
+    assert measured[3:] == true[:-3]
+
+
+def test_rgb_array_rendering_with_egl():
+    """Rendering needs MUJOCO_GL set before mujoco is imported, so it runs in a subprocess;
+    that also runs check_env's render checks."""
+    script = textwrap.dedent("""
+        import numpy as np, gymnasium as gym, adrc_mj.envs
+        from gymnasium.utils.env_checker import check_env
+        env = gym.make("adrc_mj/TwoMassVertical-v0", render_mode="rgb_array")
+        check_env(env.unwrapped)
+        env.reset(seed=0)
+        first = env.render()
+        for _ in range(300):
+            env.step(np.array([6.0]))
+        last = env.render()
+        assert first.shape == (480, 640, 3) and first.dtype == np.uint8, first.shape
+        assert first.std() > 5 and np.abs(last.astype(int) - first).mean() > 0.1
+        env.close()
+        print("rendered")
+    """)
+    env = {**os.environ, "MUJOCO_GL": "egl"}
+    probe = subprocess.run([sys.executable, "-c", "import mujoco; mujoco.GLContext(8, 8)"
+                            ".make_current()"], env=env, capture_output=True, text=True,
+                           timeout=60)
+    if probe.returncode:
+        pytest.skip(f"no EGL OpenGL context here: {probe.stderr.strip().splitlines()[-1]}")
+    done = subprocess.run([sys.executable, "-c", script], env=env, capture_output=True,
+                          text=True, timeout=120)
+    assert done.returncode == 0, done.stderr
+    assert "rendered" in done.stdout
+
+
+def test_render_without_render_mode_warns_and_returns_none():
+    env = TrackingEnv("dc_motor")
+    env.reset(seed=0)
+    with pytest.warns(UserWarning, match="render_mode"):
+        assert env.render() is None
+
+
+def test_step_overhead_reports_both_costs():
+    from adrc_mj.envs.timing import step_overhead
+
+    result = step_overhead("adrc_mj/DCMotor-v0", n_steps=200, repeat=1)
+    assert result["env_step_us"] > 0 and result["plant_step_us"] > 0
+    assert result["ratio"] == pytest.approx(result["env_step_us"] / result["plant_step_us"])

@@ -114,7 +114,16 @@ def bench_plants(quick):
     return {"unit": "us per 1 ms control period", "plants": out}
 
 
-SECTIONS = {"controllers": bench_controllers, "plants": bench_plants}
+def bench_envs(quick):
+    """One ``env.step`` through ``gym.make``'s wrappers against one bare ``plant.step``."""
+    from adrc_mj.envs import ENV_MODELS
+    from adrc_mj.envs.timing import step_overhead
+
+    return {env_id: step_overhead(env_id, n_steps=5000 if quick else 20000,
+                                  repeat=3 if quick else 7) for env_id in ENV_MODELS}
+
+
+SECTIONS = {"controllers": bench_controllers, "plants": bench_plants, "envs": bench_envs}
 
 
 def machine():

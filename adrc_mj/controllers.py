@@ -25,14 +25,14 @@ from adrc_mj import tuning
 __all__ = ["OutputADRC", "ErrorADRC", "PID", "adrc_from_label", "case_label"]
 
 
-def _check_limits(u_min, u_max):
+def check_limits(u_min, u_max):
     u_min, u_max = float(u_min), float(u_max)
     if math.isnan(u_min) or math.isnan(u_max) or not u_min < u_max:
         raise ValueError(f"u_min must be < u_max (both not NaN), got u_min={u_min}, u_max={u_max}")
     return u_min, u_max
 
 
-def _check_b0(b0):
+def check_b0(b0):
     try:
         b0 = float(b0)
     except (TypeError, ValueError):
@@ -42,7 +42,7 @@ def _check_b0(b0):
     return b0
 
 
-def _raise_bad_input(r, y, rd, m):
+def raise_bad_input(r, y, rd, m):
     """Name the first offending argument of ``step`` (called only on the error path)."""
     for name, value in (("r", r), ("y", y)):
         if not isinstance(value, (int, float, np.number)) or not math.isfinite(value):
@@ -129,7 +129,7 @@ class _DiscreteADRC:
     def __init__(self, order, b0, omega_cl, k_eso, ts, *, ref_derivatives, observer,
                  u_min, u_max):
         self.order = n = tuning.check_order(order)
-        self.b0 = _check_b0(b0)
+        self.b0 = check_b0(b0)
         self.omega_cl = tuning.check_positive("omega_cl", omega_cl)
         self.k_eso = tuning.check_positive("k_eso", k_eso)
         self.ts = tuning.check_positive("ts", ts)
@@ -141,7 +141,7 @@ class _DiscreteADRC:
             raise ValueError(f"ref_derivatives must be an integer in 0..{n} (order), "
                              f"got {ref_derivatives!r}")
         self.ref_derivatives = int(ref_derivatives)
-        self.u_min, self.u_max = _check_limits(u_min, u_max)
+        self.u_min, self.u_max = check_limits(u_min, u_max)
         self.k = tuning.controller_gains(n, self.omega_cl)
         # k_r = (k_2 ... k_n 1) on (r', ..., r^(n)); the first ref_derivatives of them are used
         self.kr = np.append(self.k[1:], 1.0)[: self.ref_derivatives]
@@ -154,7 +154,7 @@ class _DiscreteADRC:
         namespace = {}
         exec(compile(source, f"<{type(self).__name__} step, order {n}>", "exec"), namespace)
         self.step, self._reset, self._get_state = namespace["factory"](math.isfinite,
-                                                                       _raise_bad_input)
+                                                                       raise_bad_input)
         self.step.__doc__ = _STEP_DOC
 
     def reset(self, y0=0.0):
@@ -340,7 +340,7 @@ class PID:
         self.ts = tuning.check_positive("ts", ts)
         self.derivative_filter_tau = tuning.check_positive("derivative_filter_tau",
                                                            derivative_filter_tau)
-        self.u_min, self.u_max = _check_limits(u_min, u_max)
+        self.u_min, self.u_max = check_limits(u_min, u_max)
         self._a = self.derivative_filter_tau / (self.derivative_filter_tau + self.ts)
         self.reset()
 
@@ -354,7 +354,7 @@ class PID:
     def step(self, r, y, rd=()):
         """One sample: ``u[k]`` from ``r[k]`` and ``y[k]`` (``rd`` must be empty)."""
         if len(rd) or not (math.isfinite(r) and math.isfinite(y)):
-            _raise_bad_input(r, y, rd, 0)
+            raise_bad_input(r, y, rd, 0)
         e = r - y
         # backward Euler of kd s / (tau s + 1) acting on -y
         self._d = self._a * self._d - self.kd * (y - self._y_prev) / (

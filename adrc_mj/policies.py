@@ -191,7 +191,7 @@ class DefaultTuning:
 RESONANCE_DAMPING = 0.3
 
 
-def default_tuning(plant):
+def default_tuning(plant, order=None):
     """A starting tuning from the plant's linear model G (``plant.linear_model()``).
 
     Rigid plant (no pole pair with damping ratio below :data:`RESONANCE_DAMPING`: the DC
@@ -206,6 +206,11 @@ def default_tuning(plant):
     omega_r. So order 4, ``omega_cl = 0.8 omega_r`` (below the resonance) and
     ``k_eso = 3``: the ESO bandwidth 2.4 omega_r is the compromise between load-step
     rejection and the encoder quantisation that an order-4 ESO differentiates three times.
+
+    ``order=2`` on a plant with a resonance (an order-2 ADRC on the two-mass load angle, as
+    ``adrc-mj compare`` runs by default): the ESO must stay well below the resonance and the
+    back-EMF pole, so ``w_o = omega_r / 6`` with ``k_eso = 2``, ``omega_cl = w_o / 2``: a slow
+    loop (phase margin about 90 degrees, gain margin about 2.5 on the two-mass model).
 
     Both: ``b0 = |(j w_o)^n G(j w_o)|`` at the ESO bandwidth ``w_o = k_eso omega_cl``, the
     gain of the plant where the ESO's integrator chain must match it. For the DC motor that
@@ -226,6 +231,9 @@ def default_tuning(plant):
     ----------
     plant : MujocoPlant, or a tracking env (its ``plant``), or a registered env id
         For an env id the plant is made with the registered model and default task.
+    order : {None, 2, 4}, optional
+        ADRC order; None: the rule's own (2 for a rigid plant, 4 with a resonance). A rigid
+        plant takes only order 2.
 
     Returns
     -------
@@ -236,11 +244,20 @@ def default_tuning(plant):
     G = plant.linear_model()
     poles = control.poles(G)
     pairs = [p for p in poles if p.imag > 0 and -p.real / abs(p) < RESONANCE_DAMPING]
+    allowed = (None, 2, 4) if pairs else (None, 2)
+    if order not in allowed:
+        raise ValueError(f"order must be one of {allowed} for this plant, got {order!r}")
     if pairs:
         omega_r = float(min(abs(p) for p in pairs))
-        order, omega_cl, k_eso, omega_pid = 4, 0.8 * omega_r, 3.0, omega_r / 10.0
-        rule = (f"resonance omega_r = {omega_r:.4g} rad/s: order 4, omega_cl = 0.8 omega_r, "
-                f"k_eso = 3; PID poles at omega_r / 10")
+        omega_pid = omega_r / 10.0
+        if order == 2:
+            omega_cl, k_eso = omega_r / 12.0, 2.0
+            rule = (f"resonance omega_r = {omega_r:.4g} rad/s, order 2: ESO at omega_r / 6, "
+                    f"k_eso = 2, omega_cl = omega_r / 12; PID poles at omega_r / 10")
+        else:
+            order, omega_cl, k_eso = 4, 0.8 * omega_r, 3.0
+            rule = (f"resonance omega_r = {omega_r:.4g} rad/s: order 4, omega_cl = 0.8 "
+                    f"omega_r, k_eso = 3; PID poles at omega_r / 10")
     else:
         omega_m = float(min(abs(p) for p in poles if abs(p) > 1e-9 * max(abs(poles))))
         order, omega_cl, k_eso, omega_pid = 2, omega_m, 5.0, omega_m

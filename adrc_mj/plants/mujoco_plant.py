@@ -185,6 +185,8 @@ class MujocoPlant:
         with ``J`` the motor-side inertia (speed, angle, motor_angle) or, for the load angle,
         the rigid-body inertia (all inertias summed); inductance neglected. Computed from
         the model as constructed.
+    u_min, u_max : float
+        The actuator's voltage range (ctrlrange, V); +-inf if unlimited.
     disturbance_gain : float
         ``1 / J`` with the same ``J``: what a load torque of 1 N m adds to the total
         disturbance f of ``y^(n) = f + b0 u`` (rigid-body model), in (output unit)/s^order.
@@ -231,7 +233,7 @@ class MujocoPlant:
         act = m.actuator("motor")
         self._ctrl = d.ctrl
         lo, hi = act.ctrlrange if act.ctrllimited[0] else (-math.inf, math.inf)
-        self._u_min, self._u_max = float(lo), float(hi)
+        self.u_min, self.u_max = self._u_min, self._u_max = float(lo), float(hi)
         self._qfrc = d.qfrc_applied
         self._motor_dof = int(m.joint(self._layout.motor_joint).dofadr[0])
         self._load_dof = int(m.joint(self._layout.load_joint).dofadr[0])
@@ -338,6 +340,38 @@ class MujocoPlant:
         return {self.model.body(b).name: (self.data.xpos[b].copy(),
                                           self.data.xquat[b][[1, 2, 3, 0]].copy())
                 for b in range(1, self.model.nbody)}
+
+    def body_poses_along(self, outputs, stride=1):
+        """Body poses replayed from recorded joint angles (for a 3-D view after a run).
+
+        Parameters
+        ----------
+        outputs : dict of str to ndarray (N,)
+            Per-sample ``outputs()`` of a run (``Trajectory.outputs``): the joint angles.
+        stride : int
+            Every ``stride``-th sample is replayed (e.g. 10 at 1 ms: 100 Hz).
+
+        Returns
+        -------
+        dict of str to (ndarray (M, 3), ndarray (M, 4))
+            Body name to positions and xyzw quaternions, ``M = ceil(N / stride)``.
+        """
+        data = mujoco.MjData(self.model)
+        angles = {name: np.asarray(outputs[name])[::stride] for name, (arr, _) in
+                  self._reads.items() if arr is self.data.qpos}
+        adr = {name: int(self.model.joint(int(self.model.sensor(name).objid[0])).qposadr[0])
+               for name in angles}
+        bodies = range(1, self.model.nbody)
+        pos = {b: [] for b in bodies}
+        quat = {b: [] for b in bodies}
+        for k in range(len(next(iter(angles.values())))):
+            for name, q in angles.items():
+                data.qpos[adr[name]] = q[k]
+            mujoco.mj_kinematics(self.model, data)
+            for b in bodies:
+                pos[b].append(data.xpos[b].copy())
+                quat[b].append(data.xquat[b][[1, 2, 3, 0]].copy())
+        return {self.model.body(b).name: (np.array(pos[b]), np.array(quat[b])) for b in bodies}
 
     # -- linear model -------------------------------------------------------------------
     def _matrices(self):

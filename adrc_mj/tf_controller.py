@@ -1,0 +1,221 @@
+"""The realizable transfer-function form of discrete ADRC (paper sect. 3.3, Fig. 9).
+
+The three modules of fig:Modular_realization_structure as difference equations:
+
+- Module 1 (eADRC): ``u = G_FB e``. G_FB keeps its integrator separate, as an accumulator of
+  the applied control signal. With ``F1 = (z - 1) G_FB / zeta = ts N / (b0 Delta)``
+  (notation of :mod:`adrc_mj.transfer`; integrator-free, biproper), ``G_FB = F1 / (1 - z^-1)``
+  for the current observer (``zeta = z``) and ``F1 z^-1 / (1 - z^-1)`` for the predictive
+  one, so ``u[k] = u_fb[k-1] + du[k]`` with ``du[k] = F1 e[k]`` or ``F1 e[k-1]``.
+- Module 2 (oADRC case A): the reference channel ``w = k_1 r`` through the pre-filter:
+  ``G_BAR_PF = P / (z N)`` for the current observer (proper); for the predictive one, whose
+  G_BAR_PF is improper, ``G~PF = (P - delta^(n+1)) / N`` before G_FB and the feedforward
+  ``G_FF = delta^n / (b0 Delta)`` added after it
+  (eqn:ADRC_CT_TF_Representation_feedforward_realizable).
+- Module 3 (cases A1 ... B): the reference derivatives enter the same channel,
+  ``w = k_1 r + k_r^T r_d``.
+
+Anti-windup: the limiter acts on ``u = u_fb[k-1] + du + u_ff`` and the accumulator then holds
+``u_fb[k] = u_applied - u_ff``, so the integrator of G_FB sees the applied control signal,
+and the integrator-free feedforward needs no such care (why the paper keeps the integrator
+in G_FB only).
+
+Numerics: every filter is a difference equation in the delta operator
+``delta = (z - 1) / ts`` (observer canonical form, advanced by ``xi += ts * xi'``). Its
+coefficients are those of the continuous-like polynomials of :mod:`adrc_mj.transfer`, well
+conditioned at any sample time, where the same filters in z-domain direct form lose about
+``log10(1/(omega ts)^n)`` digits (at ts = 1 ms, order 3, their u differs from the state-space
+controller's by 1e-7 of its peak).
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+
+from adrc_mj import transfer, tuning
+from adrc_mj.controllers import adrc_from_label, case_label, raise_bad_input
+
+__all__ = ["TransferFunctionADRC"]
+
+
+class _DeltaFilter:
+    """Proper ``H(delta) = num / den`` as a delta-operator difference equation.
+
+    Observer canonical form of ``H = d + R / D`` (D monic of degree m):
+    ``xi_i' = -D_i xi_1 + xi_(i+1) + R_i e``, ``y = xi_1 + d e``, advanced as
+    ``xi[k+1] = xi[k] + ts xi'[k]``.
+    """
+
+    def __init__(self, num, den, ts):
+        den = np.asarray(den, dtype=float)
+        num = np.asarray(num, dtype=float) / den[0]
+        den = den / den[0]
+        m = len(den) - 1
+        if len(np.trim_zeros(num, "f")) > m + 1:
+            raise ValueError(f"the filter must be proper, got deg num = {len(num) - 1} > {m}")
+        num = np.concatenate([np.zeros(m + 1 - len(num)), num])[-(m + 1):]
+        self.d = float(num[0])
+        rem = num[1:] - self.d * den[1:]
+        self.den, self.rem, self.ts = den[1:].tolist(), rem.tolist(), ts
+        self._steps = list(zip(range(m), (ts * den[1:]).tolist(), (ts * rem).tolist()))
+        self.x = [0.0] * (m + 1)  # with a zero past the last state: xi_(m+1) = 0
+
+    @property
+    def state(self):
+        """The filter state ``xi`` (list of m floats)."""
+        return self.x[:-1]
+
+    def step(self, e):
+        """Output for the input ``e`` at this sample; advances the state (in place, xi_(i+1)
+        read before it is updated)."""
+        x, ts = self.x, self.ts
+        x1 = x[0]
+        for i, a, r in self._steps:
+            x[i] += ts * x[i + 1] - a * x1 + r * e
+        return x1 + self.d * e
+
+    def rest(self, e0):
+        """Set the state at rest for the constant input ``e0`` (``xi' = 0``)."""
+        if self.den:
+            x1 = self.rem[-1] * e0 / self.den[-1]
+            self.x = ([x1] + [a * x1 - r * e0 for a, r in zip(self.den[:-1], self.rem[:-1])]
+                      + [0.0])
+
+
+class TransferFunctionADRC:
+    """Discrete ADRC realised as the transfer-function modules of Fig. 9 (paper sect. 3.3).
+
+    Without saturation its control signal is that of :class:`adrc_mj.OutputADRC` /
+    :class:`adrc_mj.ErrorADRC` with the same parameters; with saturation the integrator of
+    G_FB accumulates the applied control signal (no windup). Follows the controller protocol
+    (``ts``, ``ref_derivatives``, ``step``, ``reset``, ``state``).
+
+    Parameters
+    ----------
+    order : int
+        Plant order n >= 1.
+    b0 : float
+        High-frequency gain estimate (nonzero).
+    omega_cl, k_eso : float
+        Bandwidth tuning (rad/s, ratio).
+    ts : float
+        Sample time (s).
+    structure : {"output", "error"}
+        oADRC (modules 1-3) or eADRC (module 1).
+    ref_derivatives : int, 0..order
+        0 = case A, order = case B (oADRC only).
+    observer : {"current", "predictive"}
+        The discrete observer whose transfer functions are realised.
+    u_min, u_max : float
+        Saturation limits of the control signal.
+
+    Attributes
+    ----------
+    k, kr, l, Ad, Bd, c : ndarray
+        Gains and ESO model of the state-space twin the transfer functions come from.
+    state : ndarray
+        Pre-filter, F1 and feedforward states, then the delayed increment (predictive) and the
+        accumulator ``u_fb``.
+    """
+
+    def __init__(self, order, b0, omega_cl, k_eso, ts, *, structure="output", ref_derivatives=0,
+                 observer="current", u_min=-math.inf, u_max=math.inf):
+        m = transfer.check_structure(structure, ref_derivatives, tuning.check_order(order))
+        twin = adrc_from_label(case_label(structure, order, m), order, b0, omega_cl, k_eso, ts,
+                               observer=observer, u_min=u_min, u_max=u_max)
+        for name in ("order", "b0", "omega_cl", "k_eso", "ts", "observer", "ref_derivatives",
+                     "u_min", "u_max", "k", "kr", "l", "Ad", "Bd", "c"):
+            setattr(self, name, getattr(twin, name))
+        self.structure = structure
+        f = transfer.operator_form(self.order, self.b0, self.omega_cl, self.k_eso,
+                                   ref_derivatives=m, structure=structure, ts=self.ts,
+                                   observer=observer)
+        n, ts = self.order, self.ts
+        self._gains = f.ref_gains.tolist()
+        self._predictive = observer == "predictive"
+        self._f1 = _DeltaFilter(ts * f.fb_num, f.b0 * f.delta_poly, ts)  # module 1
+        self._pf = self._ff = None
+        if structure == "output":  # modules 2 and 3
+            if self._predictive:
+                self._pf = _DeltaFilter(f.observer_poly[1:], f.fb_num, ts)  # G~PF
+                self._ff = _DeltaFilter(np.eye(1, n + 1)[0], f.b0 * f.delta_poly, ts)  # G_FF
+            else:
+                self._pf = _DeltaFilter(f.observer_poly, np.polymul(f.zeta, f.fb_num), ts)
+        self.reset()
+
+    def reset(self, y0=0.0):
+        """At rest at the output ``y0`` with the reference at ``y0``: u = 0, no kick.
+
+        For oADRC this is the state :meth:`adrc_mj.OutputADRC.reset` starts from. (The ESO
+        of :meth:`adrc_mj.ErrorADRC.reset` assumes r = 0 instead, so for eADRC the first
+        samples after a reset at ``y0 != 0`` differ.)
+        """
+        y0 = float(y0)
+        if not math.isfinite(y0):
+            raise ValueError(f"y0 must be finite, got {y0!r}")
+        self._f1.rest(0.0)
+        for filt in (self._pf, self._ff):
+            if filt is not None:
+                filt.rest(self._gains[0] * y0)
+        self._du_prev, self._u_fb = 0.0, 0.0
+
+    def step(self, r, y, rd=()):
+        """One sample: ``u[k]`` from ``r[k]``, ``y[k]`` and ``rd = (r'[k], ...)``; see
+        :class:`adrc_mj.OutputADRC` (same semantics, clipped to ``[u_min, u_max]``)."""
+        m = self.ref_derivatives
+        if len(rd) != m or not (math.isfinite(r) and math.isfinite(y)
+                                and all(map(math.isfinite, rd))):
+            raise_bad_input(r, y, rd, m)
+        if self._pf is None:
+            e = r - y
+        else:
+            w = self._gains[0] * r + sum(k * v for k, v in zip(self._gains[1:], rd))
+            e = self._pf.step(w) - y
+        du = self._f1.step(e)
+        if self._predictive:
+            du, self._du_prev = self._du_prev, du
+        u_ff = self._ff.step(w) if self._ff is not None else 0.0
+        u = min(max(self._u_fb + du + u_ff, self.u_min), self.u_max)
+        self._u_fb = u - u_ff  # the integrator sees the applied u (anti-windup)
+        return u
+
+    @property
+    def state(self):
+        """Copy of the filter states, the delayed increment and the accumulator (ndarray)."""
+        filters = [f for f in (self._pf, self._f1, self._ff) if f is not None]
+        tail = [self._du_prev] if self._predictive else []
+        return np.array([v for f in filters for v in f.state] + tail + [self._u_fb])
+
+    @property
+    def label(self):
+        """The paper's case name with ``-TF``: ``oADRC-A-TF``, ..., ``eADRC-TF``."""
+        return case_label(self.structure, self.order, self.ref_derivatives) + "-TF"
+
+    def transfer_functions(self):
+        """The realised transfer functions: :func:`adrc_mj.transfer.transfer_functions`."""
+        return transfer.transfer_functions(self.order, self.b0, self.omega_cl, self.k_eso,
+                                           ref_derivatives=self.ref_derivatives,
+                                           structure=self.structure, ts=self.ts,
+                                           observer=self.observer)
+
+    def with_limits(self, u_min, u_max):
+        """A fresh copy of this controller with saturation limits ``[u_min, u_max]``."""
+        return TransferFunctionADRC(self.order, self.b0, self.omega_cl, self.k_eso, self.ts,
+                                    structure=self.structure,
+                                    ref_derivatives=self.ref_derivatives,
+                                    observer=self.observer, u_min=u_min, u_max=u_max)
+
+    def config(self):
+        """Plain-data description of this controller (for trajectories and results files)."""
+        return {"controller": "TransferFunctionADRC", "label": self.label,
+                "structure": self.structure, "order": self.order, "b0": self.b0,
+                "omega_cl": self.omega_cl, "k_eso": self.k_eso, "ts": self.ts,
+                "ref_derivatives": self.ref_derivatives, "observer": self.observer,
+                "u_min": self.u_min, "u_max": self.u_max}
+
+    def __repr__(self):
+        args = ", ".join(f"{k}={v!r}" for k, v in self.config().items()
+                         if k not in ("controller", "label"))
+        return f"TransferFunctionADRC({args})"

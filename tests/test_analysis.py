@@ -1,0 +1,201 @@
+"""Loop analysis against python-control (delay-free margins, closed-loop transfer functions),
+against long simulations (discrete dead time), and against its own definitions: a dead time
+lowers the phase margin by w_gc tau, the gain and delay margins sit on the stability border."""
+
+import math
+
+import control
+import numpy as np
+import pytest
+
+from adrc_mj import OutputADRC, analysis, simulate, transfer
+from adrc_mj.plants import paper_plant
+from adrc_mj.signals import FilteredStep, Scenario
+
+GP1 = control.tf([1.0], [1.0, 1.0])  # e^(-0.2 s) / (s + 1), eqn:first_order_plant
+GP2 = control.tf([1.0], [1.0, 2.0, 1.0])  # eqn:second_order_plant
+GP3 = control.tf([1.0], [1.0, 1.0, 1.0, 1.0])  # eqn:Third_order_plant_model (poles at +-j)
+W = np.geomspace(0.01, 300.0, 61)
+
+# (plant, form) pairs of delay-free loops with finite and infinite gain margins
+DELAY_FREE = [
+    (GP1, transfer.operator_form(1, 1.0, 3.0, 8.0)),
+    (GP1, transfer.operator_form(1, 2.0, 10.0, 4.0)),
+    (GP2, transfer.operator_form(2, 1.0, 3.0, 8.0)),
+    (GP2, transfer.operator_form(2, 0.5, 6.0, 5.0)),
+    (GP3, transfer.operator_form(3, 1.0, 2.5, 5.0)),
+    (GP3, transfer.operator_form(3, 1.0, 1.0, 10.0)),
+]
+
+
+def _scaled(plant, gain):
+    return control.tf(gain * plant.num[0][0], plant.den[0][0])
+
+
+@pytest.mark.parametrize("plant, form", DELAY_FREE)
+def test_margins_equal_python_control(plant, form):
+    m = analysis.loop_analysis(plant, form)
+    fb = transfer.transfer_functions(form.order, form.b0, form.omega_cl, form.k_eso).fb
+    gm, pm, _, w_pc, w_gc, _ = control.stability_margins(fb * plant)
+    np.testing.assert_allclose([m.gain_margin, m.phase_margin_deg, m.w_pc, m.w_gc],
+                               [gm, pm, w_pc, w_gc], rtol=1e-9)
+    assert m.stable == bool(np.all(control.feedback(fb * plant, 1).poles().real < 0))
+
+
+@pytest.mark.parametrize("ts", [None, 1e-2])
+@pytest.mark.parametrize("plant, form", DELAY_FREE[1:4])
+def test_dead_time_lowers_phase_margin_by_w_gc_tau(plant, form, ts):
+    if ts is not None:
+        form = transfer.operator_form(form.order, form.b0, form.omega_cl, form.k_eso, ts=ts)
+    base = analysis.loop_analysis(plant, form)
+    for tau in (0.02, 0.05):
+        m = analysis.loop_analysis(plant, form, delay=tau)
+        assert m.w_gc == pytest.approx(base.w_gc, rel=1e-10)
+        assert m.phase_margin_deg == pytest.approx(
+            base.phase_margin_deg - math.degrees(base.w_gc * tau), rel=1e-9, abs=1e-9)
+
+
+LOOPS_WITH_DELAY = [
+    (GP1, 0.2, transfer.operator_form(1, 1.0, 1.0, 8.0)),
+    (GP2, 0.05, transfer.operator_form(2, 1.0, 3.0, 8.0)),
+    (GP3, 0.0, transfer.operator_form(3, 1.0, 2.5, 5.0)),
+    (GP3, 0.02, transfer.operator_form(3, 1.0, 2.5, 5.0)),
+    (GP1, 0.2, transfer.operator_form(1, 1.0, 1.0, 8.0, ts=1e-2)),
+    (GP2, 0.05, transfer.operator_form(2, 1.0, 3.0, 8.0, ts=1e-2, observer="predictive")),
+    (GP3, 0.0, transfer.operator_form(3, 1.0, 2.5, 5.0, ts=1e-3)),
+    (GP1, 0.0, transfer.operator_form(1, 1.0, 3.0, 8.0, ts=1e-3)),  # GM at Nyquist frequency
+]
+
+
+@pytest.mark.parametrize("plant, tau, form", LOOPS_WITH_DELAY)
+def test_margins_sit_on_the_stability_border(plant, tau, form):
+    """Loop gain x GM (1 -+ 1e-4) is stable / unstable, and for continuous loops so is an
+    extra dead time DM (1 -+ 1e-4): margins from crossing frequencies, stability from
+    eigenvalues or the Nyquist count."""
+    m = analysis.loop_analysis(plant, form, delay=tau)
+    assert m.stable
+    for eps, stable in ((-1e-4, True), (1e-4, False)):
+        assert analysis.closed_loop_stable(_scaled(plant, m.gain_margin * (1 + eps)), form,
+                                           delay=tau) == stable
+        if form.ts is None:
+            assert analysis.closed_loop_stable(plant, form,
+                                               delay=tau + m.delay_margin * (1 + eps)) == stable
+
+
+@pytest.mark.parametrize("omega_cl, k_eso, stable", [
+    (1.0, 8.0, True), (2.0, 4.0, True), (1.5, 8.0, False), (2.0, 8.0, False)])
+def test_delayed_discrete_loop_agrees_with_long_simulation(omega_cl, k_eso, stable):
+    """GP1 at ts = 1 ms: a 200-sample dead time, where python-control's polynomial algebra
+    puts closed-loop poles at |z| = 3 even for the stable loops."""
+    ts = 1e-3
+    ctrl = OutputADRC(1, 1.0, omega_cl, k_eso, ts)
+    assert analysis.closed_loop_stable(paper_plant("GP1", ts), ctrl) == stable
+    traj = simulate(ctrl, paper_plant("GP1", ts), Scenario(FilteredStep(1.0, 0.1, 2), 40.0))
+    late = np.abs(traj.e[traj.t > 30.0])
+    if stable:
+        assert late.max() < 1e-3
+    else:
+        assert late.max() > 100.0
+
+
+def test_continuous_delayed_stability_agrees_with_fast_sampling():
+    """GP1 with its 0.2 s dead time over a tuning grid: the Nyquist count of the continuous
+    loop and the eigenvalues of the discrete loop at ts = 2 ms (100 delay states), away from
+    the border (where the two loops may legitimately differ)."""
+    checked = 0
+    for omega_cl in (0.5, 1.0, 1.5, 2.5, 4.5):
+        for k_eso in (2.0, 4.0, 8.0, 16.0):
+            form = transfer.operator_form(1, 1.0, omega_cl, k_eso)
+            margin = analysis.loop_analysis(GP1, form).delay_margin  # delay-free loop
+            if abs(margin - 0.2) < 0.03:
+                continue
+            discrete = transfer.operator_form(1, 1.0, omega_cl, k_eso, ts=2e-3)
+            assert analysis.closed_loop_stable(GP1, form, delay=0.2) == (margin > 0.2)
+            assert analysis.closed_loop_stable(GP1, discrete, delay=0.2) == (margin > 0.2)
+            checked += 1
+    assert checked >= 15
+
+
+def _python_control_loop(plant, form):
+    """fb, pf (summed over the derivative channels as (jw)^j) and plant from python-control."""
+    t = transfer.transfer_functions(form.order, form.b0, form.omega_cl, form.k_eso,
+                                    ref_derivatives=form.ref_derivatives,
+                                    structure=form.structure, ts=form.ts, observer=form.observer)
+    if form.ts is None:
+        return t.fb, t.pf, plant, 1j * W
+    z = np.exp(1j * W * form.ts)
+    pf = sum(t.pf[0, j](z) * (1j * W) ** j for j in range(form.ref_derivatives + 1))
+    return t.fb, pf, control.c2d(plant, form.ts, "zoh"), z
+
+
+@pytest.mark.parametrize("ts, observer", [(None, "current"), (1e-2, "current"),
+                                          (1e-2, "predictive")])
+@pytest.mark.parametrize("structure, m", [("output", 0), ("output", 2), ("error", 0)])
+def test_closed_loop_responses_against_python_control(structure, m, ts, observer):
+    form = transfer.operator_form(2, 1.0, 3.0, 8.0, ref_derivatives=m, structure=structure,
+                                  ts=ts, observer=observer)
+    fb, pf, plant, x = _python_control_loop(GP2, form)
+    pf = pf(x) if callable(pf) else pf
+    tau = 0.03
+    delay = np.exp(-1j * W * tau)
+    P, C = plant(x) * delay, fb(x)
+    np.testing.assert_allclose(analysis.open_loop(GP2, form, W, delay=tau), C * P, rtol=1e-9)
+    np.testing.assert_allclose(analysis.g_yd(GP2, form, W, delay=tau), P / (1 + C * P),
+                               rtol=1e-9)
+    np.testing.assert_allclose(analysis.g_un(GP2, form, W, delay=tau), -C / (1 + C * P),
+                               rtol=1e-9)
+    np.testing.assert_allclose(analysis.g_er(GP2, form, W, delay=tau),
+                               1 - pf * C * P / (1 + C * P), rtol=1e-8, atol=1e-12)
+    # delay-free: python-control's own closed-loop algebra
+    if ts is None:
+        np.testing.assert_allclose(analysis.g_yd(GP2, form, W, delay=0.0),
+                                   control.feedback(GP2, fb)(x), rtol=1e-9)
+        np.testing.assert_allclose(analysis.g_un(GP2, form, W, delay=0.0),
+                                   -control.feedback(fb, GP2)(x), rtol=1e-9)
+
+
+@pytest.mark.parametrize("n", [1, 2, 3])
+def test_nominal_plant_tracking_error(n):
+    """On 1/s^n (b = b0): case B has no tracking error, case A has 1 - w^n / (s + w)^n."""
+    w = 3.0
+    plant = control.tf([1.0], [1.0] + [0.0] * n)
+    case_b = transfer.operator_form(n, 1.0, w, 8.0, ref_derivatives=n)
+    case_a = transfer.operator_form(n, 1.0, w, 8.0)
+    np.testing.assert_allclose(analysis.g_er(plant, case_b, W), 0.0, atol=1e-10)
+    np.testing.assert_allclose(analysis.g_er(plant, case_a, W), 1 - w**n / (1j * W + w) ** n,
+                               rtol=1e-9, atol=1e-12)
+
+
+def test_frequency_response_with_dead_time():
+    g = control.tf([2.0], [1.0, 3.0])
+    np.testing.assert_allclose(analysis.frequency_response(g, W, delay=0.2),
+                               2.0 / (1j * W + 3.0) * np.exp(-0.2j * W), rtol=1e-13)
+    gd = control.tf([0.5], [1.0, -0.5], 0.1)
+    z = np.exp(1j * W * 0.1)
+    np.testing.assert_allclose(analysis.frequency_response(control.ss(gd), W, delay=0.3),
+                               0.5 / (z - 0.5) * z**-3, rtol=1e-12)
+
+
+def test_plant_objects_and_controllers_are_accepted():
+    ts = 1e-2
+    ctrl = OutputADRC(1, 1.0, 1.0, 8.0, ts)
+    by_object = analysis.loop_analysis(paper_plant("GP1", ts), ctrl)
+    by_model = analysis.loop_analysis(GP1, transfer.operator_form(1, 1.0, 1.0, 8.0, ts=ts),
+                                      delay=0.2)
+    assert by_object == by_model
+
+
+@pytest.mark.parametrize("call, match", [
+    (lambda: analysis.loop_analysis(GP1, transfer.operator_form(1, 1, 1, 8, ts=0.03),
+                                    delay=0.2), "whole number"),
+    (lambda: analysis.loop_analysis(control.c2d(GP1, 0.1), transfer.operator_form(1, 1, 1, 8)),
+     "plant"),
+    (lambda: analysis.closed_loop_stable(GP1, transfer.operator_form(1, 1, 1, 8), delay=-1.0),
+     "delay"),
+    (lambda: analysis.g_er(GP1, object(), W), "controller"),
+    (lambda: analysis.frequency_response(control.tf([[[1]], [[1]]], [[[1, 1]], [[1, 2]]]), W),
+     "SISO"),
+])
+def test_bad_input(call, match):
+    with pytest.raises(ValueError, match=match):
+        call()

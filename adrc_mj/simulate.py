@@ -179,15 +179,26 @@ def simulate(controller, plant, scenario, *, label=None):
     Returns
     -------
     Trajectory
+
+    Raises
+    ------
+    Exception
+        Whatever the controller or plant raises midway; the samples run until then are
+        attached to the exception as ``partial_trajectory`` (a :class:`Trajectory`), so a
+        caller can still log them.
     """
     check_same_ts(controller, plant)
     loop = ClosedLoop(plant, scenario, controller.ref_derivatives)
-    step, observe, apply = controller.step, loop.observe, loop.apply
-    r, rd, ym = observe()
-    controller.reset(ym)
-    for _ in range(len(loop.t)):
-        if loop.k:
-            r, rd, ym = observe()
-        apply(step(r, ym, rd), controller.state)
     label = label if label is not None else getattr(controller, "label", type(controller).__name__)
+    step, observe, apply = controller.step, loop.observe, loop.apply
+    try:
+        r, rd, ym = observe()
+        controller.reset(ym)
+        for _ in range(len(loop.t)):
+            if loop.k:
+                r, rd, ym = observe()
+            apply(step(r, ym, rd), controller.state)
+    except Exception as err:
+        err.partial_trajectory = loop.trajectory(label, describe(controller))
+        raise
     return loop.trajectory(label, describe(controller))

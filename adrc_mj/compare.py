@@ -188,12 +188,13 @@ class CompareConfig:
     def windows(self):
         """Metric windows (s): the first reference step up to the next event, the first load
         step up to the next event, and the noisy part of the run."""
-        events = sorted({*self.step_times, *self.load_times, self.duration})
+        noisy = self.noise_std > 0 and self.noise_start < self.duration
+        events = sorted({*self.step_times, *self.load_times, self.duration,
+                         *((self.noise_start,) if noisy and self.noise_start > 0 else ())})
         first_step = self.step_times[0]
         step_end = next(t for t in events if t > first_step)
         t_d = self.load_times[0] if self.load_times else None
         d_end = next(t for t in events if t > t_d) if t_d is not None else None
-        noisy = self.noise_std > 0 and self.noise_start < self.duration
         return dict(step=(first_step, step_end), t_disturbance=t_d, disturbance_end=d_end,
                     noise=(max(self.noise_start, 0.0), self.duration) if noisy else None)
 

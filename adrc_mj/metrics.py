@@ -227,15 +227,18 @@ def summary(traj, *, t_step_window, t_disturbance=None, twin=None, noise_window=
     -------
     dict
         Keys iae, ise, itae, overshoot_pct, settling_time_s, u_peak, total_variation_u,
-        disturbance_peak, disturbance_recovery_s, u_noise_std.
+        disturbance_peak, disturbance_recovery_s, u_noise_std. overshoot_pct and
+        settling_time_s are None when the reference does not step in ``t_step_window``.
     """
     disturbed = t_disturbance is not None
+    w = _windowed(traj, t_step_window)
+    stepped = abs(w.r[-1] - w.r[0]) > 1e-12 * max(1.0, float(np.max(np.abs(w.r))))
     return {
         "iae": iae(traj, t_step_window),
         "ise": ise(traj, t_step_window),
         "itae": itae(traj, t_step_window),
-        "overshoot_pct": overshoot_pct(traj, t_step_window),
-        "settling_time_s": settling_time(traj, t_step_window),
+        "overshoot_pct": overshoot_pct(traj, t_step_window) if stepped else None,
+        "settling_time_s": settling_time(traj, t_step_window) if stepped else None,
         "u_peak": u_peak(traj, t_step_window),
         "total_variation_u": total_variation(traj, t_step_window),
         "disturbance_peak": (disturbance_peak(traj, t_disturbance, disturbance_window_end)

@@ -1,0 +1,150 @@
+"""``adrc-mj compare`` end to end, its recording, crash safety, and ``replay``'s refusals."""
+
+import json
+import math
+
+import mujoco
+import numpy as np
+import pytest
+import rerun as rr
+
+from adrc_mj import cli, compare, recording, simulate
+from adrc_mj.plants import MujocoPlant
+
+SHORT = ["--duration", "4", "--steps", "0:1", "--loads", "2:0.05"]
+
+
+def _run_cli(tmp_path, *extra, name="c"):
+    paths = {k: tmp_path / f"{name}.{k}" for k in ("rrd", "png", "json", "csv")}
+    argv = ["compare", *SHORT, *extra, *(a for k, p in paths.items() for a in (f"--{k}", str(p)))]
+    return cli.main(argv), paths
+
+
+@pytest.fixture(scope="module")
+def default_run(tmp_path_factory):
+    tmp = tmp_path_factory.mktemp("compare")
+    code, paths = _run_cli(tmp)
+    return code, paths
+
+
+def test_compare_end_to_end_writes_everything(default_run, capsys):
+    code, paths = default_run
+    assert code == 0
+    for p in paths.values():
+        assert p.exists() and p.stat().st_size > 0
+    doc = json.loads(paths["json"].read_text())
+    table = doc["metrics"]
+    assert set(table) == {"oADRC-A", "oADRC-B", "eADRC"}
+    # reference derivatives (case B) or their estimation by the ESO (eADRC) track better
+    assert table["oADRC-B"]["iae"] < table["oADRC-A"]["iae"]
+    assert table["eADRC"]["iae"] < table["oADRC-A"]["iae"]
+    assert doc["config"]["plant"] == "two_mass" and doc["config"]["order"] == 2
+    assert all(row["disturbance_peak"] > 0 for row in table.values())
+    csv_rows = paths["csv"].read_text().splitlines()
+    assert csv_rows[0].startswith("structure,iae") and len(csv_rows) == 4
+
+
+def test_recording_holds_every_run_exactly(default_run):
+    """Read back with rerun's own reader, and through recording.load."""
+    _, paths = default_run
+    entities = set()
+    for chunk in rr.chunk.RrdReader(str(paths["rrd"])).stream():
+        entities.add(chunk.entity_path)
+    for label in ("oADRC-A", "oADRC-B", "eADRC"):
+        assert any(e.startswith(f"/runs/{label}/y") for e in entities)
+        assert any(e.startswith(f"/runs/{label}/bodies/") for e in entities)
+    runs = {t.label: t for t in recording.load(paths["rrd"])}
+    config = compare.CompareConfig(duration=4.0, step_times=(0.0,), step_levels=(1.0,),
+                                   load_times=(2.0,), loads=(0.05,))
+    again = compare.run(dataclass_replace(config, structures=("eADRC",)))
+    expected = again.trajectories["eADRC"]
+    got = runs["eADRC"]
+    assert len(got.t) == len(expected.t) == 4001
+    np.testing.assert_array_equal(got.u, expected.u)  # deterministic and stored exactly
+    np.testing.assert_array_equal(got.y_meas, expected.y_meas)
+    np.testing.assert_array_equal(got.t, expected.t)
+
+
+def dataclass_replace(obj, **kw):
+    import dataclasses
+
+    return dataclasses.replace(obj, **kw)
+
+
+def test_load_contribution_matches_the_eso_estimate_at_rest():
+    """At rest under a constant load the ESO's f must equal the load's contribution
+    (b0 / g) d (at rest y'' = 0, so f = -b0 u, and the motor holds the load: u = -d / g).
+    Friction off, so the motor alone holds the load."""
+    config = compare.CompareConfig(duration=15.0, step_times=(0.0,), step_levels=(0.0,),
+                                   load_times=(1.0,), loads=(0.05,), noise_std=0.0,
+                                   resolution=0.0, structures=("oADRC-A",))
+    plant = config.make_plant()
+    plant.model.opt.disableflags |= mujoco.mjtDisableBit.mjDSBL_FRICTIONLOSS
+    traj = simulate(config.make_controller("oADRC-A", plant), plant, config.scenario())
+    gain = compare.load_contribution_gain(config, plant)
+    assert traj.x_hat[-1, -1] == pytest.approx(gain * 0.05, rel=1e-3)
+
+
+def test_failure_midway_leaves_readable_partial_and_keeps_old_log(tmp_path, monkeypatch):
+    rrd = tmp_path / "c.rrd"
+    code, _ = _run_cli(tmp_path, "--structures", "eADRC")
+    assert code == 0 and rrd.exists()
+    before = rrd.read_bytes()
+
+    real_step = MujocoPlant.step
+    calls = {"n": 0}
+
+    def failing_step(self, u, d=0.0):
+        calls["n"] += 1
+        if calls["n"] > 2 * 4001 + 1500:  # oADRC-A and its twin succeed, oADRC-B fails
+            raise RuntimeError("simulated hardware fault")
+        return real_step(self, u, d)
+
+    monkeypatch.setattr(MujocoPlant, "step", failing_step)
+    with pytest.raises(RuntimeError, match="hardware fault"):
+        _run_cli(tmp_path, "--structures", "oADRC-A", "oADRC-B")
+    assert rrd.read_bytes() == before
+    partial = recording.partial_path(rrd)
+    runs = {t.label: t for t in recording.load(partial)}
+    assert len(runs["oADRC-A"].t) == 4001
+    assert 0 < len(runs["oADRC-B"].t) < 4001  # what oADRC-B ran before the fault
+
+
+def test_unwritable_output_is_reported_before_simulating(tmp_path, monkeypatch, capsys):
+    blocker = tmp_path / "file"
+    blocker.write_text("not a folder")
+    monkeypatch.setattr(compare, "run", lambda *a, **k: pytest.fail("simulated anyway"))
+    code = cli.main(["compare", "--rrd", str(blocker / "x.rrd")])
+    assert code == 2
+    assert str(blocker) in capsys.readouterr().err
+
+
+def test_bad_option_values_are_named(capsys):
+    assert cli.main(["compare", "--structures", "oADRC-C"]) == 2
+    assert "oADRC-C" in capsys.readouterr().err
+    assert cli.main(["compare", "--loads", "5"]) == 2
+    assert "--loads" in capsys.readouterr().err
+
+
+def test_replay_refuses_missing_and_corrupt_files(tmp_path, capsys):
+    assert cli.main(["replay", str(tmp_path / "none.rrd")]) == 2
+    assert "none.rrd" in capsys.readouterr().err
+    bad = tmp_path / "bad.rrd"
+    bad.write_bytes(b"this is not a rerun file")
+    assert cli.main(["replay", str(bad)]) == 2
+    assert "bad.rrd" in capsys.readouterr().err
+
+
+def test_replay_binds_the_web_viewer_to_localhost():
+    web = cli.viewer_command("x.rrd", display=False)
+    assert web[web.index("--bind") + 1] == "127.0.0.1" and "--web-viewer" in web
+    assert "--web-viewer" not in cli.viewer_command("x.rrd", display=True)
+
+
+def test_paper_plant_default_is_the_papers_fig8_setting():
+    config = compare.CompareConfig(plant="GP2")
+    assert (config.omega_cl, config.k_eso, config.b0, config.order) == (3.0, 8.0, 1.0, 2)
+    w = config.windows()
+    assert w["step"] == (0.0, 10.0) and w["disturbance_end"] == 15.0
+    assert w["noise"] == (15.0, 20.0)
+    assert math.isclose(config.noise_std, 0.01)

@@ -123,7 +123,31 @@ def bench_envs(quick):
                                   repeat=3 if quick else 7) for env_id in ENV_MODELS}
 
 
-SECTIONS = {"controllers": bench_controllers, "plants": bench_plants, "envs": bench_envs}
+def bench_logging(quick):
+    """Logging ``adrc-mj compare``'s default runs (three structures, 20 s each, two-mass
+    plant, with body poses at 100 Hz) to rerun, against the time it took to simulate them."""
+    import time
+
+    from adrc_mj import compare, recording
+
+    config = compare.CompareConfig(duration=5.0 if quick else 20.0)
+    start = time.perf_counter()
+    result = compare.run(config)
+    simulate_s = (time.perf_counter() - start) / 2  # each structure also ran its noise twin
+    plant = config.make_plant()
+    runs = list(result.trajectories.values())
+    poses = {tr.label: compare._poses(config, plant, tr) for tr in runs}
+    t = config.scenario().times(config.ts)
+    cost = recording.measure_logging_cost(
+        runs, poses=poses, repeat=3 if quick else 5,
+        disturbance_gain=compare.load_contribution_gain(config, plant),
+        reference=config.scenario().reference.evaluate(t, config.order))
+    return {"runs": len(runs), "duration_s": config.duration, "simulate_s": simulate_s,
+            "logging": cost, "logging_to_simulation": cost["seconds"] / simulate_s}
+
+
+SECTIONS = {"controllers": bench_controllers, "plants": bench_plants, "envs": bench_envs,
+            "logging": bench_logging}
 
 
 def machine():

@@ -1,0 +1,39 @@
+"""A regular (non-editable) install carries the MJCF models and the envs.
+
+The suite itself runs on the editable install of ``make test``; this builds the wheel, installs
+it into a separate folder and imports from there.
+"""
+
+import subprocess
+import sys
+from pathlib import Path
+
+ROOT = Path(__file__).resolve().parents[1]
+
+CHECK = """
+import adrc_mj, gymnasium as gym
+from importlib import resources
+from adrc_mj.plants import MujocoPlant
+assert adrc_mj.__file__.startswith(TARGET), adrc_mj.__file__
+names = sorted(p.name for p in resources.files("adrc_mj.models").iterdir() if p.name.endswith(".xml"))
+assert names == ["dc_motor.xml", "two_mass.xml", "two_mass_vertical.xml"], names
+for name in ("dc_motor", "two_mass", "two_mass_vertical"):
+    MujocoPlant(name, output="angle" if name == "dc_motor" else "load_angle")
+env = gym.make("adrc_mj/TwoMass-v0")
+env.reset(seed=0)
+print("ok")
+"""
+
+
+def test_wheel_install_has_models_and_envs(tmp_path):
+    wheels, target = tmp_path / "wheels", tmp_path / "site"
+    subprocess.run([sys.executable, "-m", "pip", "wheel", "--no-deps", "-q", "-w", str(wheels),
+                    str(ROOT)], check=True, cwd=tmp_path)
+    wheel = next(wheels.glob("adrc_mj-*.whl"))
+    subprocess.run([sys.executable, "-m", "pip", "install", "--no-deps", "-q", "--target",
+                    str(target), str(wheel)], check=True, cwd=tmp_path)
+    out = subprocess.run([sys.executable, "-c", f"TARGET = {str(target)!r}\n{CHECK}"],
+                         capture_output=True, text=True, cwd=tmp_path,
+                         env={"PYTHONPATH": str(target), "PATH": "/usr/bin:/bin"})
+    assert out.returncode == 0, out.stderr
+    assert out.stdout.strip() == "ok"

@@ -1,0 +1,261 @@
+"""The paper reproduction (adrc_mj.paper) against independent references: scipy's continuous
+loop, the analysis module's frequency responses, superposition, long simulations, and a smoke
+run of main with the reduced grid."""
+
+import json
+import math
+
+import numpy as np
+import pytest
+from scipy.integrate import solve_ivp
+
+from adrc_mj import analysis, paper, tuning
+from adrc_mj.controllers import adrc_from_label
+from adrc_mj.plants import paper_plant
+from adrc_mj.signals import FilteredStep, Scenario, SensorModel, Sine, StepDisturbance
+from adrc_mj.simulate import simulate
+
+# GP3 = 1/(s^3 + s^2 + s + 1) in controllable canonical form
+GP3_A = np.array([[0.0, 1.0, 0.0], [0.0, 0.0, 1.0], [-1.0, -1.0, -1.0]])
+GP3_B = np.array([0.0, 0.0, 1.0])
+
+
+def continuous_oadrc_gp3(m, omega_cl, k_eso, t):
+    """y(t) of the continuous loop: oADRC (eqn:ADRC_CT_SS_Controller, eqn:ADRC_CT_SS_Observer,
+    b0 = 1, k_r = (k2, k3, 1) truncated to m terms) on GP3, r = sin t, by solve_ivp."""
+    n = 3
+    k = tuning.controller_gains(n, omega_cl)
+    l = tuning.observer_gains(n, omega_cl, k_eso)
+    kr = np.append(k[1:], 1.0)[:m]
+    g = np.append(k, 1.0)
+    A = np.diag(np.ones(n), 1)
+    b = np.zeros(n + 1)
+    b[n - 1] = 1.0
+
+    def rhs(tt, s):
+        xp, xh = s[:3], s[3:]
+        y = xp[0]
+        rd = [math.sin(tt), math.cos(tt), -math.sin(tt), -math.cos(tt)]  # r, r', r'', r'''
+        u = k[0] * rd[0] + kr @ np.array(rd[1:1 + m]) - g @ xh
+        return np.concatenate([GP3_A @ xp + GP3_B * u, A @ xh + b * u + l * (y - xh[0])])
+
+    sol = solve_ivp(rhs, (t[0], t[-1]), np.zeros(7), t_eval=t, rtol=1e-10, atol=1e-12,
+                    method="LSODA")
+    return sol.y[0]
+
+
+@pytest.mark.parametrize("label, m", [("oADRC-A1", 1), ("oADRC-A2", 2)])
+def test_gp3_intermediate_cases_converge_to_continuous_loop_at_first_order(label, m):
+    """Fig. 11's loop (GP3, r = sin t, omega_cl = 2.5, k_eso = 5): the discrete closed loop
+    approaches the continuous-time solution with an error proportional to Ts."""
+    omega_cl, k_eso = paper.PAPER_TUNING["GP3"]
+    duration = 5.0
+    t_c = np.linspace(0.0, duration, 126)  # every 40 ms, a multiple of each ts
+    y_c = continuous_oadrc_gp3(m, omega_cl, k_eso, t_c)
+    devs = []
+    for ts in (4e-3, 2e-3, 1e-3):
+        ctrl = adrc_from_label(label, 3, paper.B0, omega_cl, k_eso, ts)
+        traj = simulate(ctrl, paper_plant("GP3", ts), Scenario(Sine(1.0, 1.0), duration))
+        devs.append(np.max(np.abs(traj.y[::round(0.04 / ts)] - y_c)))
+    ratios = devs[0] / devs[1], devs[1] / devs[2]
+    assert all(1.8 < q < 2.2 for q in ratios), (devs, ratios)
+    assert devs[-1] < 1e-2
+
+
+@pytest.fixture(scope="module")
+def fig11():
+    omega_cl, k_eso = paper.PAPER_TUNING["GP3"]
+    return {label: paper.run_sine("GP3", label, omega_cl, k_eso)
+            for label in (*paper.GP3_CASES, "eADRC")}
+
+
+def test_gp3_more_reference_derivatives_give_smaller_error_amplitude(fig11):
+    amplitudes = [fig11[label]["error_amplitude"] for label in paper.GP3_CASES]
+    assert all(a > b for a, b in zip(amplitudes, amplitudes[1:])), amplitudes
+
+
+def test_fig11_error_amplitude_equals_g_er(fig11):
+    """Time-domain amplitude (fit on the simulated run) against |G_ER(j1)| of the analysis
+    module, computed here independently of run_sine."""
+    omega_cl, k_eso = paper.PAPER_TUNING["GP3"]
+    for label, entry in fig11.items():
+        g = analysis.g_er(paper_plant("GP3", paper.TS),
+                          paper.make_controller("GP3", label, omega_cl, k_eso), np.array([1.0]))
+        assert entry["error_amplitude"] == pytest.approx(abs(g[0]), rel=1e-4, abs=1e-7), label
+
+
+@pytest.mark.parametrize("label", ["oADRC-A", "oADRC-B", "eADRC"])
+def test_sine_error_amplitude_equals_g_er_on_gp2(label):
+    """Steady-state tracking error of GP2 under r = sin(2 t) (simulation and the paper's
+    amplitude fit) against |G_ER(j 2)| (eqn:tracking_error_oADRC_tf / _eADRC_tf)."""
+    w = 2.0
+    ctrl = paper.make_controller("GP2", label, 3.0, 8.0)
+    traj = simulate(ctrl, paper_plant("GP2", paper.TS), Scenario(Sine(1.0, w), 20.0))
+    g = analysis.g_er(paper_plant("GP2", paper.TS), ctrl, np.array([w]))[0]
+    assert paper.error_amplitude(traj, w) == pytest.approx(abs(g), rel=1e-4)
+
+
+def test_error_amplitude_of_a_known_sinusoid():
+    class Traj:
+        t = np.arange(0.0, 30.0, 1e-3)
+        e = 0.3 * np.sin(t + 0.7) + 0.05 + 2.0 * np.exp(-3.0 * t)
+
+    assert paper.error_amplitude(Traj, 1.0) == pytest.approx(0.3, rel=1e-9)
+
+
+def _run(plant, label, omega_cl, k_eso, scenario):
+    return simulate(paper.make_controller(plant, label, omega_cl, k_eso),
+                    paper_plant(plant, paper.TS), scenario)
+
+
+def _max_rel_spread(signals):
+    ref = signals[0]
+    return max(np.max(np.abs(s - ref)) for s in signals) / np.max(np.abs(ref))
+
+
+def test_disturbance_and_noise_alone_identical_across_structures_gp1():
+    """GP1 (with dead time), stable variant tuning, r = 0: the response to the input
+    disturbance alone and to the measurement noise alone is the same for oADRC-A, oADRC-B and
+    eADRC (eqn:dist_rejection_tf, eqn:noise_sensitivity_tf)."""
+    wc, k = 0.93, 8.0
+    zero = FilteredStep(0.0, tau=0.2, filter_order=2)
+    d_only = Scenario(zero, 15.0, disturbance=StepDisturbance((5.0,), (1.0,)))
+    n_only = Scenario(zero, 15.0, sensor=SensorModel(noise_std=0.01, noise_start=5.0), seed=4)
+    for scenario in (d_only, n_only):
+        runs = [_run("GP1", label, wc, k, scenario) for label in paper.CASES]
+        assert np.max(np.abs(runs[0].y)) > 1e-4  # there is a response to compare
+        assert _max_rel_spread([r.y for r in runs]) <= 1e-9
+        assert _max_rel_spread([r.u for r in runs]) <= 1e-9
+
+
+def test_superposition_by_difference_of_runs_gp2():
+    """GP2 at the Fig. 8 tuning: the noise response as the difference of runs with and without
+    noise (reference and disturbance present) and the disturbance response with r = 0 agree
+    across structures (paper.superposition on paper.step_test_runs)."""
+    runs = {label: paper.step_test_runs("GP2", label, 3.0, 8.0) for label in paper.CASES}
+    result = paper.superposition("GP2", 3.0, 8.0, runs)
+    for key in ("disturbance_y", "disturbance_u", "noise_u", "noise_y"):
+        assert result[key]["peak"] > 1e-4
+        assert result[key]["max_rel_deviation"] <= 1e-9, key
+    # the runs do differ in their reference response (the check is not vacuous)
+    u = [r["full"].u for r in runs.values()]
+    assert _max_rel_spread(u) > 1e-2
+
+
+@pytest.mark.parametrize("plant, omega_cl, k_eso", [
+    ("GP1", 1.5, 6.0), ("GP1", 0.93, 8.0), ("GP1", 1.5, 8.0), ("GP1", 3.0, 8.0),
+    ("GP2", 9.0, 8.0), ("GP1", 5.0, 26.0),
+])
+def test_stability_flags_agree_with_long_simulations(plant, omega_cl, k_eso):
+    """loop_analysis (eigenvalues) and the map's Nyquist count give one flag; a 60 s step
+    simulation settles (stable) or its oscillation grows (unstable)."""
+    stable = paper.margins(plant, "eADRC", omega_cl, k_eso)["stable"]
+    assert paper.map_point(plant, omega_cl, k_eso)[1] == stable
+    traj = _run(plant, "eADRC", omega_cl, k_eso, Scenario(FilteredStep(1.0, tau=0.1), 60.0))
+    err = np.abs(traj.y - 1.0)
+    early = np.max(err[(traj.t >= 10) & (traj.t < 20)])
+    late = np.max(err[traj.t >= 50])
+    if stable:
+        assert late < 0.1 * early or late < 1e-6, (early, late)
+    else:
+        assert late > 10.0 * early, (early, late)
+
+
+@pytest.mark.parametrize("plant, omega_cl, k_eso", [
+    ("GP1", 0.5, 4.0), ("GP1", 1.5, 6.0), ("GP1", 1.5, 8.0), ("GP1", 5.0, 26.0),
+    ("GP2", 3.0, 8.0), ("GP2", 10.0, 26.0),
+])
+def test_map_point_matches_loop_analysis(plant, omega_cl, k_eso):
+    """The vectorised map path (sampled G_OL, interpolated PM, Nyquist count) against
+    loop_analysis (root-refined crossovers, closed-loop eigenvalues)."""
+    pm, stable = paper.map_point(plant, omega_cl, k_eso)
+    m = paper.margins(plant, "eADRC", omega_cl, k_eso)
+    assert stable == m["stable"]
+    assert pm == pytest.approx(m["phase_margin_deg"], abs=0.05)
+
+
+def test_largest_omega_cl_is_the_last_grid_point_with_pm_30():
+    k = 8.0
+    wc = paper.largest_omega_cl("GP1", (k,), hi=3.0)
+    assert analysis.loop_analysis(paper_plant("GP1", paper.TS),
+                                  paper.make_controller("GP1", "eADRC", wc, k)
+                                  ).phase_margin_deg >= paper.PM_MIN_DEG
+    above = analysis.loop_analysis(paper_plant("GP1", paper.TS),
+                                   paper.make_controller("GP1", "eADRC", wc + paper.OMEGA_STEP, k))
+    assert above.phase_margin_deg < paper.PM_MIN_DEG
+
+
+def test_jsonable_writes_strict_json():
+    data = {"a": math.inf, "b": [-math.inf, math.nan, np.float64(1.5)], "c": np.int64(3),
+            "d": np.bool_(True), "e": None}
+    assert paper.jsonable(data) == {"a": "inf", "b": ["-inf", None, 1.5], "c": 3, "d": True,
+                                    "e": None}
+
+
+def test_bad_input_names_the_parameter(tmp_path):
+    with pytest.raises(ValueError, match="grid"):
+        paper.main(tmp_path, grid="tiny")
+    with pytest.raises(ValueError, match="plant"):
+        paper.plant_order("GP9")
+
+
+def _strict_json(text):
+    def reject(name):
+        raise ValueError(f"non-standard JSON constant {name}")
+
+    return json.loads(text, parse_constant=reject)
+
+
+def _is_number(x):
+    return isinstance(x, (int, float)) and not isinstance(x, bool) and math.isfinite(x)
+
+
+def test_main_reduced_grid_smoke(tmp_path):
+    results = paper.main(tmp_path, grid="reduced")
+    data = _strict_json((tmp_path / "results.json").read_text())
+    for name in data["figures"]:
+        assert (tmp_path / name).read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
+    assert {"fig4.png", "fig5.png", "fig6.png", "fig7.png", "fig8.png", "fig11.png",
+            "stability_map.png"} <= set(data["figures"])
+    summary = (tmp_path / "summary.md").read_text()
+    for claim in data["claims"]:
+        assert claim["id"] in summary
+        assert claim["verdict"] in (paper.HOLDS, paper.PARTLY, paper.FAILS)
+    # margins of the paper's tunings
+    for plant, labels in (("GP1", paper.CASES), ("GP2", paper.CASES), ("GP3", paper.GP3_CASES)):
+        for label in labels:
+            m = data["margins"][plant][label]
+            assert _is_number(m["gain_margin"]) or m["gain_margin"] == "inf"
+            assert _is_number(m["phase_margin_deg"]) and isinstance(m["stable"], bool)
+    assert data["margins"]["GP1"]["eADRC"]["stable"] is False  # measured by the lead too
+    assert data["margins"]["GP2"]["eADRC"]["stable"] is True
+    keys = ("overshoot_pct", "settling_time_s", "iae", "u_peak", "disturbance_peak",
+            "u_noise_std")
+    for fig in ("fig7", "fig8", "fig7_stable_variant"):
+        for label in paper.CASES:
+            e = data[fig][label]
+            values = [e[k] for k in keys]
+            if e["stable"]:
+                assert all(_is_number(v) for v in values), (fig, label, e)
+            else:
+                assert all(v is None for v in values) and e["curve"] is None, (fig, label)
+    assert not data["fig7"]["eADRC"]["stable"] and data["fig8"]["eADRC"]["stable"]
+    for label in paper.GP3_CASES:
+        assert _is_number(data["fig11"][label]["iae"])
+        assert _is_number(data["fig11"][label]["error_amplitude"])
+    # every sweep entry: numbers where stable, null where unstable
+    n_unstable = 0
+    for _, _, _, e in paper._sweep_entries(data):
+        if e["stable"]:
+            assert all(_is_number(e[k]) for k in ("overshoot_pct", "iae", "u_peak"))
+            assert _is_number(e["settling_time_s"]) or e["settling_time_s"] == "inf"
+        else:
+            n_unstable += 1
+            assert all(e[k] is None for k in paper.SWEEP_METRICS) and e["curve"] is None
+    assert n_unstable > 0
+    sm = data["stability_map"]
+    for plant in ("GP1", "GP2"):
+        axes = paper.GRIDS["reduced"].map_axes[plant]
+        assert np.shape(sm[plant]["stable"]) == (len(axes[1]), len(axes[0]))
+    assert sm["crosscheck"]["stability_flag_mismatches"] == 0
+    assert results["runtime_s"]["total"] > 0

@@ -195,7 +195,7 @@ def _add_paper(sub):
 def _paper(args):
     from adrc_mj import paper
 
-    paper.main(args.out, grid=args.grid)
+    paper.main(args.out, grid=args.grid, progress=lambda msg: print(msg, file=sys.stderr))
     print(f"wrote {args.out}: figures (PNG), results.json, summary.md")
     return 0
 

@@ -146,8 +146,25 @@ def bench_logging(quick):
             "logging": cost, "logging_to_simulation": cost["seconds"] / simulate_s}
 
 
+def bench_paper(quick):
+    """Wall-clock time of ``adrc-mj paper`` (the issue's budget: 60 s on 2 cores)."""
+    import tempfile
+    import time
+
+    from adrc_mj import paper
+
+    grid = "reduced" if quick else "full"
+    with tempfile.TemporaryDirectory() as tmp:
+        start = time.perf_counter()
+        results = paper.main(tmp, grid=grid)
+        wall = time.perf_counter() - start
+    return {"grid": grid, "wall_s": wall, "budget_s": 60.0, "ratio_to_budget": wall / 60.0,
+            "stages_s": results["runtime_s"]["stages"],
+            "per_call_ms": results["runtime_s"]["per_call_ms"]}
+
+
 SECTIONS = {"controllers": bench_controllers, "plants": bench_plants, "envs": bench_envs,
-            "logging": bench_logging}
+            "logging": bench_logging, "paper": bench_paper}
 
 
 def machine():

@@ -266,11 +266,11 @@ class TrackingEnv(gym.Env):
 
     # -- construction helpers -----------------------------------------------------------
     def _ctrlrange(self):
-        act = self.plant.model.actuator("motor")
-        if not act.ctrllimited[0]:
+        lo, hi = self.plant.u_min, self.plant.u_max
+        if not (math.isfinite(lo) and math.isfinite(hi)):
             raise ValueError("the model's actuator 'motor' must have a ctrlrange (the action "
                              "space is the amplifier's voltage range)")
-        return float(act.ctrlrange[0]), float(act.ctrlrange[1])
+        return lo, hi
 
     def _safe_range(self, safe_range):
         known = self.plant.outputs()

@@ -114,7 +114,8 @@ def test_unwritable_output_is_reported_before_simulating(tmp_path, monkeypatch, 
     blocker = tmp_path / "file"
     blocker.write_text("not a folder")
     monkeypatch.setattr(compare, "run", lambda *a, **k: pytest.fail("simulated anyway"))
-    code = cli.main(["compare", "--rrd", str(blocker / "x.rrd")])
+    code = cli.main(["compare", "--rrd", str(blocker / "x.rrd"),
+                     *(a for k in ("png", "json", "csv") for a in (f"--{k}", str(tmp_path / k)))])
     assert code == 2
     assert str(blocker) in capsys.readouterr().err
 

@@ -71,6 +71,8 @@ def _add_compare(sub):
                    help="quantization as encoder counts per revolution (overrides "
                    "--resolution)")
     p.add_argument("--seed", type=int, default=0, help="seed of the sensor noise")
+    p.add_argument("--allow-unstable", action="store_true",
+                   help="simulate even if the loop is unstable on the plant's linear model")
     p.add_argument("--rrd", type=Path, default=Path("runs/compare.rrd"),
                    help="rerun recording to write")
     p.add_argument("--png", type=Path, default=Path("runs/compare.png"), help="figure")
@@ -137,12 +139,17 @@ def _compare(args):
     with compare.recorder_for(config, args.rrd) as recorder, \
             tqdm(total=2 * len(config.structures), desc="simulating", unit="run",
                  disable=None, file=sys.stderr) as bar:
-        result = compare.run(config, recorder=recorder, progress=lambda label: bar.update())
+        result = compare.run(config, recorder=recorder, progress=lambda label: bar.update(),
+                             allow_unstable=args.allow_unstable)
     compare.write_outputs(result, json_path=args.json, csv_path=args.csv)
     compare.plot(result, args.png)
     print(f"plant {config.plant} ({config.output}), order {config.order}, "
           f"omega_cl = {config.omega_cl:.4g} rad/s, k_eso = {config.k_eso:.4g}, "
           f"b0 = {config.b0:.4g}, ts = {config.ts} s, seed = {config.seed}")
+    if result.margins is not None:
+        m = result.margins
+        print(f"linear-model loop: gain margin {m['gain_margin']:.3g}, phase margin "
+              f"{m['phase_margin_deg']:.3g} deg, {'stable' if m['stable'] else 'UNSTABLE'}")
     print(compare.format_table(result.metrics))
     print(f"\nrecording: {args.rrd}  (open it: adrc-mj replay {args.rrd})")
     print(f"figure:    {args.png}\nmetrics:   {args.json}, {args.csv}")

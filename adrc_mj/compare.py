@@ -17,7 +17,7 @@ import json
 import math
 from pathlib import Path
 
-from adrc_mj import metrics, recording
+from adrc_mj import analysis, metrics, recording
 from adrc_mj.controllers import adrc_from_label
 from adrc_mj.plants import BUNDLED_MODELS, PAPER_PLANTS, MujocoPlant, paper_plant
 from adrc_mj.policies import default_tuning
@@ -43,8 +43,8 @@ METRIC_DEFINITIONS = {
     "u_peak": "max |u| over the step window",
     "total_variation_u": "sum of |u[k+1] - u[k]| over the step window",
     "disturbance_peak": "max |e - e before the load step| in the disturbance window",
-    "disturbance_recovery_s": "time after the load step until |e - e before| stays within 2 % "
-                              "of that peak (null if never)",
+    "disturbance_recovery_s": "time after the load step until |e - e before| stays within "
+                              "10 % of that peak (null if never)",
     "u_noise_std": "std of u minus u of the noise-free twin run, over the noisy window",
 }
 
@@ -135,6 +135,13 @@ class CompareConfig:
         for key, value in defaults.items():
             if getattr(self, key) is None:
                 object.__setattr__(self, key, value)
+        for name in ("step_times", "load_times"):
+            times = getattr(self, name)
+            if any(not 0.0 <= t < self.duration for t in times):
+                raise ValueError(f"{name} must lie in [0, duration = {self.duration} s), got "
+                                 f"{list(times)}")
+        if not self.step_times:
+            raise ValueError("step_times must hold at least one reference step, got none")
         if self.output is None:
             object.__setattr__(self, "output", PLANTS[self.plant])
         plant = self.make_plant()
@@ -185,6 +192,16 @@ class CompareConfig:
                                resolution=self.resolution),
             seed=self.seed)
 
+    def margins(self):
+        """Stability margins of the ADRC loop on the plant's linear model (every ADRC structure
+        shares G_FB, hence G_OL: eqn:Open_loop_tf), as plain data; None if no ADRC runs."""
+        labels = [label for label in self.structures if label != "PID"]
+        if not labels:
+            return None
+        plant = self.make_plant()
+        m = analysis.loop_analysis(plant, self.make_controller(labels[0], plant))
+        return dataclasses.asdict(m)
+
     def windows(self):
         """Metric windows (s): the first reference step up to the next event, the first load
         step up to the next event, and the noisy part of the run."""
@@ -204,28 +221,41 @@ class CompareConfig:
 
 @dataclasses.dataclass
 class Comparison:
-    """Result of :func:`run`: per label the trajectory, its noise-free twin and metrics."""
+    """Result of :func:`run`: per label the trajectory, its noise-free twin and metrics, and
+    the loop's margins on the plant's linear model (:meth:`CompareConfig.margins`)."""
 
     config: CompareConfig
     trajectories: dict
     twins: dict
     metrics: dict
+    margins: dict | None
+
+
+#: Recovery band after a load step, as a fraction of the peak deviation: 10 %, since a 2 %
+#: band of a small peak lies below the encoder's quantization step.
+RECOVERY_BAND = 0.1
 
 
 def _metrics(config, traj, twin):
     w = config.windows()
     return metrics.summary(traj, t_step_window=w["step"], t_disturbance=w["t_disturbance"],
                            twin=twin if w["noise"] else None, noise_window=w["noise"],
-                           disturbance_window_end=w["disturbance_end"])
+                           disturbance_window_end=w["disturbance_end"],
+                           recovery_band=RECOVERY_BAND)
 
 
-def run(config=None, *, recorder=None, progress=None):
+def run(config=None, *, recorder=None, progress=None, allow_unstable=False):
     """Run every structure of ``config`` and its noise-free twin.
+
+    The ADRC loop's stability on the plant's linear model is checked first: an unstable
+    configuration is refused (``ValueError`` with its margins) unless ``allow_unstable``.
 
     Parameters
     ----------
     config : CompareConfig, optional
         Defaults to ``CompareConfig()``.
+    allow_unstable : bool
+        Simulate even a configuration whose linear loop is unstable.
     recorder : adrc_mj.recording.Recorder, optional
         Each finished run is added to it at once (and a run that fails midway with what it
         had simulated), so a failure leaves everything up to it in the recording.
@@ -237,6 +267,13 @@ def run(config=None, *, recorder=None, progress=None):
     Comparison
     """
     config = config or CompareConfig()
+    margins = config.margins()
+    if margins is not None and not margins["stable"] and not allow_unstable:
+        raise ValueError(
+            f"the closed loop is unstable on the plant's linear model (gain margin "
+            f"{margins['gain_margin']:.3g}, phase margin {margins['phase_margin_deg']:.3g} deg) "
+            f"at omega_cl = {config.omega_cl:g} rad/s, k_eso = {config.k_eso:g}: lower them, "
+            f"or allow an unstable run explicitly")
     scenario = config.scenario()
     twin_scenario = dataclasses.replace(
         scenario, sensor=dataclasses.replace(scenario.sensor, noise_std=0.0))
@@ -257,7 +294,7 @@ def run(config=None, *, recorder=None, progress=None):
             recorder.add(trajectories[label],
                          poses=_poses(config, plant, trajectories[label]))
         table[label] = _metrics(config, trajectories[label], twins[label])
-    return Comparison(config, trajectories, twins, table)
+    return Comparison(config, trajectories, twins, table, margins)
 
 
 def _poses(config, plant, traj, rate_hz=100.0):
@@ -313,6 +350,8 @@ def write_outputs(result, *, json_path, csv_path):
     """
     config = result.config
     doc = {"config": config.to_dict(), "windows": config.windows(),
+           "linear_model_margins": None if result.margins is None else
+           {k: _json_number(v) if isinstance(v, float) else v for k, v in result.margins.items()},
            "definitions": METRIC_DEFINITIONS,
            "metrics": {label: {k: _json_number(v) for k, v in row.items()}
                        for label, row in result.metrics.items()}}

@@ -205,7 +205,7 @@ def u_noise_std(traj, twin, window=None):
 
 
 def summary(traj, *, t_step_window, t_disturbance=None, twin=None, noise_window=None,
-            disturbance_window_end=None):
+            disturbance_window_end=None, recovery_band=0.02):
     """All metrics of one run as a dict.
 
     Parameters
@@ -222,6 +222,8 @@ def summary(traj, *, t_step_window, t_disturbance=None, twin=None, noise_window=
         Window of ``u_noise_std`` (None: whole run).
     disturbance_window_end : float or None
         End of the disturbance-rejection window (s); None: end of run.
+    recovery_band : float
+        Band of :func:`recovery_time`, a fraction of the peak deviation (default 2 %).
 
     Returns
     -------
@@ -243,7 +245,7 @@ def summary(traj, *, t_step_window, t_disturbance=None, twin=None, noise_window=
         "total_variation_u": total_variation(traj, t_step_window),
         "disturbance_peak": (disturbance_peak(traj, t_disturbance, disturbance_window_end)
                              if disturbed else None),
-        "disturbance_recovery_s": (recovery_time(traj, t_disturbance, disturbance_window_end)
-                                   if disturbed else None),
+        "disturbance_recovery_s": (recovery_time(traj, t_disturbance, disturbance_window_end,
+                                                 band=recovery_band) if disturbed else None),
         "u_noise_std": u_noise_std(traj, twin, noise_window) if twin is not None else None,
     }

@@ -231,9 +231,9 @@ def default_tuning(plant, order=None):
     ----------
     plant : MujocoPlant, or a tracking env (its ``plant``), or a registered env id
         For an env id the plant is made with the registered model and default task.
-    order : {None, 2, 4}, optional
+    order : {None, 1, 2, 4}, optional
         ADRC order; None: the rule's own (2 for a rigid plant, 4 with a resonance). A rigid
-        plant takes only order 2.
+        plant takes 1 (e.g. for the DC motor's speed) or 2, a resonant one 2 or 4.
 
     Returns
     -------
@@ -244,7 +244,7 @@ def default_tuning(plant, order=None):
     G = plant.linear_model()
     poles = control.poles(G)
     pairs = [p for p in poles if p.imag > 0 and -p.real / abs(p) < RESONANCE_DAMPING]
-    allowed = (None, 2, 4) if pairs else (None, 2)
+    allowed = (None, 2, 4) if pairs else (None, 1, 2)
     if order not in allowed:
         raise ValueError(f"order must be one of {allowed} for this plant, got {order!r}")
     if pairs:
@@ -260,8 +260,8 @@ def default_tuning(plant, order=None):
                     f"omega_r, k_eso = 3; PID poles at omega_r / 10")
     else:
         omega_m = float(min(abs(p) for p in poles if abs(p) > 1e-9 * max(abs(poles))))
-        order, omega_cl, k_eso, omega_pid = 2, omega_m, 5.0, omega_m
-        rule = (f"mechanical bandwidth omega_m = {omega_m:.4g} rad/s: order 2, "
+        order, omega_cl, k_eso, omega_pid = order or 2, omega_m, 5.0, omega_m
+        rule = (f"mechanical bandwidth omega_m = {omega_m:.4g} rad/s: order {order}, "
                 f"omega_cl = omega_m, k_eso = 5; PID poles at omega_m")
     w_o = k_eso * omega_cl
     b0 = float(abs(G(1j * w_o) * (1j * w_o) ** order))

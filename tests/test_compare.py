@@ -149,3 +149,19 @@ def test_paper_plant_default_is_the_papers_fig8_setting():
     assert w["step"] == (0.0, 10.0) and w["disturbance_end"] == 15.0
     assert w["noise"] == (15.0, 20.0)
     assert math.isclose(config.noise_std, 0.01)
+
+
+def test_unstable_configuration_is_refused_unless_allowed():
+    """GP1 at the paper's omega_cl = 3, k_eso = 8 is unstable (gain margin < 1)."""
+    config = compare.CompareConfig(plant="GP1", duration=2.0, load_times=(1.0,),
+                                   noise_start=1.5, structures=("eADRC",))
+    assert config.margins()["stable"] is False and config.margins()["gain_margin"] < 1.0
+    with pytest.raises(ValueError, match="unstable"):
+        compare.run(config)
+    result = compare.run(config, allow_unstable=True)
+    assert np.abs(result.trajectories["eADRC"].y).max() > 10.0  # it does diverge
+
+
+def test_event_times_outside_the_run_are_named():
+    with pytest.raises(ValueError, match="load_times"):
+        compare.CompareConfig(plant="GP2", duration=5.0)

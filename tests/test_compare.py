@@ -1,7 +1,12 @@
 """``adrc-mj compare`` end to end, its recording, crash safety, and ``replay``'s refusals."""
 
+import contextlib
+import io
 import json
 import math
+import subprocess
+import sys
+from pathlib import Path
 
 import mujoco
 import numpy as np
@@ -10,6 +15,7 @@ import rerun as rr
 
 from adrc_mj import cli, compare, recording, simulate
 from adrc_mj.plants import MujocoPlant
+from test_recording import read_rrd, scalars
 
 SHORT = ["--duration", "4", "--steps", "0:1", "--loads", "2:0.05"]
 
@@ -23,12 +29,21 @@ def _run_cli(tmp_path, *extra, name="c"):
 @pytest.fixture(scope="module")
 def default_run(tmp_path_factory):
     tmp = tmp_path_factory.mktemp("compare")
-    code, paths = _run_cli(tmp)
-    return code, paths
+    out = io.StringIO()
+    with contextlib.redirect_stdout(out):
+        code, paths = _run_cli(tmp)
+    return code, paths, out.getvalue()
 
 
-def test_compare_end_to_end_writes_everything(default_run, capsys):
-    code, paths = default_run
+@pytest.fixture(scope="module")
+def rerun_config():
+    """The configuration of ``default_run`` (the CLI defaults with SHORT)."""
+    return compare.CompareConfig(duration=4.0, step_times=(0.0,), step_levels=(1.0,),
+                                 load_times=(2.0,), loads=(0.05,))
+
+
+def test_compare_end_to_end_writes_everything(default_run):
+    code, paths, stdout = default_run
     assert code == 0
     for p in paths.values():
         assert p.exists() and p.stat().st_size > 0
@@ -42,33 +57,58 @@ def test_compare_end_to_end_writes_everything(default_run, capsys):
     assert all(row["disturbance_peak"] > 0 for row in table.values())
     csv_rows = paths["csv"].read_text().splitlines()
     assert csv_rows[0].startswith("structure,iae") and len(csv_rows) == 4
+    # the printed table: a header with the metrics and one row per structure with its numbers
+    lines = stdout.splitlines()
+    header = next(line for line in lines if line.lstrip().startswith("structure"))
+    assert "IAE" in header and "dist. peak" in header
+    columns = [c for c in compare.METRIC_COLUMNS]
+    for label, row in table.items():
+        cells = next(line.split() for line in lines if line.split()[:1] == [label])
+        printed = dict(zip(columns, cells[1:1 + len(columns)]))
+        assert float(printed["iae"]) == pytest.approx(row["iae"], rel=1e-3)
+        assert float(printed["disturbance_peak"]) == pytest.approx(row["disturbance_peak"],
+                                                                   rel=1e-3)
 
 
-def test_recording_holds_every_run_exactly(default_run):
-    """Read back with rerun's own reader, and through recording.load."""
-    _, paths = default_run
-    entities = set()
-    for chunk in rr.chunk.RrdReader(str(paths["rrd"])).stream():
-        entities.add(chunk.entity_path)
-    for label in ("oADRC-A", "oADRC-B", "eADRC"):
-        assert any(e.startswith(f"/runs/{label}/y") for e in entities)
-        assert any(e.startswith(f"/runs/{label}/bodies/") for e in entities)
+def test_console_script_runs(tmp_path):
+    """The installed ``adrc-mj`` entry point, as a user calls it."""
+    exe = Path(sys.executable).with_name("adrc-mj")
+    paths = [a for k in ("rrd", "png", "json", "csv") for a in (f"--{k}", str(tmp_path / f"c.{k}"))]
+    out = subprocess.run([str(exe), "compare", *SHORT, "--duration", "2.5", "--structures",
+                          "eADRC", *paths], capture_output=True, text=True, cwd=tmp_path)
+    assert out.returncode == 0, out.stderr
+    assert "eADRC" in out.stdout and (tmp_path / "c.rrd").exists()
+
+
+def test_recording_holds_every_run_exactly(default_run, rerun_config):
+    """Read back with rerun's own reader: every structure's y, u and e equal a re-run."""
+    _, paths, _ = default_run
+    _, temporal = read_rrd(str(paths["rrd"]))
+    again = compare.run(rerun_config)
+    for label, traj in again.trajectories.items():
+        assert len(traj.t) == 4001
+        for name in ("y", "u", "e"):
+            np.testing.assert_array_equal(scalars(temporal, f"/runs/{label}/{name}").ravel(),
+                                          getattr(traj, name))
     runs = {t.label: t for t in recording.load(paths["rrd"])}
-    config = compare.CompareConfig(duration=4.0, step_times=(0.0,), step_levels=(1.0,),
-                                   load_times=(2.0,), loads=(0.05,))
-    again = compare.run(dataclass_replace(config, structures=("eADRC",)))
-    expected = again.trajectories["eADRC"]
-    got = runs["eADRC"]
-    assert len(got.t) == len(expected.t) == 4001
-    np.testing.assert_array_equal(got.u, expected.u)  # deterministic and stored exactly
-    np.testing.assert_array_equal(got.y_meas, expected.y_meas)
-    np.testing.assert_array_equal(got.t, expected.t)
+    np.testing.assert_array_equal(runs["eADRC"].y_meas, again.trajectories["eADRC"].y_meas)
+    np.testing.assert_array_equal(runs["eADRC"].t, again.trajectories["eADRC"].t)
 
 
-def dataclass_replace(obj, **kw):
-    import dataclasses
-
-    return dataclasses.replace(obj, **kw)
+def test_recorded_body_poses_follow_the_joint_angles(default_run):
+    """The 3-D view: the load body's pose at >= 50 Hz, its rotation about the shaft (z) axis
+    equal to the recorded load angle at the pose times."""
+    _, paths, _ = default_run
+    _, temporal = read_rrd(str(paths["rrd"]))
+    runs = {t.label: t for t in recording.load(paths["rrd"])}
+    for label, traj in runs.items():
+        poses = temporal[f"/runs/{label}/bodies/load"]
+        t_pose = poses["sim_time"] * 1e-9
+        assert len(t_pose) >= 50 * traj.t[-1]
+        q = np.array(poses["Transform3D:quaternion"], dtype=float).reshape(-1, 4)  # xyzw
+        angle = 2.0 * np.arctan2(q[:, 2], q[:, 3])
+        k = np.rint(t_pose / (traj.t[1] - traj.t[0])).astype(int)
+        np.testing.assert_allclose(angle, traj.outputs["load_angle"][k], atol=1e-9)
 
 
 def test_load_contribution_matches_the_eso_estimate_at_rest():

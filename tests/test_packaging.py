@@ -4,6 +4,7 @@ The suite itself runs on the editable install of ``make test``; this builds the 
 it into a separate folder and imports from there.
 """
 
+import shutil
 import subprocess
 import sys
 from pathlib import Path
@@ -26,9 +27,13 @@ print("ok")
 
 
 def test_wheel_install_has_models_and_envs(tmp_path):
-    wheels, target = tmp_path / "wheels", tmp_path / "site"
+    """Built from a clean copy of the sources: a stale build/ in the tree cannot leak in."""
+    src, wheels, target = tmp_path / "src", tmp_path / "wheels", tmp_path / "site"
+    shutil.copytree(ROOT, src, ignore=shutil.ignore_patterns(
+        ".git", ".venv", "build", "*.egg-info", "runs", "out", "__pycache__", ".hypothesis",
+        ".pytest_cache"))
     subprocess.run([sys.executable, "-m", "pip", "wheel", "--no-deps", "-q", "-w", str(wheels),
-                    str(ROOT)], check=True, cwd=tmp_path)
+                    str(src)], check=True, cwd=tmp_path)
     wheel = next(wheels.glob("adrc_mj-*.whl"))
     subprocess.run([sys.executable, "-m", "pip", "install", "--no-deps", "-q", "--target",
                     str(target), str(wheel)], check=True, cwd=tmp_path)

@@ -55,29 +55,41 @@ def _signals(n_samples, n_deriv, seed=1):
     return r, y, rd
 
 
+def _limit(u_free, saturate):
+    """Half the unsaturated peak of u (so the limiter acts), or no limit."""
+    return 0.5 * np.abs(u_free).max() if saturate else math.inf
+
+
+@pytest.mark.parametrize("saturate", [False, True])
 @pytest.mark.parametrize("observer", tuning.OBSERVERS)
 @pytest.mark.parametrize("n", [1, 2, 3, 4])
-def test_output_adrc_matches_reference_equations(n, observer):
+def test_output_adrc_matches_reference_equations(n, observer, saturate):
     r, y, rd = _signals(400, n)
     for m in range(n + 1):
+        args = (n, 2.0, 3.0, 8.0, 1e-3, m, "output", observer, r, y, rd)
+        lim = _limit(reference_adrc(*args)[0], saturate)
         ctrl = OutputADRC(n, 2.0, 3.0, 8.0, 1e-3, ref_derivatives=m, observer=observer,
-                          u_min=-40.0, u_max=40.0)
+                          u_min=-lim, u_max=lim)
         ctrl.reset(y[0])
         u = np.array([ctrl.step(r[j], y[j], rd[j, :m].tolist()) for j in range(len(y))])
-        u_ref, x_ref = reference_adrc(n, 2.0, 3.0, 8.0, 1e-3, m, "output", observer, r, y, rd,
-                                      40.0)
+        u_ref, x_ref = reference_adrc(*args, lim)
+        assert np.any(np.abs(u_ref) == lim) == saturate
         np.testing.assert_allclose(u, u_ref, rtol=1e-9, atol=1e-9 * np.abs(u_ref).max())
         np.testing.assert_allclose(ctrl.state, x_ref, rtol=1e-9, atol=1e-9)
 
 
+@pytest.mark.parametrize("saturate", [False, True])
 @pytest.mark.parametrize("observer", tuning.OBSERVERS)
 @pytest.mark.parametrize("n", [1, 2, 3, 4])
-def test_error_adrc_matches_reference_equations(n, observer):
+def test_error_adrc_matches_reference_equations(n, observer, saturate):
     r, y, rd = _signals(400, n)
-    ctrl = ErrorADRC(n, 2.0, 3.0, 8.0, 1e-3, observer=observer, u_min=-40.0, u_max=40.0)
+    args = (n, 2.0, 3.0, 8.0, 1e-3, 0, "error", observer, r, y, rd)
+    lim = _limit(reference_adrc(*args)[0], saturate)
+    ctrl = ErrorADRC(n, 2.0, 3.0, 8.0, 1e-3, observer=observer, u_min=-lim, u_max=lim)
     ctrl.reset(y[0])
     u = np.array([ctrl.step(r[j], y[j]) for j in range(len(y))])
-    u_ref, x_ref = reference_adrc(n, 2.0, 3.0, 8.0, 1e-3, 0, "error", observer, r, y, rd, 40.0)
+    u_ref, x_ref = reference_adrc(*args, lim)
+    assert np.any(np.abs(u_ref) == lim) == saturate
     np.testing.assert_allclose(u, u_ref, rtol=1e-9, atol=1e-9 * np.abs(u_ref).max())
     np.testing.assert_allclose(ctrl.state, x_ref, rtol=1e-9, atol=1e-9)
 
@@ -110,10 +122,32 @@ def test_reset_gives_no_kick():
 
 
 def test_saturation_and_clipped_u_fed_to_observer():
-    ctrl = OutputADRC(1, 1.0, 3.0, 8.0, 1e-3, u_min=-0.5, u_max=0.25)
+    """Order 1, current observer, by hand: the first step saturates (k1 r / b0 = 30 > 0.25);
+    the second step's prediction must use the applied 0.25, not the computed 30."""
+    b0, ts, u_max = 1.0, 1e-3, 0.25
+    ctrl = OutputADRC(1, b0, 3.0, 8.0, ts, u_min=-0.5, u_max=u_max)
     ctrl.reset(0.0)
-    assert ctrl.step(10.0, 0.0) == 0.25
+    assert ctrl.step(10.0, 0.0) == u_max
     assert ctrl.step(-10.0, 0.0) == -0.5
+    z = math.exp(-8.0 * 3.0 * ts)
+    L = np.array([1 - z**2, (1 - z) ** 2 / ts])  # closed form of the design notes
+    xm = np.array([b0 * ts * u_max, 0.0])  # Ad @ 0 + Bd * u_applied
+    np.testing.assert_allclose(ctrl.state, xm + L * (0.0 - xm[0]), rtol=1e-12)
+
+
+def test_pid_rejects_bad_parameters():
+    good = dict(kp=1.0, ki=1.0, kd=0.1, ts=1e-3, derivative_filter_tau=0.01)
+    for name, value in (("kp", -1.0), ("ki", math.nan), ("kd", -0.1), ("ts", 0.0),
+                        ("derivative_filter_tau", -1.0)):
+        with pytest.raises(ValueError, match=name):
+            PID(**(good | {name: value}))
+    with pytest.raises(ValueError, match="u_min"):
+        PID(**good, u_min=1.0, u_max=0.0)
+    pid = PID(**good)
+    with pytest.raises(ValueError, match="y must be"):
+        pid.step(0.0, math.nan)
+    with pytest.raises(ValueError, match="rd must hold 0"):
+        pid.step(0.0, 0.0, [1.0])
 
 
 def test_labels_and_attributes():

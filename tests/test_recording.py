@@ -382,6 +382,8 @@ def test_eadrc_without_r_n_leaves_f_hat_out_with_a_warning(tmp_path):
 
 
 def test_logging_cost_is_reported(tmp_path):
+    """Smoke test of the benchmark's helper: it writes the runs (the file holds at least their
+    raw float64 values); the < 10 % limit is measured by scripts/benchmark.py, not here."""
     runs = comparison()[:2]
     cost = recording.measure_logging_cost(runs, repeat=1)
     assert cost["samples"] == 2 * N and cost["bytes"] > 2 * N * 8 and cost["seconds"] > 0

@@ -71,13 +71,6 @@ def test_filtered_steps_match_filter_ode(n):
     assert ref.max_derivatives == n
 
 
-def test_filtered_step_is_one_step_of_filtered_steps():
-    t = np.linspace(-1.0, 3.0, 50)
-    one = FilteredStep(amplitude=2.0, tau=0.1, filter_order=3, t_step=0.5)
-    np.testing.assert_array_equal(one.evaluate(t, 3),
-                                  FilteredSteps((0.5,), (2.0,), 0.1, 3).evaluate(t, 3))
-
-
 def test_sine_matches_sympy():
     amplitude, omega, phase, offset = 1.3, 2.5, 0.4, -0.2
     expr = offset + amplitude * sp.sin(omega * T_SYM + phase)

@@ -148,6 +148,7 @@ def test_works_with_lti_plant_and_limits():
     (dict(structure="modular"), "structure"), (dict(observer="kalman"), "observer"),
     (dict(ts=-1.0), "ts"), (dict(u_min=1.0, u_max=0.0), "u_min"), (dict(b0=0.0), "b0"),
     (dict(order=0), "order"), (dict(ref_derivatives=3), "ref_derivatives"),
+    (dict(omega_cl=0.0), "omega_cl"), (dict(k_eso=math.nan), "k_eso"),
 ])
 def test_bad_constructor_input(kwargs, match):
     args = dict(order=2, b0=1.0, omega_cl=3.0, k_eso=8.0, ts=1e-3) | kwargs

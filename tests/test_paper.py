@@ -1,15 +1,18 @@
 """The paper reproduction (adrc_mj.paper) against independent references: scipy's continuous
 loop, the analysis module's frequency responses, superposition, long simulations, and a smoke
-run of main with the reduced grid."""
+run of ``adrc-mj paper`` with the reduced grid."""
 
 import json
 import math
+import subprocess
+import sys
+from pathlib import Path
 
 import numpy as np
 import pytest
 from scipy.integrate import solve_ivp
 
-from adrc_mj import analysis, paper, tuning
+from adrc_mj import analysis, cli, paper, tuning
 from adrc_mj.controllers import adrc_from_label
 from adrc_mj.plants import paper_plant
 from adrc_mj.signals import FilteredStep, Scenario, SensorModel, Sine, StepDisturbance
@@ -131,11 +134,25 @@ def test_disturbance_and_noise_alone_identical_across_structures_gp1():
 def test_superposition_by_difference_of_runs_gp2():
     """GP2 at the Fig. 8 tuning: the noise response as the difference of runs with and without
     noise (reference and disturbance present) and the disturbance response with r = 0 agree
-    across structures (paper.superposition on paper.step_test_runs)."""
+    across structures (eqn:dist_rejection_tf, eqn:noise_sensitivity_tf); paper.superposition
+    reports the same spreads and peaks."""
     runs = {label: paper.step_test_runs("GP2", label, 3.0, 8.0) for label in paper.CASES}
+    for r in runs.values():  # the runs are what their names say
+        assert not np.any(r["d_only"].r) and np.any(r["d_only"].d)
+        assert np.array_equal(r["twin"].y_meas, r["twin"].y)
+        assert not np.array_equal(r["full"].y_meas, r["full"].y)
+    responses = {
+        "disturbance_y": [r["d_only"].y for r in runs.values()],
+        "disturbance_u": [r["d_only"].u for r in runs.values()],
+        "noise_u": [r["full"].u - r["twin"].u for r in runs.values()],
+        "noise_y": [r["full"].y - r["twin"].y for r in runs.values()],
+    }
     result = paper.superposition("GP2", 3.0, 8.0, runs)
-    for key in ("disturbance_y", "disturbance_u", "noise_u", "noise_y"):
-        assert result[key]["peak"] > 1e-4
+    for key, signals in responses.items():
+        peak = np.max(np.abs(signals[0]))
+        assert peak > 1e-4, key
+        assert _max_rel_spread(signals) <= 1e-9, key
+        assert result[key]["peak"] == pytest.approx(peak, rel=1e-12), key
         assert result[key]["max_rel_deviation"] <= 1e-9, key
     # the runs do differ in their reference response (the check is not vacuous)
     u = [r["full"].u for r in runs.values()]
@@ -210,9 +227,19 @@ def _is_number(x):
     return isinstance(x, (int, float)) and not isinstance(x, bool) and math.isfinite(x)
 
 
-def test_main_reduced_grid_smoke(tmp_path):
-    results = paper.main(tmp_path, grid="reduced")
+def test_reproduce_paper_script_help():
+    script = Path(__file__).resolve().parents[1] / "scripts" / "reproduce_paper.py"
+    done = subprocess.run([sys.executable, str(script), "--help"], capture_output=True,
+                          text=True, timeout=60)
+    assert done.returncode == 0, done.stderr
+    assert "--grid" in done.stdout and "reduced" in done.stdout
+
+
+def test_cli_paper_reduced_grid_smoke(tmp_path, capsys):
+    assert cli.main(["paper", "--out", str(tmp_path), "--grid", "reduced"]) == 0
+    assert "results.json" in capsys.readouterr().out
     data = _strict_json((tmp_path / "results.json").read_text())
+    assert data["meta"]["grid"] == "reduced"
     for name in data["figures"]:
         assert (tmp_path / name).read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
     assert {"fig4.png", "fig5.png", "fig6.png", "fig7.png", "fig8.png", "fig11.png",
@@ -227,7 +254,8 @@ def test_main_reduced_grid_smoke(tmp_path):
             m = data["margins"][plant][label]
             assert _is_number(m["gain_margin"]) or m["gain_margin"] == "inf"
             assert _is_number(m["phase_margin_deg"]) and isinstance(m["stable"], bool)
-    assert data["margins"]["GP1"]["eADRC"]["stable"] is False  # measured by the lead too
+    # independent evidence: test_stability_flags_agree_with_long_simulations (GP1 at 3, 8)
+    assert data["margins"]["GP1"]["eADRC"]["stable"] is False
     assert data["margins"]["GP2"]["eADRC"]["stable"] is True
     keys = ("overshoot_pct", "settling_time_s", "iae", "u_peak", "disturbance_peak",
             "u_noise_std")
@@ -257,5 +285,5 @@ def test_main_reduced_grid_smoke(tmp_path):
     for plant in ("GP1", "GP2"):
         axes = paper.GRIDS["reduced"].map_axes[plant]
         assert np.shape(sm[plant]["stable"]) == (len(axes[1]), len(axes[0]))
-    assert sm["crosscheck"]["stability_flag_mismatches"] == 0
-    assert results["runtime_s"]["total"] > 0
+    assert sm["crosscheck"]["points"] > 0 and sm["crosscheck"]["stability_flag_mismatches"] == 0
+    assert data["runtime_s"]["total"] > 0

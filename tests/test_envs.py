@@ -95,13 +95,15 @@ def test_observation_carries_no_true_state(env_id):
     env = gym.make(env_id)
     names = env.get_wrapper_attr("observation_names")
     m = env.get_wrapper_attr("ref_derivatives")
+    sigma = env.unwrapped.sensor.noise_std
+    assert sigma > 0.0  # the default sensor is noisy
     obs, _ = env.reset(seed=1)
     for k in range(300):
         obs, _, _, _, info = env.step(np.array([4.0 * math.sin(0.02 * k)]))
         for i, name in enumerate(names[m + 1:], start=m + 1):
             true = info["outputs"][name]
             assert obs[i] != true
-            assert abs(obs[i] - true) <= ENCODER_STEP / 2 + 6 * 2e-4
+            assert abs(obs[i] - true) <= ENCODER_STEP / 2 + 6 * sigma
         true_values = set(info["outputs"].values())
         assert not true_values & set(obs[m + 1:].tolist())
 
@@ -305,8 +307,12 @@ def test_render_without_render_mode_warns_and_returns_none():
 
 
 def test_step_overhead_reports_both_costs():
+    """The report's layout only: the costs themselves are measured by scripts/benchmark.py
+    (no timed unit tests)."""
     from adrc_mj.envs.timing import step_overhead
 
-    result = step_overhead("adrc_mj/DCMotor-v0", n_steps=200, repeat=1)
-    assert result["env_step_us"] > 0 and result["plant_step_us"] > 0
-    assert result["ratio"] == pytest.approx(result["env_step_us"] / result["plant_step_us"])
+    result = step_overhead("adrc_mj/DCMotor-v0", n_steps=20, repeat=1)
+    assert set(result) == {"env_id", "n_steps", "env_step_us", "plant_step_us", "ratio"}
+    assert (result["env_id"], result["n_steps"]) == ("adrc_mj/DCMotor-v0", 20)
+    with pytest.raises(ValueError, match="n_steps and repeat must be >= 1"):
+        step_overhead("adrc_mj/DCMotor-v0", n_steps=0)

@@ -6,6 +6,8 @@ from the files, so the tests also check the files against their sources.
 """
 
 import math
+import xml.etree.ElementTree as ET
+from importlib import resources
 
 import control
 import mujoco
@@ -104,8 +106,6 @@ def speed_step(volts, t, inductance):
 @pytest.fixture(scope="module")
 def inductance_model(tmp_path_factory):
     """dc_motor.xml with the SRV02's armature inductance enabled."""
-    from importlib import resources
-
     text = resources.files("adrc_mj.models").joinpath("dc_motor.xml").read_text()
     path = tmp_path_factory.mktemp("models") / "dc_motor_inductance.xml"
     path.write_text(text.replace('<dcmotor name="motor"',
@@ -201,7 +201,8 @@ def test_disturbance_gain_is_the_rigid_body_acceleration_per_load_torque():
     tau, seconds = 0.01, 2.0
     run(plant, 0.0, tau, seconds=seconds)
     accel = 2.0 * plant.outputs()["load_angle"] / seconds**2
-    assert accel / tau == pytest.approx(plant.disturbance_gain, rel=1e-2)
+    assert accel / tau == pytest.approx(1 / (J_1 + J_2), rel=1e-2)
+    assert plant.disturbance_gain == pytest.approx(1 / (J_1 + J_2), rel=1e-3)  # J2 as compiled
 
 
 # --- frequency response --------------------------------------------------------------
@@ -263,6 +264,111 @@ def test_linear_model_dc_gains_follow_physics():
     two_mass = MujocoPlant("two_mass", output="load_angle")
     poles = control.poles(two_mass.linear_model())
     assert np.count_nonzero(poles == 0) == 1 and np.all(poles.real <= 0)
+
+
+# --- a variant of the files: linear_model reads the compiled model -----------------------
+# Every constant changed, to values far from the SRV02's: a linear_model that used the
+# source constants instead of the compiled ones would miss every check below.
+VAR_N, VAR_R, VAR_K, VAR_JM = 30.0, 4.0, 0.02, 1.0e-6  # gear, ohm, N m/A, rotor kg m^2
+VAR_B, VAR_JA = 0.004, 1.0e-4  # joint damping N m s/rad, joint armature kg m^2
+VAR_J_HUB, VAR_J_LOAD, VAR_K_S, VAR_B_2 = 3.0e-4, 9.0e-4, 2.5, 4.0e-3  # two-mass
+VAR_B_EMF = VAR_B + (VAR_N * VAR_K) ** 2 / VAR_R  # joint plus back-EMF damping
+VAR_J_DC = VAR_N ** 2 * VAR_JM + VAR_JA + J_DISC  # the disc is left as it is
+VAR_J_1 = VAR_N ** 2 * VAR_JM + VAR_JA + VAR_J_HUB
+VAR_EDITS = {  # element path -> changed attributes
+    "dc_motor": {
+        "actuator/dcmotor": {"gear": VAR_N, "resistance": VAR_R,
+                             "motorconst": f"{VAR_K} {VAR_K}", "armature": VAR_JM},
+        ".//joint[@name='shaft']": {"damping": VAR_B, "armature": VAR_JA}},
+    "two_mass": {
+        "actuator/dcmotor": {"gear": VAR_N, "resistance": VAR_R,
+                             "motorconst": f"{VAR_K} {VAR_K}", "armature": VAR_JM},
+        ".//joint[@name='motor']": {"damping": VAR_B, "armature": VAR_JA},
+        ".//body[@name='motor_hub']/inertial": {"diaginertia": f"2e-4 2e-4 {VAR_J_HUB}"},
+        ".//body[@name='load']/inertial": {"pos": "0 0 0", "mass": 0.3,
+                                           "diaginertia": f"5e-4 5e-4 {VAR_J_LOAD}"},
+        "tendon/fixed": {"stiffness": VAR_K_S, "damping": VAR_B_2}},
+}
+
+
+@pytest.fixture(scope="module")
+def variant(tmp_path_factory):
+    """``write(name)``: path of a copy of bundled model ``name`` with VAR_EDITS applied."""
+    folder = tmp_path_factory.mktemp("variants")
+
+    def write(name):
+        with resources.as_file(resources.files("adrc_mj.models").joinpath(f"{name}.xml")) as f:
+            tree = ET.parse(f)
+        for where, attributes in VAR_EDITS[name].items():
+            element = tree.find(where)
+            if element is None:  # the bundled load body has no <inertial> (geoms give it)
+                body, tag = where.rsplit("/", 1)
+                element = ET.SubElement(tree.find(body), tag)
+            element.attrib.update({key: str(value) for key, value in attributes.items()})
+        path = folder / f"{name}_variant.xml"
+        tree.write(path)
+        return path
+
+    return write
+
+
+def test_linear_model_of_a_dc_motor_variant_follows_its_constants(variant):
+    plant = MujocoPlant(variant("dc_motor"), output="speed")
+    G = plant.linear_model()
+    # J w' = N K i - B w, i = (u - N K w) / R: one pole at -(B + N^2 K^2 / R) / J
+    assert control.dcgain(G) == pytest.approx(
+        VAR_N * VAR_K / (VAR_R * VAR_B + (VAR_N * VAR_K) ** 2), rel=1e-9)
+    np.testing.assert_allclose(control.poles(G), [-VAR_B_EMF / VAR_J_DC], rtol=1e-9)
+    assert plant.nominal_b0 == pytest.approx(VAR_N * VAR_K / (VAR_R * VAR_J_DC), rel=1e-9)
+    assert plant.disturbance_gain == pytest.approx(1 / VAR_J_DC, rel=1e-9)
+    G_d = plant.linear_model("d")  # the load torque acts on the same joint: 1 / (J s + B_emf)
+    assert control.dcgain(G_d) == pytest.approx(1 / VAR_B_EMF, rel=1e-9)
+
+
+def test_linear_model_of_a_two_mass_variant_follows_its_constants(variant):
+    path = variant("two_mass")
+    load, motor = (MujocoPlant(path, output=out) for out in ("load_angle", "motor_angle"))
+    J1, J2, k, b2, B = VAR_J_1, VAR_J_LOAD, VAR_K_S, VAR_B_2, VAR_B_EMF
+    # det [[J1 s^2 + (B + b2) s + k, -(b2 s + k)], [-(b2 s + k), J2 s^2 + b2 s + k]] / s
+    den = [J1 * J2, J1 * b2 + J2 * (B + b2), (J1 + J2) * k + B * b2, B * k]
+    G = load.linear_model()  # (N K / R) (b2 s + k) / (s den)
+    np.testing.assert_allclose(np.sort_complex(control.poles(G)),
+                               np.sort_complex(np.append(np.roots(den), 0.0)), rtol=1e-9,
+                               atol=1e-9)
+    np.testing.assert_allclose(control.zeros(G), [-k / b2], rtol=1e-9)
+    integrator_gain = VAR_N * VAR_K / (VAR_R * VAR_B + (VAR_N * VAR_K) ** 2)  # steady speed
+    num, den_s = G.num[0][0], G.den[0][0]  # lim s G(s) as s -> 0: the steady load speed
+    assert den_s[-1] == 0.0 and num[-1] / den_s[-2] == pytest.approx(integrator_gain, rel=1e-9)
+    # the resonance: as the motor damping B goes from 0 to infinity (root locus of
+    # den = s (J1 J2 s^2 + (J1 + J2) (b2 s + k)) + B (J2 s^2 + b2 s + k)) the pair moves from
+    # the free two-mass mode sqrt(k (J1 + J2) / (J1 J2)) to the locked-motor mode sqrt(k / J2)
+    pair = [p for p in control.poles(G) if p.imag > 0]
+    assert len(pair) == 1
+    assert math.sqrt(k / J2) < abs(pair[0]) < math.sqrt(k * (J1 + J2) / (J1 * J2))
+    # the motor angle: anti-resonance J2 s^2 + b2 s + k, |z|^2 = k / J2
+    zeros = control.zeros(motor.linear_model())
+    assert len(zeros) == 2
+    np.testing.assert_allclose(np.abs(zeros), math.sqrt(k / J2), rtol=1e-9)
+    assert load.nominal_b0 == pytest.approx(VAR_N * VAR_K / (VAR_R * (J1 + J2)), rel=1e-9)
+    assert motor.nominal_b0 == pytest.approx(VAR_N * VAR_K / (VAR_R * J1), rel=1e-9)
+    assert load.disturbance_gain == pytest.approx(1 / (J1 + J2), rel=1e-9)
+
+
+@pytest.mark.parametrize("name, output, omegas, settle", [
+    ("dc_motor", "speed", (20.0, VAR_B_EMF / VAR_J_DC, 300.0), 0.2),
+    ("two_mass", "load_angle",
+     (10.0, math.sqrt(VAR_K_S * (VAR_J_1 + VAR_J_LOAD) / (VAR_J_1 * VAR_J_LOAD)), 120.0), 2.0),
+])
+def test_variant_frequency_response_matches_its_linear_model(variant, name, output, omegas,
+                                                             settle):
+    plant = MujocoPlant(variant(name), output=output)
+    plant.model.opt.disableflags |= mujoco.mjtDisableBit.mjDSBL_FRICTIONLOSS
+    Gd = control.sample_system(plant.linear_model(), plant.ts, method="zoh")
+    for omega in omegas:
+        simulated = measured_gain(plant, omega, 1.0, "u", settle)
+        predicted = complex(Gd(np.exp(1j * omega * plant.ts)))
+        assert abs(simulated) == pytest.approx(abs(predicted), rel=2e-2), omega
+        assert abs(np.angle(simulated / predicted)) < np.radians(2.0), omega
 
 
 # --- outputs, poses -------------------------------------------------------------------

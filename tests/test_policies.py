@@ -36,7 +36,6 @@ import numpy as np
 import pytest
 import scipy.signal
 
-import adrc_mj.envs  # noqa: F401  (registers the envs until adrc_mj/__init__ imports it)
 from adrc_mj import metrics
 from adrc_mj.controllers import PID, ErrorADRC, OutputADRC
 from adrc_mj.policies import ADRCPolicy, PIDPolicy, default_tuning, run_episode
@@ -313,27 +312,56 @@ def test_default_tuning_gives_a_robust_loop_on_the_linear_model(env_id):
         assert modulus_margin(plant, ctrl) >= 0.45
 
 
+# --- the servo and torsion module, from the sources cited in the MJCF files ---------------
+R_M, K_M, N_G, B_EQ = 2.6, 7.68e-3, 70.0, 0.015  # ohm, N m/A, gear, N m s/rad [SRV02]
+J_ROTOR = 3.90e-7 + 7.06e-8  # rotor + tachometer, kg m^2 [SRV02]
+J_GEARS = sum(m * r ** 2 / 2 for m, r in ((0.005, 0.00635), (0.030, 0.01905), (0.030, 0.01905),
+                                          (0.083, 0.03175)))  # [CFG] 24, 2 x 72, 120 teeth
+J_DISC = 0.04 * 0.05 ** 2 / 2  # disc load [SRV02]
+K_S, J_HUB, B_2 = 1.0, 1.0e-4, 1.5e-3  # torsion module [TOR]
+J_1 = N_G ** 2 * J_ROTOR + J_GEARS + J_HUB
+# [TOR] bar 0.021 kg x 0.102 m (6 mm wide, as modelled) and two 0.123 kg discs of 38.1 mm
+# diameter at 44.3 mm: the inertia the MJCF geoms compile to
+J_2 = 0.021 * (0.102 ** 2 + 0.006 ** 2) / 12 + 2 * (0.123 * (0.0381 / 2) ** 2 / 2
+                                                     + 0.123 * 0.0443 ** 2)
+
+
+def two_mass_load_angle_tf():
+    """Voltage to load angle of the two-mass model, derived here: motor side
+    ``J1 q1'' = N K (u - N K q1') / R - B q1' - c``, load ``J2 q2'' = c``, shaft torque
+    ``c = k (q1 - q2) + b2 (q1' - q2')``; eliminating q1 gives
+    ``(N K / R) (b2 s + k) / (s (J1 J2 s^3 + (J1 b2 + J2 (B_m + b2)) s^2
+    + ((J1 + J2) k + B_m b2) s + B_m k))`` with ``B_m = B + N^2 K^2 / R``."""
+    B_m = B_EQ + (N_G * K_M) ** 2 / R_M
+    den = [J_1 * J_2, J_1 * B_2 + J_2 * (B_m + B_2), (J_1 + J_2) * K_S + B_m * B_2, B_m * K_S,
+           0.0]
+    return np.array([B_2, K_S]) * N_G * K_M / R_M, np.array(den)
+
+
 def test_default_tuning_follows_its_rule_from_the_mjcf_parameters():
     """DC motor: omega_cl is the mechanical pole (B + N^2 K^2 / R) / J from the MJCF file's
     parameters (models/dc_motor.xml) and b0 the gain of ``b / (s (s + omega_m))`` times s^2
-    at the ESO bandwidth; two-mass: omega_cl is 0.8 times the undamped resonance
-    sqrt(k_s (J1 + J2) / (J1 J2)) and b0 the undamped chain's N K k_s / (R J1 J2), both
-    within the shift that the dampings cause."""
-    # dc_motor.xml: R 2.6, K 7.68e-3, N 70, rotor 4.606e-7, joint armature 5.2822e-5,
-    # disc 0.04 kg r 0.05 m, damping 0.015
-    R, K, N = 2.6, 7.68e-3, 70.0
-    J = N**2 * 4.606e-7 + 5.2822e-5 + 0.04 * 0.05**2 / 2
-    omega_m = (0.015 + N**2 * K**2 / R) / J
+    at the ESO bandwidth; two-mass: omega_cl is 0.8 times the resonance omega_r (the
+    modulus of the complex pole pair of the model derived in
+    :func:`two_mass_load_angle_tf`), b0 ``|(j w_o)^4 G(j w_o)|`` at ``w_o = 3 omega_cl``."""
+    J = N_G ** 2 * J_ROTOR + J_GEARS + J_DISC
+    omega_m = (B_EQ + N_G ** 2 * K_M ** 2 / R_M) / J
     tuning = default_tuning("adrc_mj/DCMotor-v0")
     assert (tuning.order, tuning.k_eso) == (2, 5.0)
     assert tuning.omega_cl == pytest.approx(omega_m, rel=1e-3)
-    assert tuning.b0 == pytest.approx(N * K / (R * J) / math.sqrt(1 + 1 / 5.0**2), rel=1e-3)
-    # two_mass.xml: J1 = 2.4098e-3, J2 = 5.457e-4, k_s = 1.0
-    J1, J2 = 2.4098e-3, 5.457e-4
+    assert tuning.b0 == pytest.approx(N_G * K_M / (R_M * J) / math.sqrt(1 + 1 / 5.0 ** 2),
+                                      rel=1e-3)
+    num, den = two_mass_load_angle_tf()
+    (omega_r,) = [abs(p) for p in np.roots(den) if p.imag > 0]
     tuning = default_tuning("adrc_mj/TwoMass-v0")
     assert (tuning.order, tuning.k_eso) == (4, 3.0)
-    assert tuning.omega_cl == pytest.approx(0.8 * math.sqrt((J1 + J2) / (J1 * J2)), rel=0.06)
-    assert tuning.b0 == pytest.approx(N * K * 1.0 / (R * J1 * J2), rel=0.15)
+    assert tuning.omega_cl == pytest.approx(0.8 * omega_r, rel=1e-3)
+    w_o = 1j * 3.0 * 0.8 * omega_r
+    assert tuning.b0 == pytest.approx(abs(w_o ** 4 * np.polyval(num, w_o) / np.polyval(den, w_o)),
+                                      rel=1e-3)
+    # sanity: near the undamped resonance and the undamped chain's gain N K k / (R J1 J2)
+    assert omega_r == pytest.approx(math.sqrt(K_S * (J_1 + J_2) / (J_1 * J_2)), rel=0.06)
+    assert tuning.b0 == pytest.approx(N_G * K_M * K_S / (R_M * J_1 * J_2), rel=0.15)
 
 
 def test_policy_sees_only_the_observation_and_the_action_space():

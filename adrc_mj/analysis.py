@@ -23,6 +23,9 @@ paper; with a sample time, the discrete controller on the exact ZOH model of the
   from the frequency response on a grid refined by root finding, so they hold with dead time.
   For discrete loops the real-axis crossing at the Nyquist frequency also counts (where
   ``L(z = -1)`` is negative), which python-control 0.10 leaves out.
+- Maps over many tunings: :func:`sampled_margins` gives the phase margin and stability of a
+  discrete loop from ``G_OL`` sampled on one fixed grid (:func:`nyquist_grid`), by
+  interpolation and a Nyquist encirclement count, without root finding or eigenvalues.
 """
 
 from __future__ import annotations
@@ -38,7 +41,7 @@ import scipy.optimize
 from adrc_mj import transfer
 
 __all__ = ["LoopMargins", "frequency_response", "open_loop", "g_yd", "g_un", "g_er",
-           "closed_loop_stable", "loop_analysis"]
+           "closed_loop_stable", "loop_analysis", "nyquist_grid", "sampled_margins"]
 
 _POINTS_PER_DECADE = 100
 _MAX_DELAY_PHASE_STEP = 0.2  # rad of exp(-j w tau) between grid points
@@ -394,6 +397,147 @@ def loop_analysis(plant, controller, *, delay=None):
         pm, w_gc, dm = math.inf, math.nan, math.inf if stable else 0.0
     return LoopMargins(gain_margin=gm, phase_margin_deg=pm, w_pc=w_pc, w_gc=w_gc,
                        delay_margin=dm, stable=stable)
+
+
+def nyquist_grid(plant, ts, points=1300, *, delay=None, w_min=1e-3):
+    """Frequency grid (rad/s) for :func:`sampled_margins` of a loop sampled at ``ts``.
+
+    Parameters
+    ----------
+    plant : control.LTI or plant object
+        Only its dead time is used: ``delay``, else ``plant.delay``, else 0.
+    ts : float
+        Sample time (s); the grid ends at the Nyquist frequency ``pi / ts``.
+    points : int
+        Number of log-spaced frequencies from ``w_min`` to ``pi / ts`` (>= 2).
+    delay : float, optional
+        Input dead time tau (s); defaults to ``plant.delay`` or 0.
+    w_min : float
+        Lowest frequency (rad/s), ``0 < w_min < pi / ts``; must lie below every gain crossover
+        of the loops analysed on the grid.
+
+    Returns
+    -------
+    ndarray (M,)
+        Sorted frequencies: the ``points`` log-spaced ones and, for tau > 0, a linear part of
+        step ``0.2 / tau`` (0.2 rad of ``exp(-j w tau)`` per step) up to ``pi / ts``.
+    """
+    ts = float(ts)
+    if not (math.isfinite(ts) and ts > 0.0):
+        raise ValueError(f"ts must be finite and > 0 (s), got {ts!r}")
+    w_ny = math.pi / ts
+    if isinstance(points, bool) or not isinstance(points, (int, np.integer)) or points < 2:
+        raise ValueError(f"points must be an integer >= 2, got {points!r}")
+    if not (0.0 < w_min < w_ny):
+        raise ValueError(f"w_min must be in (0, pi/ts = {w_ny}) rad/s, got {w_min!r}")
+    tau = _delay(getattr(plant, "delay", 0.0) if delay is None else delay)
+    w = np.geomspace(w_min, w_ny, points)
+    if tau > 0:
+        step = _MAX_DELAY_PHASE_STEP / tau
+        w = np.union1d(w, np.arange(step, w_ny, step))
+    return w
+
+
+def sampled_margins(plant, controller, w, *, delay=None):
+    """Phase margin and stability of a discrete ADRC loop from ``G_OL`` sampled on ``w``.
+
+    The vectorised counterpart of :func:`loop_analysis` for maps over many tunings: one
+    evaluation of ``G_OL`` (eqn:Open_loop_tf) on a fixed grid, no root finding, and no
+    eigenvalues unless the Nyquist count below does not apply.
+
+    Parameters
+    ----------
+    plant : control.LTI or plant object
+        As :func:`closed_loop_stable`.
+    controller : OperatorForm or ADRC controller
+        Discrete (``ts`` not None); G_FB's integrator (z = 1) makes the loop type 1.
+    w : array_like (M,)
+        Frequencies (rad/s), e.g. from :func:`nyquist_grid`: positive, strictly increasing,
+        ending at the Nyquist frequency ``pi / ts`` (where ``G_OL`` is real), starting below
+        every gain crossover and fine enough that ``G_OL`` turns little between samples; with a
+        dead time tau that means resolving the phase ``w tau`` (0.2 rad steps in
+        :func:`nyquist_grid`).
+    delay : float, optional
+        Input dead time (s); defaults to ``plant.delay`` or 0. A whole number of sample periods.
+
+    Returns
+    -------
+    phase_margin_deg : float
+        As :attr:`LoopMargins.phase_margin_deg` (deg, in [-180, 180), at the gain crossover of
+        smallest absolute margin; inf without crossover), each crossover located by linear
+        interpolation of ``log|G_OL|`` and of the phase between the two samples bracketing it.
+    stable : bool
+        Closed-loop stability from the Nyquist criterion ``Z = P + N`` with N the clockwise
+        encirclements of -1 (:func:`_clockwise_encirclements`), valid when P = 0. P and the
+        poles on the unit circle come from the open-loop poles: the controller's operator form
+        (roots of Delta, the poles of G_FB besides the integrator) and the ZOH model of the
+        plant's linear model. If any of them lies on or outside the unit circle (P > 0, or
+        e.g. an integrating plant or an undamped mode), the closed-loop eigenvalues decide
+        (:func:`closed_loop_stable`).
+    """
+    loop = _Loop(plant, controller, delay)
+    if loop.ts is None:
+        raise ValueError(f"controller must be discrete (ts not None), got {controller!r}")
+    w = _nyquist_frequencies(w, loop.ts)
+    L = loop.open(w)
+    pm = _interpolated_phase_margin(w, L)
+    if _poles_not_inside(loop):
+        return pm, _stable(loop)
+    return pm, _clockwise_encirclements(L) == 0
+
+
+def _nyquist_frequencies(w, ts):
+    """``w`` as a float array; ValueError unless it is positive, strictly increasing and ends
+    at the Nyquist frequency ``pi / ts``."""
+    w = np.asarray(w, dtype=float)
+    w_ny = math.pi / ts
+    if (w.ndim != 1 or w.size < 2 or not np.all(np.isfinite(w)) or w[0] <= 0
+            or np.any(np.diff(w) <= 0) or abs(w[-1] - w_ny) > 1e-9 * w_ny):
+        raise ValueError(f"w must be a 1-D, positive, strictly increasing grid ending at the "
+                         f"Nyquist frequency pi/ts = {w_ny} rad/s, got shape {w.shape}"
+                         + (f" from {w.flat[0]} to {w.flat[-1]} rad/s" if w.size else ""))
+    return w
+
+
+def _poles_not_inside(loop):
+    """Number of open-loop poles on or outside the unit circle, besides the integrator of
+    G_FB: the controller's (roots of Delta) and the plant's (ZOH model), ``z = 1 + ts p``."""
+    p = np.concatenate([np.roots(loop.form.delta_poly), loop.plant_poles])
+    return int(np.sum(np.abs(1.0 + loop.ts * p) >= 1.0 - _AXIS_TOL))
+
+
+def _interpolated_phase_margin(w, L):
+    """Phase margin (deg, in [-180, 180)) at the gain crossover of smallest |PM|, from the
+    sampled open loop ``L`` by linear interpolation of log|L| and of the phase between the two
+    samples bracketing each crossover; inf without crossover."""
+    logmag = np.log(np.abs(L))
+    idx = np.nonzero(np.signbit(logmag[:-1]) != np.signbit(logmag[1:]))[0]
+    if not idx.size:
+        return math.inf
+    frac = logmag[idx] / (logmag[idx] - logmag[idx + 1])
+    phase = np.angle(L[idx]) + frac * np.angle(L[idx + 1] / L[idx])
+    pm = np.remainder(np.rad2deg(phase), 360.0) - 180.0
+    return float(pm[np.argmin(np.abs(pm))])
+
+
+def _clockwise_encirclements(L):
+    """Clockwise encirclements of -1 by the Nyquist plot of a type-1 discrete loop sampled on
+    ``0 < w <= pi/ts`` (last sample at the Nyquist frequency, where L is real).
+
+    The plot and its mirror image cross the negative real axis left of -1 at the same points;
+    each upward crossing (Im from - to +) is one clockwise turn, each downward one a
+    counter-clockwise turn, both counted twice (plot and mirror); the indentation around the
+    integrator at z = 1 closes the plot through the right half plane. At the Nyquist frequency
+    the plot meets its mirror on the real axis: one crossing, upward if reached from below.
+    """
+    im, re = L.imag[:-1], L.real[:-1]
+    idx = np.nonzero(np.signbit(im[:-1]) != np.signbit(im[1:]))[0]
+    x = re[idx] - im[idx] * (re[idx + 1] - re[idx]) / (im[idx + 1] - im[idx])
+    up = np.sign(im[idx + 1] - im[idx])
+    turns = 2 * int(np.sum(up[x < -1.0]))
+    if L.real[-1] < -1.0:
+        turns += 1 if im[-1] < 0 else -1
+    return turns
 
 
 def open_loop(plant, controller, w, *, delay=None):

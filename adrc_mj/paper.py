@@ -335,74 +335,27 @@ def _fig4_panel(plant, omega_cl, k_eso):
 
 
 def _map_frequencies(plant):
-    """Frequency grid (rad/s) of the map: log-spaced to the Nyquist frequency, plus a linear
-    part resolving the dead time's phase (0.2 rad per step)."""
-    w_ny = math.pi / TS
-    w = np.geomspace(1e-3, w_ny, 1300)
-    delay = PAPER_PLANTS[plant][2]
-    if delay > 0:
-        w = np.union1d(w, np.arange(0.2 / delay, w_ny, 0.2 / delay))
-    return w
-
-
-def _phase_margin(w, L):
-    """Phase margin (deg, in [-180, 180)) at the gain crossover of smallest |PM|, from the
-    sampled open loop ``L`` by linear interpolation of log|L| and of the phase between the two
-    samples bracketing each crossover; inf without crossover."""
-    logmag = np.log(np.abs(L))
-    idx = np.nonzero(np.signbit(logmag[:-1]) != np.signbit(logmag[1:]))[0]
-    if not idx.size:
-        return math.inf
-    frac = logmag[idx] / (logmag[idx] - logmag[idx + 1])
-    phase = np.angle(L[idx]) + frac * np.angle(L[idx + 1] / L[idx])
-    pm = np.remainder(np.rad2deg(phase), 360.0) - 180.0
-    return float(pm[np.argmin(np.abs(pm))])
-
-
-def _clockwise_encirclements(L):
-    """Clockwise encirclements of -1 by the Nyquist plot of a type-1 discrete loop sampled on
-    ``0 < w <= pi/ts`` (last sample at the Nyquist frequency, where L is real).
-
-    The plot and its mirror image cross the negative real axis left of -1 at the same points;
-    each upward crossing (Im from - to +) is one clockwise turn, each downward one a
-    counter-clockwise turn, both counted twice (plot and mirror); the indentation around the
-    integrator at z = 1 closes the plot through the right half plane. At the Nyquist frequency
-    the plot meets its mirror on the real axis: one crossing, upward if reached from below.
-    """
-    im, re = L.imag[:-1], L.real[:-1]
-    idx = np.nonzero(np.signbit(im[:-1]) != np.signbit(im[1:]))[0]
-    x = re[idx] - im[idx] * (re[idx + 1] - re[idx]) / (im[idx + 1] - im[idx])
-    up = np.sign(im[idx + 1] - im[idx])
-    turns = 2 * int(np.sum(up[x < -1.0]))
-    if L.real[-1] < -1.0:
-        turns += 1 if im[-1] < 0 else -1
-    return turns
+    """Frequency grid (rad/s) of the map: :func:`adrc_mj.analysis.nyquist_grid` at ``TS``."""
+    return analysis.nyquist_grid(paper_plant(plant, TS), TS)
 
 
 def map_point(plant, omega_cl, k_eso, w=None):
     """Phase margin and stability of one discrete loop from its sampled frequency response.
 
-    The vectorised path of the stability map: ``G_OL`` from :func:`adrc_mj.analysis.open_loop`
-    on a fixed grid, the phase margin by interpolation (:func:`_phase_margin`) and stability
-    from the Nyquist criterion ``Z = P + N`` (:func:`_clockwise_encirclements`), P being the
-    open-loop poles outside the unit circle. Where P > 0 it falls back to
-    :func:`adrc_mj.analysis.closed_loop_stable` (eigenvalues).
+    The vectorised path of the stability map: :func:`adrc_mj.analysis.sampled_margins` of the
+    loop at this tuning (``G_OL`` is the same for every case) on the grid ``w`` (default
+    :func:`_map_frequencies`): phase margin by interpolation, stability from the Nyquist
+    criterion, or from the eigenvalues where an open-loop pole is not inside the unit circle.
 
     Returns
     -------
     (float, bool)
         Phase margin (deg) and stability.
     """
-    plant_obj = paper_plant(plant, TS)
     form = transfer.operator_form(plant_order(plant), B0, omega_cl, k_eso, ts=TS,
                                   observer=OBSERVER)
-    w = _map_frequencies(plant) if w is None else w
-    L = analysis.open_loop(plant_obj, form, w)
-    z_ctrl = 1.0 + TS * np.roots(form.delta_poly)
-    p_plant = np.real(np.roots(PAPER_PLANTS[plant][1]))
-    if np.any(np.abs(z_ctrl) >= 1.0) or np.any(p_plant >= 0.0):
-        return _phase_margin(w, L), analysis.closed_loop_stable(plant_obj, form)
-    return _phase_margin(w, L), _clockwise_encirclements(L) == 0
+    return analysis.sampled_margins(paper_plant(plant, TS), form,
+                                    _map_frequencies(plant) if w is None else w)
 
 
 def stability_map(plant, omega_cls, k_esos):

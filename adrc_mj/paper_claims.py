@@ -632,7 +632,7 @@ def summary_markdown(R):
         f"`stability_map.png`: phase margin over (omega_CL, k_ESO) for GP1 "
         f"({len(sm['GP1']['omega_cl'])} x {len(sm['GP1']['k_eso'])} points) and GP2 "
         f"({len(sm['GP2']['omega_cl'])} x {len(sm['GP2']['k_eso'])}), from the sampled open "
-        f"loop (adrc_mj.analysis.open_loop, {sm['GP1']['frequency_points']} / "
+        f"loop (adrc_mj.analysis.sampled_margins, {sm['GP1']['frequency_points']} / "
         f"{sm['GP2']['frequency_points']} frequencies) with the Nyquist criterion; "
         f"{sm['GP1']['seconds_per_point'] * 1e3:.1f} / {sm['GP2']['seconds_per_point'] * 1e3:.1f}"
         f" ms per point (in this run; per call, median of 5 at the paper tunings: map_point "

@@ -8,8 +8,8 @@ import control
 import numpy as np
 import pytest
 
-from adrc_mj import OutputADRC, analysis, simulate, transfer
-from adrc_mj.plants import paper_plant
+from adrc_mj import ErrorADRC, OutputADRC, analysis, simulate, transfer
+from adrc_mj.plants import MujocoPlant, paper_plant
 from adrc_mj.signals import FilteredStep, Scenario
 
 GP1 = control.tf([1.0], [1.0, 1.0])  # e^(-0.2 s) / (s + 1), eqn:first_order_plant
@@ -116,6 +116,67 @@ def test_continuous_delayed_stability_agrees_with_fast_sampling():
     assert checked >= 15
 
 
+# (plant, delay, controller, stable) of discrete loops; stable as loop_analysis finds it (the
+# GP1 flags are those of test_delayed_discrete_loop_agrees_with_long_simulation)
+SAMPLED_LOOPS = [
+    # GP1 with its 0.2 s dead time from the plant object (200 delay samples)
+    (paper_plant("GP1", 1e-3), None, OutputADRC(1, 1.0, 1.0, 8.0, 1e-3), True),
+    (paper_plant("GP1", 1e-3), None, OutputADRC(1, 1.0, 0.5, 4.0, 1e-3), True),
+    (paper_plant("GP1", 1e-3), None, OutputADRC(1, 1.0, 1.5, 8.0, 1e-3), False),
+    (paper_plant("GP1", 1e-3), None, ErrorADRC(1, 1.0, 2.0, 8.0, 1e-3), False),
+    (GP2, None, OutputADRC(2, 1.0, 3.0, 8.0, 1e-3), True),
+    (GP2, None, OutputADRC(2, 1.0, 9.0, 8.0, 1e-3), True),
+    (GP2, None, OutputADRC(2, 0.2, 10.0, 2.0, 1e-3), False),
+    (GP2, None, OutputADRC(2, 0.05, 3.0, 8.0, 1e-3), False),
+    (GP2, 0.05, OutputADRC(2, 1.0, 3.0, 8.0, 1e-2, observer="predictive"), True),
+    (GP2, 0.05, ErrorADRC(2, 1.0, 6.0, 8.0, 1e-2), False),
+    # G_FB itself unstable (P = 1): the encirclement count alone would find the loop stable
+    (GP2, None, OutputADRC(2, 1.0, 60.0, 8.0, 2e-2), False),
+    # GP3's poles at +-j lie on the Nyquist contour: eigenvalues (the count alone finds the
+    # unstable b0 = 0.2 loop stable); the last one also with an unstable G_FB
+    (GP3, None, OutputADRC(3, 1.0, 2.5, 5.0, 1e-3), True),
+    (GP3, None, OutputADRC(3, 0.2, 10.0, 2.0, 1e-3), False),
+    (GP3, None, OutputADRC(3, 1.0, 30.0, 26.0, 1e-2), True),
+]
+
+
+def _assert_sampled_margins_agree(plant, delay, ctrl, stable):
+    m = analysis.loop_analysis(plant, ctrl, delay=delay)
+    assert m.stable == stable  # premise: the cases hold stable and unstable loops
+    w = analysis.nyquist_grid(plant, ctrl.ts, delay=delay)
+    pm, flag = analysis.sampled_margins(plant, ctrl, w, delay=delay)
+    assert flag == stable
+    assert pm == pytest.approx(m.phase_margin_deg, abs=0.01)
+
+
+@pytest.mark.parametrize("plant, delay, ctrl, stable", SAMPLED_LOOPS)
+def test_sampled_margins_agree_with_loop_analysis(plant, delay, ctrl, stable):
+    """Interpolated PM and Nyquist count (or eigenvalues) against root-refined crossovers and
+    closed-loop eigenvalues."""
+    _assert_sampled_margins_agree(plant, delay, ctrl, stable)
+
+
+@pytest.mark.parametrize("b0_factor, omega_cl, k_eso, stable", [(0.18, 3.7, 2.0, True),
+                                                                (0.1, 6.0, 3.0, False)])
+def test_sampled_margins_on_a_mujoco_linear_model(b0_factor, omega_cl, k_eso, stable):
+    """Two-mass system, load angle: a pole at s = 0 and a lightly damped resonance."""
+    plant = MujocoPlant("two_mass", output="load_angle")
+    ctrl = OutputADRC(2, b0_factor * plant.nominal_b0, omega_cl, k_eso, plant.ts)
+    _assert_sampled_margins_agree(plant, None, ctrl, stable)
+
+
+def test_nyquist_grid_ends_at_nyquist_and_resolves_the_dead_time():
+    ts, tau = 1e-2, 0.3
+    w = analysis.nyquist_grid(GP1, ts, 200, delay=tau, w_min=1e-2)
+    assert w[0] == 1e-2
+    assert w[-1] == pytest.approx(math.pi / ts, rel=1e-15)
+    assert np.all(np.diff(w) > 0)
+    assert np.max(np.diff(w)) * tau <= 0.2 * (1 + 1e-12)  # rad of exp(-j w tau) per step
+    assert analysis.nyquist_grid(GP1, ts, 200).size == 200  # no dead time: log part only
+    np.testing.assert_array_equal(analysis.nyquist_grid(paper_plant("GP1", ts), ts),
+                                  analysis.nyquist_grid(GP1, ts, delay=0.2))
+
+
 def _python_control_loop(plant, form):
     """fb, pf (summed over the derivative channels as (jw)^j) and plant from python-control."""
     t = transfer.transfer_functions(form.order, form.b0, form.omega_cl, form.k_eso,
@@ -195,6 +256,11 @@ def test_plant_objects_and_controllers_are_accepted():
     (lambda: analysis.g_er(GP1, object(), W), "controller"),
     (lambda: analysis.frequency_response(control.tf([[[1]], [[1]]], [[[1, 1]], [[1, 2]]]), W),
      "SISO"),
+    (lambda: analysis.sampled_margins(GP2, OutputADRC(2, 1, 3, 8, 1e-2), W), "Nyquist"),
+    (lambda: analysis.sampled_margins(GP2, transfer.operator_form(2, 1, 3, 8), W), "discrete"),
+    (lambda: analysis.nyquist_grid(GP1, -1.0), "ts"),
+    (lambda: analysis.nyquist_grid(GP1, 1e-3, 1), "points"),
+    (lambda: analysis.nyquist_grid(GP1, 1e-3, w_min=1e4), "w_min"),
 ])
 def test_bad_input(call, match):
     with pytest.raises(ValueError, match=match):

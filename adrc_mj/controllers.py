@@ -21,6 +21,7 @@ import math
 import numpy as np
 
 from adrc_mj import tuning
+from adrc_mj.validation import integer, real
 
 __all__ = ["OutputADRC", "ErrorADRC", "PID", "adrc_from_label", "case_label"]
 
@@ -128,19 +129,15 @@ class _DiscreteADRC:
 
     def __init__(self, order, b0, omega_cl, k_eso, ts, *, ref_derivatives, observer,
                  u_min, u_max):
-        self.order = n = tuning.check_order(order)
+        self.order = n = integer("order", order, 1)
         self.b0 = check_b0(b0)
-        self.omega_cl = tuning.check_positive("omega_cl", omega_cl)
-        self.k_eso = tuning.check_positive("k_eso", k_eso)
-        self.ts = tuning.check_positive("ts", ts)
+        self.omega_cl = real("omega_cl", omega_cl, positive=True)
+        self.k_eso = real("k_eso", k_eso, positive=True)
+        self.ts = real("ts", ts, positive=True)
         if observer not in tuning.OBSERVERS:
             raise ValueError(f"observer must be one of {tuning.OBSERVERS}, got {observer!r}")
         self.observer = observer
-        if (isinstance(ref_derivatives, bool) or not isinstance(ref_derivatives, (int, np.integer))
-                or not 0 <= ref_derivatives <= n):
-            raise ValueError(f"ref_derivatives must be an integer in 0..{n} (order), "
-                             f"got {ref_derivatives!r}")
-        self.ref_derivatives = int(ref_derivatives)
+        self.ref_derivatives = integer("ref_derivatives", ref_derivatives, 0, maximum=n)
         self.u_min, self.u_max = check_limits(u_min, u_max)
         self.k = tuning.controller_gains(n, self.omega_cl)
         # k_r = (k_2 ... k_n 1) on (r', ..., r^(n)); the first ref_derivatives of them are used
@@ -173,7 +170,8 @@ class _DiscreteADRC:
                                self.ts, observer=self.observer, u_min=u_min, u_max=u_max)
 
     def transfer_functions(self):
-        """Discrete transfer functions of this controller: :func:`adrc_mj.transfer.transfer_functions`."""
+        """Discrete transfer functions of this controller (see
+        :func:`adrc_mj.transfer.transfer_functions`)."""
         from adrc_mj.transfer import transfer_functions  # transfer builds on this module
 
         return transfer_functions(self.order, self.b0, self.omega_cl, self.k_eso,
@@ -333,13 +331,11 @@ class PID:
 
     def __init__(self, kp, ki, kd, ts, *, derivative_filter_tau, u_min=-math.inf,
                  u_max=math.inf):
-        for name, value in (("kp", kp), ("ki", ki), ("kd", kd)):
-            if not (math.isfinite(float(value)) and float(value) >= 0.0):
-                raise ValueError(f"{name} must be finite and >= 0, got {value!r}")
-        self.kp, self.ki, self.kd = float(kp), float(ki), float(kd)
-        self.ts = tuning.check_positive("ts", ts)
-        self.derivative_filter_tau = tuning.check_positive("derivative_filter_tau",
-                                                           derivative_filter_tau)
+        self.kp, self.ki, self.kd = (real(name, value, nonnegative=True) for name, value in
+                                     (("kp", kp), ("ki", ki), ("kd", kd)))
+        self.ts = real("ts", ts, positive=True)
+        self.derivative_filter_tau = real("derivative_filter_tau", derivative_filter_tau,
+                                          positive=True)
         self.u_min, self.u_max = check_limits(u_min, u_max)
         self._a = self.derivative_filter_tau / (self.derivative_filter_tau + self.ts)
         self.reset()
@@ -394,7 +390,7 @@ def case_label(structure, order, ref_derivatives=0):
 def adrc_from_label(label, order, b0, omega_cl, k_eso, ts, **kwargs):
     """Build the ADRC named by its case ``label`` (``eADRC``, ``oADRC-A``, ``oADRC-A<m>``,
     ``oADRC-B``); ``kwargs`` go to the constructor (observer, u_min, u_max)."""
-    order = tuning.check_order(order)
+    order = integer("order", order, 1)
     cases = {case_label("output", order, m): m for m in range(order + 1)}
     if label == "eADRC":
         return ErrorADRC(order, b0, omega_cl, k_eso, ts, **kwargs)

@@ -13,7 +13,7 @@ from __future__ import annotations
 import dataclasses
 
 from adrc_mj.controllers import case_label
-from adrc_mj.tuning import check_order
+from adrc_mj.validation import integer
 
 __all__ = ["Choice", "choose_structure"]
 
@@ -59,7 +59,7 @@ def choose_structure(order, available_derivatives=0, *, transient_shaping_first=
     -------
     Choice
     """
-    n = check_order(order)
+    n = integer("order", order, 1)
     m = available_derivatives
     if isinstance(m, bool) or not isinstance(m, int) or not 0 <= m <= n:
         raise ValueError(f"available_derivatives must be an integer in 0..{n} (order), got {m!r}")

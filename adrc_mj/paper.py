@@ -23,15 +23,13 @@ decimated (see ``CURVE_STEP_S``); every metric is computed from the full-resolut
 
 The claims, their verdicts and ``summary.md`` are in :mod:`adrc_mj.paper_claims`, the figures
 in :mod:`adrc_mj.paper_figures`; this module holds the experiments, the constants and helpers
-those two import, and :func:`main`, which runs all three. Their public names are re-exported
-here.
+those two import, and :func:`main`, which runs all three.
 """
 
 from __future__ import annotations
 
 import dataclasses
 import functools
-import importlib
 import json
 import math
 import time
@@ -48,9 +46,8 @@ from adrc_mj.simulate import simulate
 __all__ = ["TS", "B0", "OBSERVER", "PM_MIN_DEG", "GRIDS", "Grid", "main", "margins",
            "make_controller", "sweep_scenario", "step_test_scenario", "sine_scenario",
            "error_amplitude", "map_point", "stability_map", "largest_omega_cl", "step_test_runs",
-           "run_step_test", "run_sine", "superposition", "plant_order", "experiments", "claims",
-           "decision_tree", "plot_figures", "summary_markdown", "jsonable", "per_call_cost",
-           "HOLDS", "PARTLY", "FAILS", "CASES", "GP3_CASES", "PAPER_TUNING"]
+           "run_step_test", "run_sine", "superposition", "plant_order", "experiments",
+           "jsonable", "per_call_cost", "CASES", "GP3_CASES", "PAPER_TUNING"]
 
 TS = 1e-3  # sample time (s)
 B0 = 1.0
@@ -692,23 +689,6 @@ def jsonable(obj):
     if isinstance(obj, np.integer):
         return int(obj)
     return obj
-
-
-# --- re-exports ---------------------------------------------------------------------------------
-
-#: Public names of the claims and figures modules; imported on first use because those
-#: modules import this one.
-_REEXPORTS = {"claims": "paper_claims", "decision_tree": "paper_claims",
-              "summary_markdown": "paper_claims", "HOLDS": "paper_claims",
-              "PARTLY": "paper_claims", "FAILS": "paper_claims",
-              "plot_figures": "paper_figures", "FIGURES": "paper_figures"}
-
-
-def __getattr__(name):
-    """The re-exported name ``name`` from its module (PEP 562)."""
-    if name not in _REEXPORTS:
-        raise AttributeError(f"module {__name__!r} has no attribute {name!r}")
-    return getattr(importlib.import_module(f"adrc_mj.{_REEXPORTS[name]}"), name)
 
 
 def main(out_dir, *, grid="full", progress=None):

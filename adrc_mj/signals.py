@@ -21,9 +21,11 @@ from collections import deque
 from collections.abc import Callable
 from dataclasses import dataclass, field
 from itertools import repeat
-from numbers import Integral, Real
+from numbers import Integral
 
 import numpy as np
+
+from adrc_mj.validation import integer, real
 
 __all__ = [
     "TIME_TOL",
@@ -47,26 +49,6 @@ TIME_TOL = 1e-9
 
 
 # --- validation -------------------------------------------------------------------------
-
-
-def _real(name, value, *, positive=False, nonnegative=False):
-    """Return ``value`` as a finite float, or raise ``ValueError`` naming ``name``."""
-    what = "> 0" if positive else ">= 0" if nonnegative else ""
-    ok = isinstance(value, Real) and not isinstance(value, bool) and math.isfinite(value)
-    if ok and positive:
-        ok = value > 0
-    if ok and nonnegative:
-        ok = value >= 0
-    if not ok:
-        raise ValueError(f"{name} must be a finite number {what}".rstrip() + f", got {value!r}")
-    return float(value)
-
-
-def _integer(name, value, minimum):
-    """Return ``value`` as int, or raise ``ValueError`` unless it is an integer >= minimum."""
-    if isinstance(value, bool) or not isinstance(value, Integral) or value < minimum:
-        raise ValueError(f"{name} must be an integer >= {minimum}, got {value!r}")
-    return int(value)
 
 
 def _floats(name, values):
@@ -185,8 +167,8 @@ class FilteredSteps(Reference):
                              f"got {len(times)} and {len(levels)}")
         if any(b <= a for a, b in zip(times, times[1:])):
             raise ValueError(f"times must be strictly increasing, got {times!r}")
-        _set(self, times=times, levels=levels, tau=_real("tau", self.tau, positive=True),
-             filter_order=_integer("filter_order", self.filter_order, 1))
+        _set(self, times=times, levels=levels, tau=real("tau", self.tau, positive=True),
+             filter_order=integer("filter_order", self.filter_order, 1))
 
     @property
     def max_derivatives(self):
@@ -216,7 +198,7 @@ class FilteredStep(Reference):
     _steps: FilteredSteps = field(init=False, repr=False, compare=False)
 
     def __post_init__(self):
-        amplitude, t_step = _real("amplitude", self.amplitude), _real("t_step", self.t_step)
+        amplitude, t_step = real("amplitude", self.amplitude), real("t_step", self.t_step)
         steps = FilteredSteps((t_step,), (amplitude,), self.tau, self.filter_order)
         _set(self, amplitude=amplitude, t_step=t_step, tau=steps.tau,
              filter_order=steps.filter_order, _steps=steps)
@@ -250,7 +232,7 @@ class Sine(Reference):
     max_derivatives = math.inf
 
     def __post_init__(self):
-        _set(self, **{name: _real(name, getattr(self, name))
+        _set(self, **{name: real(name, getattr(self, name))
                       for name in ("amplitude", "omega", "phase", "offset")})
 
     def _evaluate(self, t, m):
@@ -301,12 +283,12 @@ class MotionProfile(Reference):
     _poly: np.polynomial.Polynomial = field(init=False, repr=False, compare=False)
 
     def __post_init__(self):
-        values = {name: _real(name, getattr(self, name))
+        values = {name: real(name, getattr(self, name))
                   for name in ("start", "end", "t_start", "t_end")}
         if not values["t_end"] > values["t_start"]:
             raise ValueError(f"t_end must be > t_start, got t_end={self.t_end!r}, "
                              f"t_start={self.t_start!r}")
-        p = _integer("smoothness", self.smoothness, 1)
+        p = integer("smoothness", self.smoothness, 1)
         _set(self, **values, smoothness=p,
              _poly=np.polynomial.Polynomial(_motion_coefficients(p)))
 
@@ -345,7 +327,7 @@ class CallableReference(Reference):
         if not callable(self.fn):
             raise ValueError(f"fn must be callable, got {self.fn!r}")
         if self.max_derivatives != math.inf:
-            _set(self, max_derivatives=_integer("max_derivatives", self.max_derivatives, 0))
+            _set(self, max_derivatives=integer("max_derivatives", self.max_derivatives, 0))
 
     def _evaluate(self, t, m):
         out = np.asarray(self.fn(t, m), dtype=float)
@@ -439,10 +421,10 @@ class SensorModel:
     delay: int = 0
 
     def __post_init__(self):
-        _set(self, noise_std=_real("noise_std", self.noise_std, nonnegative=True),
-             noise_start=_real("noise_start", self.noise_start),
-             resolution=_real("resolution", self.resolution, nonnegative=True),
-             delay=_integer("delay", self.delay, 0))
+        _set(self, noise_std=real("noise_std", self.noise_std, nonnegative=True),
+             noise_start=real("noise_start", self.noise_start),
+             resolution=real("resolution", self.resolution, nonnegative=True),
+             delay=integer("delay", self.delay, 0))
 
     def make(self, ts, rng):
         """A fresh :class:`Sensor` for one run with sample period ``ts`` (s).
@@ -454,7 +436,7 @@ class SensorModel:
         rng : numpy.random.Generator
             Source of the noise (see :meth:`Scenario.rng`).
         """
-        ts = _real("ts", ts, positive=True)
+        ts = real("ts", ts, positive=True)
         if not isinstance(rng, np.random.Generator):
             raise ValueError(f"rng must be a numpy.random.Generator, got {rng!r}")
         start = self.noise_start - TIME_TOL * max(1.0, abs(self.noise_start))
@@ -529,12 +511,12 @@ class Scenario:
             if not isinstance(getattr(self, name), kind):
                 raise ValueError(f"{name} must be a {kind.__name__}, "
                                  f"got {getattr(self, name)!r}")
-        _set(self, duration=_real("duration", self.duration, positive=True),
-             seed=_integer("seed", self.seed, 0))
+        _set(self, duration=real("duration", self.duration, positive=True),
+             seed=integer("seed", self.seed, 0))
 
     def times(self, ts):
         """Sample times ``t = k ts``, k = 0..N, ``N = duration / ts`` (s), shape (N+1,)."""
-        ts = _real("ts", ts, positive=True)
+        ts = real("ts", ts, positive=True)
         n = round(self.duration / ts)
         if abs(n * ts - self.duration) > 1e-9 * self.duration:
             raise ValueError(f"duration must be a whole number of sample periods, "

@@ -112,7 +112,8 @@ class ClosedLoop:
         self._r = self.ref[:, 0].tolist()
         self._rd = self.ref[:, 1:].tolist() if ref_derivatives else [()] * len(self.t)
         self._d = self.d.tolist()
-        self._measure = scenario.sensor.make(plant.ts, scenario.rng() if rng is None else rng).measure
+        rng = scenario.rng() if rng is None else rng
+        self._measure = scenario.sensor.make(plant.ts, rng).measure
         self._y_true, self._y_meas, self._u, self._states, self._outputs = [], [], [], [], []
         self._y = plant.reset()
         self.k = 0

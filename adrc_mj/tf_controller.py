@@ -34,8 +34,9 @@ import math
 
 import numpy as np
 
-from adrc_mj import transfer, tuning
+from adrc_mj import transfer
 from adrc_mj.controllers import adrc_from_label, case_label, raise_bad_input
+from adrc_mj.validation import integer
 
 __all__ = ["TransferFunctionADRC"]
 
@@ -122,7 +123,7 @@ class TransferFunctionADRC:
 
     def __init__(self, order, b0, omega_cl, k_eso, ts, *, structure="output", ref_derivatives=0,
                  observer="current", u_min=-math.inf, u_max=math.inf):
-        m = transfer.check_structure(structure, ref_derivatives, tuning.check_order(order))
+        m = transfer.check_structure(structure, ref_derivatives, integer("order", order, 1))
         twin = adrc_from_label(case_label(structure, order, m), order, b0, omega_cl, k_eso, ts,
                                observer=observer, u_min=u_min, u_max=u_max)
         for name in ("order", "b0", "omega_cl", "k_eso", "ts", "observer", "ref_derivatives",

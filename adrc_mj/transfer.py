@@ -53,6 +53,7 @@ import numpy as np
 import scipy.linalg
 
 from adrc_mj import tuning
+from adrc_mj.validation import integer, real
 from adrc_mj.controllers import check_b0
 
 __all__ = ["STRUCTURES", "OperatorForm", "operator_form", "ADRCTransferFunctions",
@@ -243,15 +244,15 @@ def operator_form(order, b0, omega_cl, k_eso, *, ref_derivatives=0, structure="o
     -------
     OperatorForm
     """
-    n = tuning.check_order(order)
+    n = integer("order", order, 1)
     b0 = check_b0(b0)
-    omega_cl = tuning.check_positive("omega_cl", omega_cl)
-    k_eso = tuning.check_positive("k_eso", k_eso)
+    omega_cl = real("omega_cl", omega_cl, positive=True)
+    k_eso = real("k_eso", k_eso, positive=True)
     m = check_structure(structure, ref_derivatives, n)
     if observer not in tuning.OBSERVERS:
         raise ValueError(f"observer must be one of {tuning.OBSERVERS}, got {observer!r}")
     if ts is not None:
-        ts = tuning.check_positive("ts", ts)
+        ts = real("ts", ts, positive=True)
     A_p, b_p, c = _delta_model(n, ts)
     g = np.append(tuning.controller_gains(n, omega_cl), 1.0)
     if ts is None:

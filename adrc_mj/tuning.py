@@ -11,37 +11,19 @@ import math
 
 import numpy as np
 
+from adrc_mj.validation import integer, real
+
 __all__ = [
     "controller_gains",
     "observer_gains",
     "eso_model",
     "discrete_observer_gains",
-    "check_order",
-    "check_positive",
     "OBSERVERS",
 ]
 
 #: Discrete observer forms: "current" corrects with y[k] before computing u[k];
 #: "predictive" computes u[k] from the one-step prediction made at k-1.
 OBSERVERS = ("current", "predictive")
-
-
-def check_order(order):
-    """Return ``order`` as int, or raise ``ValueError`` if it is not an integer >= 1."""
-    if isinstance(order, bool) or not isinstance(order, (int, np.integer)) or order < 1:
-        raise ValueError(f"order must be an integer >= 1, got {order!r}")
-    return int(order)
-
-
-def check_positive(name, value):
-    """Return ``value`` as float, or raise ``ValueError`` unless it is finite and > 0."""
-    try:
-        value = float(value)
-    except (TypeError, ValueError):
-        raise ValueError(f"{name} must be a finite number > 0, got {value!r}") from None
-    if not (math.isfinite(value) and value > 0.0):
-        raise ValueError(f"{name} must be finite and > 0, got {value!r}")
-    return value
 
 
 def controller_gains(order, omega_cl):
@@ -60,8 +42,8 @@ def controller_gains(order, omega_cl):
         ``k_i = n! / ((n-i+1)! (i-1)!) * omega_cl^(n-i+1)``, so that
         ``s^n + k_n s^(n-1) + ... + k_1 = (s + omega_cl)^n``.
     """
-    n = check_order(order)
-    w = check_positive("omega_cl", omega_cl)
+    n = integer("order", order, 1)
+    w = real("omega_cl", omega_cl, positive=True)
     # eqn:ADRC_CT_SS_Controller_K_OutputBased
     return np.array([math.comb(n, i - 1) * w ** (n - i + 1) for i in range(1, n + 1)])
 
@@ -83,8 +65,8 @@ def observer_gains(order, omega_cl, k_eso):
     l : ndarray, shape (n+1,)
         ``l_i = (n+1)! / ((n-i+1)! i!) * (k_eso omega_cl)^i``.
     """
-    n = check_order(order)
-    w_eso = check_positive("k_eso", k_eso) * check_positive("omega_cl", omega_cl)
+    n = integer("order", order, 1)
+    w_eso = real("k_eso", k_eso, positive=True) * real("omega_cl", omega_cl, positive=True)
     # eqn:ADRC_CT_SS_Observer_L_OutputBased
     return np.array([math.comb(n + 1, i) * w_eso**i for i in range(1, n + 2)])
 
@@ -104,8 +86,8 @@ def eso_model(order, b0, ts):
     c : ndarray, shape (n+1,)
         ``(1, 0, ..., 0)``.
     """
-    n = check_order(order)
-    ts = check_positive("ts", ts)
+    n = integer("order", order, 1)
+    ts = real("ts", ts, positive=True)
     Ad = np.zeros((n + 1, n + 1))
     for i in range(n + 1):
         for j in range(i, n + 1):
@@ -141,9 +123,10 @@ def discrete_observer_gains(order, omega_cl, k_eso, ts, observer="current"):
     -------
     L : ndarray, shape (n+1,)
     """
-    n = check_order(order)
-    ts = check_positive("ts", ts)
-    z_eso = math.exp(-check_positive("k_eso", k_eso) * check_positive("omega_cl", omega_cl) * ts)
+    n = integer("order", order, 1)
+    ts = real("ts", ts, positive=True)
+    w_eso = real("k_eso", k_eso, positive=True) * real("omega_cl", omega_cl, positive=True)
+    z_eso = math.exp(-w_eso * ts)
     if observer not in OBSERVERS:
         raise ValueError(f"observer must be one of {OBSERVERS}, got {observer!r}")
     A_scaled, _, c = eso_model(n, 1.0, 1.0)  # S Ad S^-1: the chain with ts = 1

@@ -52,6 +52,7 @@ from adrc_mj.plants.mujoco_plant import MujocoPlant
 from adrc_mj.signals import (Disturbance, FilteredStep, Reference, Scenario, SensorModel,
                              StepDisturbance)
 from adrc_mj.simulate import ClosedLoop
+from adrc_mj.validation import integer, real
 
 __all__ = ["TrackingEnv", "RandomLoadSteps", "TASKS", "observation_names"]
 
@@ -134,18 +135,6 @@ TASKS = {
                                StepDisturbance((3.0,), (0.05,)), 5.0, 4, {"shaft_twist": 0.5},
                                view=(-90.0, -10.0)),
 }
-
-
-def _count(name, value):
-    if isinstance(value, bool) or not isinstance(value, Integral) or value < 0:
-        raise ValueError(f"{name} must be an integer >= 0, got {value!r}")
-    return int(value)
-
-
-def _nonnegative(name, value):
-    if not (isinstance(value, Real) and math.isfinite(value) and value >= 0):
-        raise ValueError(f"{name} must be a finite number >= 0, got {value!r}")
-    return float(value)
 
 
 def _reference(reference, m):
@@ -233,22 +222,22 @@ class TrackingEnv(gym.Env):
         self.plant = MujocoPlant(model, output=task.output, control_dt=control_dt)
         self.output, self._measured = task.output, task.measured
         self.control_dt = self.plant.ts
-        self.ref_derivatives = _count("ref_derivatives", task.ref_derivatives
-                                      if ref_derivatives is None else ref_derivatives)
+        self.ref_derivatives = integer("ref_derivatives", task.ref_derivatives
+                                      if ref_derivatives is None else ref_derivatives, 0)
         self.reference = _reference(task.reference if reference is None else reference,
                                     self.ref_derivatives)
         self.load = _load(task.load if load is None else load)
-        counts = _count("encoder_counts", encoder_counts)
+        counts = integer("encoder_counts", encoder_counts, 0)
         self.sensor = SensorModel(noise_std=noise_std,
                                   resolution=2.0 * math.pi / counts if counts else 0.0,
-                                  delay=_count("sensor_delay", sensor_delay))
+                                  delay=integer("sensor_delay", sensor_delay, 0))
         probe = Scenario(self.reference, task.duration if duration is None else duration)
         self.duration = probe.duration
         self._n_steps = len(probe.times(self.control_dt)) - 1
         if isinstance(self.load, RandomLoadSteps) and self.load.times[1] > self.duration:
             raise ValueError(f"load.times must end within the episode (duration "
                              f"{self.duration} s), got {self.load.times!r}")
-        self.reward_weight = _nonnegative("reward_weight", reward_weight)
+        self.reward_weight = real("reward_weight", reward_weight, nonnegative=True)
         self.safe_range = self._safe_range(task.safe_range if safe_range is None else safe_range)
         if render_mode not in (None, *self.metadata["render_modes"]):
             raise ValueError(f"render_mode must be None or one of "

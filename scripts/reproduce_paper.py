@@ -11,7 +11,7 @@ from __future__ import annotations
 import argparse
 import sys
 
-from adrc_mj import paper
+from adrc_mj import paper, paper_claims
 
 
 def main(argv=None):
@@ -25,7 +25,7 @@ def main(argv=None):
     results = paper.main(args.out, grid=args.grid, progress=print)
     verdicts = [c["verdict"] for c in results["claims"]]
     print(f"{len(verdicts)} claims: " + ", ".join(
-        f"{verdicts.count(v)} {v}" for v in (paper.HOLDS, paper.PARTLY, paper.FAILS)))
+        f"{verdicts.count(v)} {v}" for v in (paper_claims.HOLDS, paper_claims.PARTLY, paper_claims.FAILS)))
     return 0
 
 

@@ -11,7 +11,6 @@ from pathlib import Path
 import mujoco
 import numpy as np
 import pytest
-import rerun as rr
 
 from adrc_mj import cli, compare, recording, simulate
 from adrc_mj.plants import MujocoPlant

@@ -439,10 +439,10 @@ def test_model_lacking_elements_lists_what_is_missing(tmp_path):
 
 
 def test_wrong_element_types_are_named(tmp_path):
-    text = (f'<mujoco><worldbody><body><joint name="shaft" type="slide"/><geom size="0.1"/>'
-            f'</body></worldbody><actuator><motor name="motor" joint="shaft"/></actuator>'
-            f'<sensor><jointvel name="angle" joint="shaft"/><jointvel name="speed" '
-            f'joint="shaft"/></sensor></mujoco>')
+    text = ('<mujoco><worldbody><body><joint name="shaft" type="slide"/><geom size="0.1"/>'
+            '</body></worldbody><actuator><motor name="motor" joint="shaft"/></actuator>'
+            '<sensor><jointvel name="angle" joint="shaft"/><jointvel name="speed" '
+            'joint="shaft"/></sensor></mujoco>')
     path = tmp_path / "wrong.xml"
     path.write_text(text)
     with pytest.raises(ValueError) as err:
@@ -456,8 +456,8 @@ def test_wrong_element_types_are_named(tmp_path):
     ({"output": "load_angle"}, r"output must be one of \['angle', 'speed'\].*'load_angle'"),
     ({"output": "speed", "control_dt": 1.5e-4}, r"whole multiple of physics_dt.*0\.00015"),
     ({"output": "speed", "control_dt": 5e-5}, r"whole multiple of physics_dt.*5e-05"),
-    ({"output": "speed", "control_dt": 0.0}, r"control_dt must be finite and > 0, got 0\.0"),
-    ({"output": "speed", "physics_dt": math.nan}, r"physics_dt must be finite and > 0, got nan"),
+    ({"output": "speed", "control_dt": 0.0}, r"control_dt must be a finite number > 0, got 0\.0"),
+    ({"output": "speed", "physics_dt": math.nan}, r"physics_dt must be a finite number > 0, got nan"),
 ])
 def test_bad_arguments_raise_value_error(kwargs, match):
     with pytest.raises(ValueError, match=match):

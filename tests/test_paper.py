@@ -12,7 +12,7 @@ import numpy as np
 import pytest
 from scipy.integrate import solve_ivp
 
-from adrc_mj import analysis, cli, paper, tuning
+from adrc_mj import analysis, cli, paper, paper_claims, tuning
 from adrc_mj.controllers import adrc_from_label
 from adrc_mj.plants import paper_plant
 from adrc_mj.signals import FilteredStep, Scenario, SensorModel, Sine, StepDisturbance
@@ -247,7 +247,7 @@ def test_cli_paper_reduced_grid_smoke(tmp_path, capsys):
     summary = (tmp_path / "summary.md").read_text()
     for claim in data["claims"]:
         assert claim["id"] in summary
-        assert claim["verdict"] in (paper.HOLDS, paper.PARTLY, paper.FAILS)
+        assert claim["verdict"] in (paper_claims.HOLDS, paper_claims.PARTLY, paper_claims.FAILS)
     # margins of the paper's tunings
     for plant, labels in (("GP1", paper.CASES), ("GP2", paper.CASES), ("GP3", paper.GP3_CASES)):
         for label in labels:

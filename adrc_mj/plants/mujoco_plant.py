@@ -23,6 +23,8 @@ import control
 import mujoco
 import numpy as np
 
+from adrc_mj.validation import real
+
 __all__ = ["MujocoPlant", "BUNDLED_MODELS"]
 
 
@@ -121,13 +123,6 @@ def _check_elements(model, layout, source):
         raise ValueError(f"MJCF model {source!r}: {'; '.join(problems)}")
 
 
-def _check_positive(name, value):
-    value = float(value)
-    if not (math.isfinite(value) and value > 0):
-        raise ValueError(f"{name} must be finite and > 0, got {value!r}")
-    return value
-
-
 def _determinant(P):
     """Determinant of a square matrix of polynomials (highest power first), by cofactors."""
     if len(P) == 1:
@@ -207,9 +202,9 @@ class MujocoPlant:
         self._layout = layout = _layout_for(layout, output, self._source)
         _check_elements(self.model, layout, source)
         self.output = output
-        self.ts = _check_positive("control_dt", control_dt)
+        self.ts = real("control_dt", control_dt, positive=True)
         if physics_dt is not None:
-            self.model.opt.timestep = _check_positive("physics_dt", physics_dt)
+            self.model.opt.timestep = real("physics_dt", physics_dt, positive=True)
         self.physics_dt = float(self.model.opt.timestep)
         ratio = self.ts / self.physics_dt
         self.n_substeps = round(ratio)

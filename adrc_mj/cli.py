@@ -15,13 +15,6 @@ import subprocess
 import sys
 from pathlib import Path
 
-_FLOAT = float
-
-
-def _floats(text):
-    return tuple(_FLOAT(v) for v in text.split(",") if v.strip()) if text.strip() else ()
-
-
 def _add_compare(sub):
     p = sub.add_parser(
         "compare", help="compare oADRC and eADRC structures on one plant and scenario",
@@ -94,29 +87,30 @@ def _pairs(text, name):
 
 
 def _compare_config(args):
+    import dataclasses
+
     from adrc_mj.compare import CompareConfig
+    from adrc_mj.controllers import case_label
 
     step_times, step_levels = _pairs(args.steps, "--steps")
     load_times, loads = _pairs(args.loads, "--loads")
-    structures = tuple(args.structures)
-    if args.ref_derivatives is not None:
-        order = args.order or (2 if args.plant not in ("GP1", "GP3") else
-                               {"GP1": 1, "GP3": 3}[args.plant])
-        from adrc_mj.controllers import case_label
-
-        others = tuple(s for s in structures if not s.startswith("oADRC"))
-        structures = tuple(case_label("output", order, m) for m in args.ref_derivatives) + others
     resolution = args.resolution
     if args.encoder_counts is not None:
         if args.encoder_counts < 1:
             raise ValueError(f"--encoder-counts must be >= 1, got {args.encoder_counts}")
         resolution = 2 * math.pi / args.encoder_counts
-    return CompareConfig(
-        plant=args.plant, output=args.output, structures=structures, order=args.order,
-        omega_cl=args.omega_cl, k_eso=args.k_eso, b0=args.b0, ts=args.ts,
+    config = CompareConfig(
+        plant=args.plant, output=args.output, structures=tuple(args.structures),
+        order=args.order, omega_cl=args.omega_cl, k_eso=args.k_eso, b0=args.b0, ts=args.ts,
         duration=args.duration, step_times=step_times, step_levels=step_levels,
         step_tau=args.step_tau, load_times=load_times, loads=loads, noise_std=args.noise_std,
         noise_start=args.noise_start, resolution=resolution, seed=args.seed)
+    if args.ref_derivatives is None:
+        return config
+    # the oADRC cases by their number of reference derivatives, at the config's order
+    others = tuple(s for s in config.structures if not s.startswith("oADRC"))
+    cases = tuple(case_label("output", config.order, m) for m in args.ref_derivatives)
+    return dataclasses.replace(config, structures=cases + others)
 
 
 def _check_output_files(*paths):

@@ -204,3 +204,15 @@ def test_unstable_configuration_is_refused_unless_allowed():
 def test_event_times_outside_the_run_are_named():
     with pytest.raises(ValueError, match="load_times"):
         compare.CompareConfig(plant="GP2", duration=5.0)
+
+
+def test_ref_derivatives_option_names_the_oadrc_cases_at_the_plants_order(tmp_path):
+    """GP3 is third order: 0 and 2 reference derivatives are cases A and A2."""
+    paths = [a for k in ("rrd", "png", "json", "csv") for a in (f"--{k}", str(tmp_path / f"c.{k}"))]
+    code = cli.main(["compare", "--plant", "GP3", "--omega-cl", "2.5", "--k-eso", "5",
+                     "--duration", "2", "--loads", "1:1", "--noise-start", "1.5",
+                     "--ref-derivatives", "0", "2", *paths])
+    assert code == 0
+    doc = json.loads((tmp_path / "c.json").read_text())
+    assert list(doc["metrics"]) == ["oADRC-A", "oADRC-A2", "eADRC"]
+    assert doc["config"]["order"] == 3

@@ -15,6 +15,8 @@ import subprocess
 import sys
 from pathlib import Path
 
+from adrc_mj.compare import PLANTS, CompareConfig
+
 def _add_compare(sub):
     p = sub.add_parser(
         "compare", help="compare oADRC and eADRC structures on one plant and scenario",
@@ -26,13 +28,12 @@ def _add_compare(sub):
         "std 2e-4 rad and 4096-count quantization from 0 s, 20 s, the order-2 default tuning "
         "of adrc_mj.policies.default_tuning; for GP1-GP3 the paper's Fig. 8 setting.",
         formatter_class=argparse.ArgumentDefaultsHelpFormatter)
-    p.add_argument("--plant", default="two_mass",
-                   choices=("two_mass", "two_mass_vertical", "dc_motor", "GP1", "GP2", "GP3"),
+    p.add_argument("--plant", default=CompareConfig.plant, choices=tuple(PLANTS),
                    help="plant: MuJoCo models or the paper's LTI plants")
     p.add_argument("--output", default=None,
                    help="controlled output: load_angle, motor_angle (two-mass), angle, speed "
                    "(DC motor); rad or rad/s")
-    p.add_argument("--structures", nargs="+", default=["oADRC-A", "oADRC-B", "eADRC"],
+    p.add_argument("--structures", nargs="+", default=list(CompareConfig.structures),
                    help="case labels: oADRC-A, oADRC-A1 ..., oADRC-B, eADRC; PID adds the "
                    "PID baseline (MuJoCo plants)")
     p.add_argument("--ref-derivatives", type=int, nargs="+", default=None, metavar="M",
@@ -89,7 +90,6 @@ def _pairs(text, name):
 def _compare_config(args):
     import dataclasses
 
-    from adrc_mj.compare import CompareConfig
     from adrc_mj.controllers import case_label
 
     step_times, step_levels = _pairs(args.steps, "--steps")

@@ -25,7 +25,7 @@ from adrc_mj.signals import FilteredSteps, Scenario, SensorModel, StepDisturbanc
 from adrc_mj.simulate import simulate
 
 __all__ = ["CompareConfig", "Comparison", "run", "format_table", "write_outputs", "plot",
-           "METRIC_COLUMNS", "PLANTS"]
+           "body_poses", "load_contribution_gain", "recorder_for", "METRIC_COLUMNS", "PLANTS"]
 
 #: Metric keys of the comparison table with their headers.
 METRIC_COLUMNS = {
@@ -286,18 +286,18 @@ def run(config=None, *, recorder=None, progress=None, allow_unstable=False):
             except Exception as err:
                 partial = getattr(err, "partial_trajectory", None)
                 if recorder is not None and partial is not None and store is trajectories:
-                    recorder.add(partial, poses=_poses(config, plant, partial))
+                    recorder.add(partial, poses=body_poses(config, plant, partial))
                 raise
             if progress:
                 progress(label)
         if recorder is not None:
             recorder.add(trajectories[label],
-                         poses=_poses(config, plant, trajectories[label]))
+                         poses=body_poses(config, plant, trajectories[label]))
         table[label] = _metrics(config, trajectories[label], twins[label])
     return Comparison(config, trajectories, twins, table, margins)
 
 
-def _poses(config, plant, traj, rate_hz=100.0):
+def body_poses(config, plant, traj, rate_hz=100.0):
     """Body poses of a MuJoCo run at ``rate_hz`` for the recording's 3-D view."""
     if not config.is_mujoco or len(traj.t) == 0:
         return None

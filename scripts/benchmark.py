@@ -130,13 +130,14 @@ def bench_logging(quick):
 
     from adrc_mj import compare, recording
 
-    config = compare.CompareConfig(duration=5.0 if quick else 20.0)
+    config = (compare.CompareConfig(duration=5.0, step_times=(0.0, 2.5), step_levels=(1.0, 0.0),
+                                    load_times=(1.25, 3.75)) if quick else compare.CompareConfig())
     start = time.perf_counter()
     result = compare.run(config)
     simulate_s = (time.perf_counter() - start) / 2  # each structure also ran its noise twin
     plant = config.make_plant()
     runs = list(result.trajectories.values())
-    poses = {tr.label: compare._poses(config, plant, tr) for tr in runs}
+    poses = {tr.label: compare.body_poses(config, plant, tr) for tr in runs}
     t = config.scenario().times(config.ts)
     cost = recording.measure_logging_cost(
         runs, poses=poses, repeat=3 if quick else 5,

@@ -250,7 +250,6 @@ class TrackingEnv(gym.Env):
                                                 np.float64)
         lo, hi = self._ctrlrange()
         self.action_space = gym.spaces.Box(lo, hi, (1,), np.float64)
-        self._u_min, self._u_max = lo, hi
         self.scenario, self._loop, self._extra_sensors, self._done = None, None, (), False
 
     # -- construction helpers -----------------------------------------------------------
@@ -366,7 +365,7 @@ class TrackingEnv(gym.Env):
         u = float(a[0])
         if math.isnan(u):
             raise ValueError(f"action must not be NaN, got {action!r}")
-        return min(max(u, self._u_min), self._u_max)  # the amplifier saturates
+        return min(max(u, self.plant.u_min), self.plant.u_max)  # the amplifier saturates
 
     def _breach(self, outputs):
         """Why the true ``outputs`` leave the safe range, or None."""

@@ -228,7 +228,7 @@ class MujocoPlant:
         act = m.actuator("motor")
         self._ctrl = d.ctrl
         lo, hi = act.ctrlrange if act.ctrllimited[0] else (-math.inf, math.inf)
-        self.u_min, self.u_max = self._u_min, self._u_max = float(lo), float(hi)
+        self.u_min, self.u_max = float(lo), float(hi)
         self._qfrc = d.qfrc_applied
         self._motor_dof = int(m.joint(self._layout.motor_joint).dofadr[0])
         self._load_dof = int(m.joint(self._layout.load_joint).dofadr[0])
@@ -297,7 +297,7 @@ class MujocoPlant:
         u, d = float(u), float(d)
         if not (math.isfinite(u) and math.isfinite(d)):
             raise ValueError(f"u and d must be finite, got u={u}, d={d}")
-        self._ctrl[0] = min(max(u, self._u_min), self._u_max)
+        self._ctrl[0] = min(max(u, self.u_min), self.u_max)
         self._qfrc[self._load_dof] = d
         self._d = d
         mujoco.mj_step(self.model, self.data, self.n_substeps)

@@ -216,9 +216,9 @@ class MujocoPlant:
         self.delay = 0.0
         self.data = mujoco.MjData(self.model)
         self._bind()
-        self.nominal_b0 = self._nominal_b0()
-        mot = self._motor
-        self.disturbance_gain = self.nominal_b0 * mot.R / (mot.N * mot.K)  # 1 / J
+        J, mot = self._output_inertia(), self._motor
+        self.nominal_b0 = mot.N * mot.K / (mot.R * J)
+        self.disturbance_gain = 1.0 / J
         self.reset()
 
     # -- set-up ------------------------------------------------------------------------
@@ -258,12 +258,11 @@ class MujocoPlant:
         mujoco.mj_fullM(self.model, data, M)
         return M, data
 
-    def _nominal_b0(self):
+    def _output_inertia(self):
+        """J of ``nominal_b0``: the motor side's for a motor-side output, else all summed."""
         M, _ = self._inertia()
-        mot = self._motor
         out_dof = self._sensor_dof[self.output]
-        J = M[self._motor_dof, self._motor_dof] if out_dof == self._motor_dof else M.sum()
-        return mot.N * mot.K / (mot.R * J)
+        return M[self._motor_dof, self._motor_dof] if out_dof == self._motor_dof else M.sum()
 
     # -- plant protocol -----------------------------------------------------------------
     def reset(self):

@@ -106,6 +106,12 @@ def _add_compare(sub: argparse._SubParsersAction[argparse.ArgumentParser]) -> No
                    help="realisation of every ADRC's state-space law: u from the ESO state "
                    "(positional) or u[k] = u[k-1] + du[k] (incremental, windup-free under "
                    "limits); default: positional")
+    p.add_argument("--c-controller", action="append", default=[], metavar="DIR",
+                   help="a folder of C sources with the exporter's ABI (adrc-mj export's "
+                   "files or hand-written), built with cc and run in the loop next to the "
+                   "structures; repeatable")
+    p.add_argument("--c-delay", action="store_true",
+                   help="apply the C controllers' u one sample late, as on a board")
     p.add_argument("--allow-unstable", action="store_true",
                    help="simulate even if the loop is unstable on the plant's linear model")
     p.add_argument("--rrd", type=Path, default=Path("runs/compare.rrd"),
@@ -147,7 +153,8 @@ def _compare_config(args: argparse.Namespace) -> ResolvedCompare:
         duration=args.duration, step_times=step_times, step_levels=step_levels,
         step_tau=args.step_tau, load_times=load_times, loads=loads, noise_std=args.noise_std,
         noise_start=args.noise_start, resolution=resolution, seed=args.seed,
-        seeds=args.seeds, rate_limit=args.rate_limit, form=args.form)
+        seeds=args.seeds, rate_limit=args.rate_limit, form=args.form,
+        c_controllers=tuple(map(str, args.c_controller)), c_delay=args.c_delay)
     resolved = resolve(config)
     if args.ref_derivatives is None:
         return resolved
@@ -184,7 +191,7 @@ def _compare(args: argparse.Namespace) -> int:
     config = _compare_config(args)
     # the recorder creates its file with the first run: a refused (unstable) start writes none
     with compare.recorder_for(config, args.rrd) as recorder, \
-            tqdm(total=len(config.structures) * (config.seeds + 1), unit="run",
+            tqdm(total=len(config.labels) * (config.seeds + 1), unit="run",
                  bar_format="{desc}: {percentage:3.0f}%|{bar}| {n:.1f}/{total} runs "
                  "[{elapsed}<{remaining}]", disable=None, file=sys.stderr) as bar:
 

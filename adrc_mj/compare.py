@@ -27,6 +27,7 @@ from typing import TYPE_CHECKING, Any
 
 import numpy as np
 
+from adrc_mj.custom import CustomRun, c_runs
 from adrc_mj.registry import MODELS, ModelSpec, ScenarioSpec
 from adrc_mj.report import (METRIC_COLUMNS, METRIC_DEFINITIONS, STATISTICS_DEFINITIONS,
                             format_table, plot, summary_markdown, units, write_outputs)
@@ -96,6 +97,11 @@ class CompareConfig:
         limit. PID ignores it.
     form : {"positional", "incremental"} or None
         Realisation of every ADRC's state-space law (None: positional). PID ignores it.
+    c_controllers : tuple of str
+        Folders of C controllers (:func:`adrc_mj.sil.load_c`: the exporter's files or any C
+        with its ABI), each run in the loop like a structure, labelled ``C:...``.
+    c_delay : bool
+        Apply the C controllers' u one sample late (:class:`adrc_mj.sil.OneSampleDelay`).
     """
 
     plant: str = "two_mass"
@@ -119,6 +125,8 @@ class CompareConfig:
     seeds: int = 16
     rate_limit: float | None = None
     form: str | None = None
+    c_controllers: tuple[str, ...] = ()
+    c_delay: bool = False
 
 
 @dataclasses.dataclass(frozen=True)
@@ -141,6 +149,8 @@ class ResolvedCompare:
         full).
     report : adrc_mj.assistant.TuningReport or None
         The tuning assistant's report when the tuning is its design, else None.
+    custom : tuple of CustomRun
+        The controllers from outside the project (C in the loop), run after the structures.
     """
 
     model: ModelSpec
@@ -158,6 +168,12 @@ class ResolvedCompare:
     form: str = "positional"
     tuning_rule: str = "given"
     report: TuningReport | None = dataclasses.field(default=None, compare=False, repr=False)
+    custom: tuple[CustomRun, ...] = ()
+
+    @property
+    def labels(self) -> tuple[str, ...]:
+        """Every run's label: the structures, then the custom controllers."""
+        return self.structures + tuple(c.label for c in self.custom)
 
     @property
     def plant(self) -> str:
@@ -214,6 +230,8 @@ class ResolvedCompare:
         else:
             plant = BatchLTIPlant([self.make_plant() for _ in range(lanes)])
             scalar = self.make_plant()
+        if label in (custom := {c.label: c for c in self.custom}):
+            return custom[label].lanes(scalar, lanes), plant
         if label == "PID":
             t = self._pid_tuning(scalar)
             return BatchPID(t.kp, t.ki, t.kd, self.ts, derivative_filter_tau=t.
@@ -274,7 +292,8 @@ class ResolvedCompare:
                 "seed": self.seed, "seeds": self.seeds,
                 "rate_limit": None if math.isinf(self.rate_limit) else self.rate_limit,
                 "form": self.form, "tuning_rule": self.tuning_rule,
-                "tuning_assistant": report}
+                "tuning_assistant": report,
+                "custom_controllers": [c.to_dict() for c in self.custom]}
 
 
 def resolve(config: CompareConfig | None = None) -> ResolvedCompare:
@@ -333,7 +352,8 @@ def resolve(config: CompareConfig | None = None) -> ResolvedCompare:
     for label in structures:  # reject bad labels and tunings before any run
         resolved.make_controller(label, plant)
     resolved.scenario()  # and a bad reference, load or sensor setting
-    return resolved
+    custom = c_runs(config.c_controllers, flag("c_delay", config.c_delay), plant, structures)
+    return dataclasses.replace(resolved, custom=custom)
 
 
 def _given(value: Any, default: Any) -> Any:
@@ -451,7 +471,7 @@ def run(config: CompareConfig | ResolvedCompare | None = None, *,
             f"at omega_cl = {config.omega_cl:g} rad/s, k_eso = {config.k_eso:g}: lower them, "
             f"or allow an unstable run explicitly")
     result = Comparison(config, {}, {}, {}, margins)
-    for label in config.structures:
+    for label in config.labels:
         batch = _run_structure(config, label, recorder, progress)
         _collect(result, label, batch)
         if recorder is not None:
@@ -461,50 +481,18 @@ def run(config: CompareConfig | ResolvedCompare | None = None, *,
     return result
 
 
-class _FirstLane:
-    """An ``on_block`` hook: keeps lane 0's samples (for a partial recording) and reports
-    progress."""
-
-    def __init__(self, label: str, lanes: int, samples: int,
-                 progress: Callable[[str, float], object] | None) -> None:
-        self.label, self.lanes, self.samples, self.progress = label, lanes, samples, progress
-        self.blocks: list[Any] = []
-
-    def __call__(self, block: Any) -> None:
-        self.blocks.append({name: np.array(getattr(block, name)[0]) for name in (
-            "r", "rd", "y", "y_meas", "u", "d")} | {
-            "t": block.t.copy(), "x_hat": None if block.x_hat is None else block.x_hat[0].copy(),
-            "outputs": {k: v[0].copy() for k, v in block.outputs.items()}})
-        if self.progress is not None:
-            self.progress(self.label, self.lanes * len(block.t) / self.samples)
-
-    def partial(self, config: dict[str, Any]) -> Trajectory | None:
-        """Lane 0 so far as a Trajectory (None before the first block)."""
-        from adrc_mj.simulate import Trajectory
-
-        if not self.blocks:
-            return None
-        cat = {name: np.concatenate([b[name] for b in self.blocks]) for name in (
-            "t", "r", "rd", "y", "y_meas", "u", "d")}
-        x_hat = (None if self.blocks[0]["x_hat"] is None
-                 else np.concatenate([b["x_hat"] for b in self.blocks]))
-        outputs = {k: np.concatenate([b["outputs"][k] for b in self.blocks])
-                   for k in self.blocks[0]["outputs"]}
-        return Trajectory(**cat, x_hat=x_hat, outputs=outputs, config=config,
-                          label=self.label)
-
-
 def _run_structure(config: ResolvedCompare, label: str, recorder: recording.Recorder | None,
                    progress: Callable[[str, float], object] | None) -> BatchTrajectory:
     """The batch of one structure: lanes ``0 .. N-1`` the seeds, lane N the twin."""
     from adrc_mj.batch import simulate_batch
+    from adrc_mj.batch.lanes import FirstLane
     from adrc_mj.errors import DivergenceError
 
     lanes = config.seeds + 1
     controller, plant = config.make_batch(label, lanes)
     scenarios = [config.scenario(seed) for seed in config.seed_list] + [config.twin_scenario()]
     samples = round(config.setting.duration / config.ts) + 1
-    hook = _FirstLane(label, lanes, samples, progress)
+    hook = FirstLane(label, lanes, samples, progress)
     try:
         batch = simulate_batch(controller, plant, scenarios, on_block=hook)
     except Exception as failure:

@@ -1,0 +1,104 @@
+"""Costs of the open test-bed (issue 22), each against its baseline run side by side.
+
+- ``sil``: a software-in-the-loop run (the exported C step through :func:`adrc_mj.sil.load_c`,
+  double, float, and double with the one-sample delay) against the same design's Python
+  controller, both in :func:`adrc_mj.simulate` on the two-mass rig (load angle, 1 ms, 10 s,
+  the reference step, load step, noise and quantiser of ``tests/test_sil.py``). Target:
+  ratio <= 1.5.
+
+The timings alternate ``--rounds`` times (load on the machine hits all of them); the best
+and the median of each are kept, the ratios are of the bests. The 1-minute load average
+before and after goes into the results. Writes ``scripts/benchmark_open_results.json``. Run
+``python scripts/benchmark_open.py [--quick]``.
+"""
+
+from __future__ import annotations
+
+import argparse
+import dataclasses
+import json
+import math
+import os
+import statistics
+import tempfile
+import time
+from collections.abc import Callable
+from pathlib import Path
+from typing import Any
+
+from adrc_mj.atomic import atomic_file
+from adrc_mj.design import ADRCDesign
+from adrc_mj.export import to_c
+from adrc_mj.plants import MujocoPlant
+from adrc_mj.signals import FilteredSteps, Scenario, SensorModel, StepDisturbance
+from adrc_mj.sil import load_c
+from adrc_mj.simulate import simulate
+
+RESULTS = Path(__file__).with_name("benchmark_open_results.json")
+TUNING = dict(order=1, b0=5.458, omega_cl=5.5, k_eso=8.5, ts=1e-3, u_min=-10.0, u_max=10.0)
+
+
+def _scenario(duration: float) -> Scenario:
+    return Scenario(FilteredSteps(times=(0.1,), levels=(1.0,), tau=0.1, filter_order=1),
+                    duration=duration,
+                    disturbance=StepDisturbance(times=(duration / 2,), amplitudes=(0.05,)),
+                    sensor=SensorModel(noise_std=1e-3, resolution=2 * math.pi / 4096), seed=3)
+
+
+def _rounds(runs: dict[str, Callable[[], Any]], rounds: int) -> dict[str, list[float]]:
+    """Each callable timed once per round, in turn."""
+    times: dict[str, list[float]] = {name: [] for name in runs}
+    for _ in range(rounds):
+        for name, fn in runs.items():
+            t0 = time.perf_counter()
+            fn()
+            times[name].append(time.perf_counter() - t0)
+    return times
+
+
+def sil(duration: float, rounds: int) -> dict[str, Any]:
+    """The SIL section (see the module docstring)."""
+    plant = MujocoPlant("two_mass", output="load_angle")
+    scenario = _scenario(duration)
+    out: dict[str, Any] = {"plant": "two_mass load_angle", "duration_s": duration,
+                           "samples": len(scenario.times(plant.ts))}
+    with tempfile.TemporaryDirectory() as tmp:
+        design = ADRCDesign.from_label("oADRC-B", **TUNING)
+        to_c(design, "ctl", Path(tmp) / "double")
+        to_c(design, "ctlf", Path(tmp) / "float", precision="float")
+        controllers = {"python": design.controller(),
+                       "sil_double": load_c(Path(tmp) / "double"),
+                       "sil_float": load_c(Path(tmp) / "float"),
+                       "sil_double_delay": load_c(Path(tmp) / "double", delay=True)}
+        times = _rounds({name: (lambda c=c: simulate(c, plant, scenario))
+                         for name, c in controllers.items()}, rounds)
+    base = min(times["python"])
+    for name, values in times.items():
+        out[name] = {"best_s": min(values), "median_s": statistics.median(values),
+                     "best_us_per_sample": min(values) / out["samples"] * 1e6,
+                     "ratio_to_python": min(values) / base}
+    return out
+
+
+def main() -> None:
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("--quick", action="store_true", help="short runs, 2 rounds")
+    args = parser.parse_args()
+    duration, rounds = (2.0, 2) if args.quick else (10.0, 5)
+    load0 = os.getloadavg()[0]
+    results = {"sil": sil(duration, rounds), "rounds": rounds,
+               "load_1min_before_after": [load0, os.getloadavg()[0]]}
+    for name in ("sil_double", "sil_float", "sil_double_delay"):
+        r = results["sil"][name]
+        print(f"SIL {name[4:]:13s}: {r['best_us_per_sample']:6.1f} us/sample, "
+              f"{r['ratio_to_python']:.3f}x the Python loop "
+              f"({results['sil']['python']['best_us_per_sample']:.1f} us/sample; best of "
+              f"{rounds}, {duration:g} s at 1 ms on two_mass)")
+    print(f"load average (1 min) before/after: {results['load_1min_before_after']}")
+    with atomic_file(RESULTS) as tmp:
+        tmp.write_text(json.dumps(results, indent=2) + "\n")
+    print(f"wrote {RESULTS}")
+
+
+if __name__ == "__main__":
+    main()

@@ -20,6 +20,7 @@ import adrc_mj.envs  # noqa: F401  (registration only; imports gymnasium, not mu
 from adrc_mj.simulate import Trajectory, simulate
 
 if TYPE_CHECKING:  # what __getattr__ returns, for type checkers
+    __version__: str
     from adrc_mj import analysis, assistant, metrics, policies, signals, transfer, tuning
     from adrc_mj.assistant import TuningReport, tune
     from adrc_mj.batch import BatchTrajectory, simulate_batch
@@ -42,12 +43,17 @@ _ATTRIBUTES = {
 #: Submodules reachable as attributes of the package.
 _SUBMODULES = ("analysis", "assistant", "metrics", "policies", "signals", "transfer", "tuning")
 
-__all__ = ["Trajectory", "simulate", *_ATTRIBUTES, *_SUBMODULES]
+__all__ = ["Trajectory", "simulate", "__version__", *_ATTRIBUTES, *_SUBMODULES]
 
 
 def __getattr__(name: str) -> Any:
-    """A public name or submodule, imported on first access."""
-    if name in _ATTRIBUTES:
+    """A public name or submodule, imported on first access; ``__version__`` from the
+    installed package's metadata."""
+    if name == "__version__":
+        from adrc_mj.cliformat import package_version
+
+        value: Any = package_version()
+    elif name in _ATTRIBUTES:
         value = getattr(importlib.import_module(_ATTRIBUTES[name]), name)
     elif name in _SUBMODULES:
         value = importlib.import_module(f"adrc_mj.{name}")

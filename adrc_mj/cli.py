@@ -1,20 +1,9 @@
 """Command line of adrc-mj.
 
-``adrc-mj compare`` runs the main comparison (oADRC and eADRC on a MuJoCo plant under load
-steps and sensor noise, over many noise seeds, logged to rerun); ``adrc-mj tune`` prints the
-tuning assistant's design for a plant; ``adrc-mj replay FILE.rrd`` opens a recording;
-``adrc-mj paper --out DIR`` reproduces the paper's figures and numbers; ``adrc-mj sweep
-SPEC.toml --out DIR`` runs a study on the batch engine; ``adrc-mj robustness --out DIR`` the
-robustness study (b0 mismatch, plant uncertainty, sensor quality); ``adrc-mj export`` writes
-a controller as C99 source.
-
 One ``_add_X(sub)`` / ``_X(args)`` pair per command; nothing heavy is imported before a
-command runs (``adrc-mj --help`` stays quick).
-
-Every command checks its arguments and output paths before it computes anything, and writes
-nothing when it refuses. Outputs appear whole or not at all (:mod:`adrc_mj.atomic`). A
-failure is one line on stderr: exit status 2 for a refused argument or path, 1 for a
-diverged simulation, 130 for Ctrl-C; a partial recording kept is named in that line.
+command runs (``adrc-mj --help`` stays quick). Every command checks its arguments and output
+paths before it computes anything and writes nothing when it refuses; outputs appear whole
+or not at all (:mod:`adrc_mj.atomic`).
 """
 
 from __future__ import annotations
@@ -31,6 +20,7 @@ from pathlib import Path
 from typing import TYPE_CHECKING, Any
 
 from adrc_mj import export_cli
+from adrc_mj.cliformat import HelpFormatter, add_quiet, package_version
 from adrc_mj.errors import DivergenceError
 from adrc_mj.robustness import cli as robustness_cli
 from adrc_mj.sweep import cli as sweep_cli
@@ -43,30 +33,45 @@ if TYPE_CHECKING:
 #: compare's default structures (:class:`adrc_mj.compare.CompareConfig`).
 STRUCTURES = ("oADRC-A", "oADRC-B", "eADRC")
 
+#: What ``adrc-mj --help`` says (the module docstring is for developers).
+DESCRIPTION = """\
+A MuJoCo-backed test-bed for linear ADRC in output and error form (Madonski, Herbst,
+Stankovic, Control Theory and Technology 2023).
+
+conventions: --out DIR is the folder of a command's outputs (compare, paper, sweep,
+robustness, export); --quiet drops the progress report (compare, paper, sweep, robustness),
+which is also off when stderr is not a terminal. A refused argument or path writes nothing
+and exits with status 2, a diverged simulation 1, Ctrl-C 130, each with one line on stderr.
+"""
+
+#: compare's output files inside --out, by option.
+COMPARE_FILES = {"--rrd": "compare.rrd", "--png": "compare.png", "--json": "compare.json",
+                 "--csv": "compare.csv"}
+
 def _add_compare(sub: argparse._SubParsersAction[argparse.ArgumentParser]) -> None:
     p = sub.add_parser(
         "compare", help="compare oADRC and eADRC structures on one plant and scenario",
         description="Run ADRC structures on the identical scenario over --seeds noise seeds "
-        "(and each on its noise-free twin), print the metrics table (mean and 95 %% "
+        "(and each on its noise-free twin), print the metrics table (mean and 95 % "
         "confidence interval of the mean over the seeds), write it as JSON and CSV (with the "
         "2.5-97.5 percentiles), log seed 0 of every structure and the min/max envelope of the "
-        "other seeds to one rerun recording and draw a PNG. Defaults (None below) depend on "
-        "the plant: for the MuJoCo plants a 1 rad step at 0 s and back at 10 s (filter "
+        "other seeds to one rerun recording and draw a PNG. The defaults not shown below "
+        "depend on the plant: for the MuJoCo plants a 1 rad step at 0 s and back at 10 s (filter "
         "1/(0.3 s+1)^n), a load step of 0.05 N m (DC motor 0.2 N m) at 5 s removed at 15 s, "
         "encoder noise std 2e-4 rad and 4096-count quantization from 0 s, 20 s, and the "
         "tuning assistant's design (order, omega_cl, k_eso, b0; see adrc-mj tune) for phase "
         "margin >= 45 deg, gain margin >= 6 dB and u noise std <= 0.1 V; for GP1-GP3 the "
         "paper's Fig. 8 setting and tunings (omega_cl = 3 rad/s, k_eso = 8; GP3 2.5 rad/s "
-        "and 5).",
-        formatter_class=argparse.ArgumentDefaultsHelpFormatter)
+        "and 5). The design, its margins and the scenario are printed before the runs.",
+        formatter_class=HelpFormatter)
     p.add_argument("--plant", default="two_mass", choices=tuple(MODELS),
                    help="plant: MuJoCo models or the paper's LTI plants")
     p.add_argument("--output", default=None,
                    help="controlled output: load_angle, motor_angle (two-mass), angle, speed "
                    "(DC motor); rad or rad/s")
-    p.add_argument("--structures", nargs="+", default=list(STRUCTURES),
+    p.add_argument("--structures", nargs="+", default=list(STRUCTURES), metavar="LABEL",
                    help="case labels: oADRC-A, oADRC-A1 ..., oADRC-B, eADRC; PID adds the "
-                   "PID baseline (MuJoCo plants)")
+                   f"PID baseline (MuJoCo plants); default: {' '.join(STRUCTURES)}")
     p.add_argument("--ref-derivatives", type=int, nargs="+", default=None, metavar="M",
                    help="run oADRC with M reference derivatives (0 = case A, order = case B) "
                    "instead of the oADRC labels in --structures")
@@ -114,13 +119,19 @@ def _add_compare(sub: argparse._SubParsersAction[argparse.ArgumentParser]) -> No
                    help="apply the C controllers' u one sample late, as on a board")
     p.add_argument("--allow-unstable", action="store_true",
                    help="simulate even if the loop is unstable on the plant's linear model")
-    p.add_argument("--rrd", type=Path, default=Path("runs/compare.rrd"),
-                   help="rerun recording to write (via NAME.<pid>.partial.rrd, kept if the "
-                   "run fails)")
-    p.add_argument("--png", type=Path, default=Path("runs/compare.png"), help="figure (.png)")
-    p.add_argument("--json", type=Path, default=Path("runs/compare.json"),
-                   help="metrics with configuration (JSON)")
-    p.add_argument("--csv", type=Path, default=Path("runs/compare.csv"), help="metrics (CSV)")
+    p.add_argument("--out", type=Path, default=Path("runs"), metavar="DIR",
+                   help="folder of the four outputs compare.rrd, compare.png, compare.json, "
+                   "compare.csv (created when the run starts)")
+    p.add_argument("--rrd", type=Path, default=None, metavar="FILE",
+                   help="rerun recording, instead of DIR/compare.rrd (written via "
+                   "NAME.<pid>.partial.rrd, kept if the run fails)")
+    p.add_argument("--png", type=Path, default=None, metavar="FILE",
+                   help="figure (.png), instead of DIR/compare.png")
+    p.add_argument("--json", type=Path, default=None, metavar="FILE",
+                   help="metrics with configuration (JSON), instead of DIR/compare.json")
+    p.add_argument("--csv", type=Path, default=None, metavar="FILE",
+                   help="metrics (CSV), instead of DIR/compare.csv")
+    add_quiet(p)
     p.set_defaults(func=_compare)
 
 
@@ -136,7 +147,38 @@ def _pairs(text: str | None, name: str) -> tuple[tuple[float, ...] | None,
     return tuple(times), tuple(values)
 
 
+#: CompareConfig's parameter names as compare's options: a refusal names what was typed.
+_TYPED = {"plant": "--plant", "output": "--output", "structures": "--structures",
+          "label": "--structures label", "structure": "--structures", "order": "--order",
+          "omega_cl": "--omega-cl", "k_eso": "--k-eso", "b0": "--b0", "ts": "--ts",
+          "duration": "--duration", "step_times": "--steps times", "tau": "--step-tau",
+          "load_times": "--loads times", "noise_std": "--noise-std",
+          "resolution": "--resolution", "seed": "--seed", "seeds": "--seeds",
+          "rate_limit": "--rate-limit", "form": "--form"}
+
+
+def _as_typed(err: ValueError, args: argparse.Namespace) -> ValueError:
+    """``err`` with the parameter it names given as compare's option, and the way out where
+    the tuning rule found no tuning."""
+    name, _, rest = str(err).partition(" ")
+    text = f"{_TYPED.get(name, name)} {rest}".replace("duration = ", "--duration = ")
+    if name == "label" and args.ref_derivatives is not None:
+        text += " (from --ref-derivatives: M is 0 .. the order)"
+    if name == "no":  # the tuning assistant: "no tuning of ... meets the targets"
+        text += ("; give a full tuning (--omega-cl, --k-eso and --b0, with --order) to run "
+                 "one anyway" + ("" if args.order is None else ", or leave --order out"))
+    return ValueError(text)
+
+
 def _compare_config(args: argparse.Namespace) -> ResolvedCompare:
+    """The resolved configuration of compare's arguments; a refusal names the option."""
+    try:
+        return _resolve_compare(args)
+    except ValueError as err:
+        raise _as_typed(err, args) from err
+
+
+def _resolve_compare(args: argparse.Namespace) -> ResolvedCompare:
     import dataclasses
 
     from adrc_mj.compare import CompareConfig, resolve
@@ -164,46 +206,34 @@ def _compare_config(args: argparse.Namespace) -> ResolvedCompare:
     return resolve(dataclasses.replace(config, structures=cases + others))
 
 
-def _check_outputs(args: argparse.Namespace) -> None:
+def compare_paths(args: argparse.Namespace) -> dict[str, Path]:
+    """compare's output file per option: the option's path if given, else the file's name
+    inside ``--out``."""
+    return {option: getattr(args, option[2:]) or args.out / name
+            for option, name in COMPARE_FILES.items()}
+
+
+def _check_outputs(paths: dict[str, Path]) -> None:
     """Refuse bad output paths before anything is simulated, writing nothing that stays."""
     from adrc_mj import atomic, recording
 
-    outputs = {"--rrd": args.rrd, "--png": args.png, "--json": args.json, "--csv": args.csv}
-    if args.png.suffix.lower() != ".png":
-        raise ValueError(f"--png must name a .png file, got {str(args.png)!r}")
+    if paths["--png"].suffix.lower() != ".png":
+        raise ValueError(f"--png must name a .png file, got {str(paths['--png'])!r}")
     seen: dict[str, str] = {}
-    for option, path in outputs.items():
+    for option, path in paths.items():
         other = seen.setdefault(os.path.abspath(path), option)
         if other != option:
             raise ValueError(f"{other} and {option} name the same file {str(path)!r}: give "
                              "each output its own")
-    recording.check_writable(args.rrd)
+    recording.check_writable(paths["--rrd"])
     for option in ("--png", "--json", "--csv"):
-        atomic.check_writable(outputs[option], option)
+        atomic.check_writable(paths[option], option)
 
 
-def _compare(args: argparse.Namespace) -> int:
-    from tqdm import tqdm  # type: ignore[import-untyped]
+def _print_setting(config: ResolvedCompare) -> None:
+    """The design, the tuning's source and the scenario, before anything runs."""
+    from adrc_mj.report import setting_rows
 
-    from adrc_mj import compare
-
-    _check_outputs(args)
-    config = _compare_config(args)
-    # the recorder creates its file with the first run: a refused (unstable) start writes none
-    with compare.recorder_for(config, args.rrd) as recorder, \
-            tqdm(total=len(config.labels) * (config.seeds + 1), unit="run",
-                 bar_format="{desc}: {percentage:3.0f}%|{bar}| {n:.1f}/{total} runs "
-                 "[{elapsed}<{remaining}]", disable=None, file=sys.stderr) as bar:
-
-        def progress(label: str, runs: float) -> None:
-            bar.set_description(f"{label} ({config.seeds} seeds + twin)", refresh=False)
-            bar.update(runs)
-
-        result = compare.run(config, recorder=recorder, progress=progress,
-                             allow_unstable=args.allow_unstable)
-        # inside: if an output fails, the recording is kept as partial, not committed
-        compare.plot(result, args.png)
-        compare.write_outputs(result, json_path=args.json, csv_path=args.csv)
     print(f"plant {config.plant} ({config.output}), order {config.order}, "
           f"omega_cl = {config.omega_cl:.4g} rad/s, k_eso = {config.k_eso:.4g}, "
           f"b0 = {config.b0:.4g}, ts = {config.ts} s, seeds {config.seed}.."
@@ -211,15 +241,67 @@ def _compare(args: argparse.Namespace) -> int:
     if config.report is not None:
         print(f"tuning: the tuning assistant's design for {_targets_text(config.report)} "
               f"(limited by {config.report.binding_constraint})")
-    if result.margins is not None:
-        m = result.margins
-        print(f"linear-model loop: gain margin {m['gain_margin']:.3g}, phase margin "
-              f"{m['phase_margin_deg']:.3g} deg, {'stable' if m['stable'] else 'UNSTABLE'}")
+    for key, value in setting_rows(config):
+        if key in ("reference", "load", "sensor", "duration"):
+            print(f"{key + ':':11s}{value}")
+
+
+def _check_margins(config: ResolvedCompare, allow_unstable: bool) -> None:
+    """Print the linear-model loop's margins; refuse an unstable loop unless allowed."""
+    m = config.margins()
+    if m is None:
+        return
+    print(f"linear-model loop: gain margin {m['gain_margin']:.3g}, phase margin "
+          f"{m['phase_margin_deg']:.3g} deg, {'stable' if m['stable'] else 'UNSTABLE'}",
+          flush=True)
+    if not m["stable"] and not allow_unstable:
+        raise ValueError(
+            f"the closed loop is unstable on the plant's linear model (gain margin "
+            f"{m['gain_margin']:.3g}, phase margin {m['phase_margin_deg']:.3g} deg at "
+            f"omega_cl = {config.omega_cl:g} rad/s, k_eso = {config.k_eso:g}): lower "
+            "--omega-cl or --k-eso, or give --allow-unstable to simulate it anyway")
+
+
+def _progress_bar(config: ResolvedCompare, quiet: bool) -> Any:
+    """compare's progress bar on stderr: none with ``quiet`` or when stderr is no terminal."""
+    from tqdm import tqdm  # type: ignore[import-untyped]
+
+    return tqdm(total=len(config.labels) * (config.seeds + 1), unit="run",
+                bar_format="{desc}: {percentage:3.0f}%|{bar}| {n:.0f}/{total} runs "
+                "[{elapsed}<{remaining}]", desc=_bar_label(config, config.labels[0]),
+                disable=True if quiet else None, file=sys.stderr)
+
+
+def _bar_label(config: ResolvedCompare, label: str) -> str:
+    return f"{label} ({config.seeds} seeds + twin)"
+
+
+def _compare(args: argparse.Namespace) -> int:
+    from adrc_mj import compare
+
+    paths = compare_paths(args)
+    _check_outputs(paths)
+    config = _compare_config(args)
+    _print_setting(config)
+    _check_margins(config, args.allow_unstable)
+    # the recorder creates its file with the first run: a refused (unstable) start writes none
+    with compare.recorder_for(config, paths["--rrd"]) as recorder, \
+            _progress_bar(config, args.quiet) as bar:
+
+        def progress(label: str, runs: float) -> None:
+            bar.set_description_str(_bar_label(config, label), refresh=False)
+            bar.update(min(runs, bar.total - bar.n))  # fractions: never past the total
+
+        result = compare.run(config, recorder=recorder, progress=progress,
+                             allow_unstable=True)  # checked above
+        # inside: if an output fails, the recording is kept as partial, not committed
+        compare.plot(result, paths["--png"])
+        compare.write_outputs(result, json_path=paths["--json"], csv_path=paths["--csv"])
     print(f"metrics over {config.seeds} seeds: mean ± half-width of the 95 % confidence "
           "interval of the mean (percentiles in the JSON and CSV)")
     print(compare.format_table(result.metrics))
-    print(f"\nrecording: {args.rrd}  (open it: adrc-mj replay {args.rrd})")
-    print(f"figure:    {args.png}\nmetrics:   {args.json}, {args.csv}")
+    print(f"\nrecording: {paths['--rrd']}  (open it: adrc-mj replay {paths['--rrd']})")
+    print(f"figure:    {paths['--png']}\nmetrics:   {paths['--json']}, {paths['--csv']}")
     return 0
 
 
@@ -243,9 +325,11 @@ def _add_tune(sub: argparse._SubParsersAction[argparse.ArgumentParser]) -> None:
         "targets and the budget on the std of u caused by the encoder's noise and "
         "quantisation; print it with its margins and the binding constraint. The tuning "
         "serves every structure (oADRC-A ... oADRC-B, eADRC share G_FB).",
-        formatter_class=argparse.ArgumentDefaultsHelpFormatter)
+        formatter_class=HelpFormatter)
     p.add_argument("--plant", default="two_mass", choices=tuple(MODELS), help="plant model")
-    p.add_argument("--output", default=None, help="controlled output (default: the model's)")
+    p.add_argument("--output", default=None,
+                   help="controlled output (default: the model's): load_angle, motor_angle "
+                   "(two-mass), angle, speed (DC motor); rad or rad/s")
     p.add_argument("--order", type=int, default=None,
                    help="ADRC order 1-4 (default: try each, keep the fastest)")
     p.add_argument("--pm", type=float, default=DESIGN_TARGETS["phase_margin_deg"],
@@ -253,14 +337,14 @@ def _add_tune(sub: argparse._SubParsersAction[argparse.ArgumentParser]) -> None:
     p.add_argument("--gm-db", type=float, default=DESIGN_TARGETS["gain_margin_db"],
                    help="smallest gain margin (dB)")
     p.add_argument("--delay-margin", type=float, default=None,
-                   help="smallest delay margin (s); default none")
+                   help="smallest delay margin (s); default: none")
     p.add_argument("--u-noise", type=float, default=None,
                    help="largest std of u caused by the sensor noise and quantisation (V); "
-                   "default none")
+                   "default: none")
     p.add_argument("--noise-std", type=float, default=None,
-                   help="sensor noise std (output unit); default the model's scenario's")
+                   help="sensor noise std (output unit); default: the model's scenario's")
     p.add_argument("--resolution", type=float, default=None,
-                   help="sensor quantization step (output unit); default the model's")
+                   help="sensor quantization step (output unit); default: the model's")
     p.add_argument("--ts", type=float, default=1e-3, help="control period (s)")
     p.set_defaults(func=_tune)
 
@@ -293,7 +377,8 @@ def _add_replay(sub: argparse._SubParsersAction[argparse.ArgumentParser]) -> Non
                        description="Check FILE.rrd (a truncated or incomplete recording is "
                        "refused unless --partial), then open it in the native rerun viewer "
                        "where a display exists; otherwise serve the web viewer and its data "
-                       f"on {HOST} only and print the address that opens the recording.")
+                       f"on {HOST} only and print the address that opens the recording.",
+                       formatter_class=HelpFormatter)
     p.add_argument("file", type=Path, help="recording (.rrd)")
     p.add_argument("--web", action="store_true", help="use the web viewer even with a display")
     p.add_argument("--port", type=int, default=None,
@@ -399,26 +484,37 @@ def _replay(args: argparse.Namespace) -> int:
 
 
 def _add_paper(sub: argparse._SubParsersAction[argparse.ArgumentParser]) -> None:
-    p = sub.add_parser("paper", help="reproduce the paper's figures and numbers",
-                       formatter_class=argparse.ArgumentDefaultsHelpFormatter)
-    p.add_argument("--out", type=Path, default=Path("out/paper"), help="output folder")
+    p = sub.add_parser(
+        "paper", help="reproduce the paper's figures and numbers",
+        description="Reproduce the paper's figures (4a/b, 5, 6, 7, 8, 10, 11), a stability "
+        "map, continuous-time runs and a literal implementation of the error-form equations "
+        "on its LTI plants GP1-GP3, and write into DIR the figures (PNG), results.json "
+        "(every number with its configuration) and summary.md (each claim, the measured "
+        "evidence, a verdict, the assumed settings). DIR is replaced as a whole, and only if "
+        "it is missing, empty or an earlier adrc-mj output.", formatter_class=HelpFormatter)
+    p.add_argument("--out", type=Path, default=Path("out/paper"), metavar="DIR",
+                   help="output folder")
     p.add_argument("--grid", choices=("full", "reduced"), default="full",
                    help="sweep and stability-map resolution (reduced: a quick smoke run)")
+    add_quiet(p)
     p.set_defaults(func=_paper)
 
 
 def _paper(args: argparse.Namespace) -> int:
     from adrc_mj import paper
 
-    paper.main(args.out, grid=args.grid, progress=lambda msg: print(msg, file=sys.stderr))
+    paper.main(args.out, grid=args.grid,
+               progress=None if args.quiet else lambda msg: print(msg, file=sys.stderr))
     print(f"wrote {args.out}: figures (PNG), results.json, summary.md")
     return 0
 
 
-def main(argv: list[str] | None = None) -> int:
-    """Entry point of the ``adrc-mj`` console script."""
-    parser = argparse.ArgumentParser(prog="adrc-mj", description=__doc__,
-                                     formatter_class=argparse.RawDescriptionHelpFormatter)
+def build_parser() -> argparse.ArgumentParser:
+    """The ``adrc-mj`` parser with every subcommand."""
+    parser = argparse.ArgumentParser(prog="adrc-mj", description=DESCRIPTION,
+                                     formatter_class=HelpFormatter)
+    parser.add_argument("--version", action="version",
+                        version=f"adrc-mj {package_version()}")
     sub = parser.add_subparsers(dest="command", required=True)
     _add_compare(sub)
     _add_tune(sub)
@@ -427,7 +523,12 @@ def main(argv: list[str] | None = None) -> int:
     sweep_cli.add_parser(sub)
     robustness_cli.add_parser(sub)
     export_cli.add_parser(sub)
-    args = parser.parse_args(argv)
+    return parser
+
+
+def main(argv: list[str] | None = None) -> int:
+    """Entry point of the ``adrc-mj`` console script."""
+    args = build_parser().parse_args(argv)
     try:
         return args.func(args)
     except KeyboardInterrupt as err:

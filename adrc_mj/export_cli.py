@@ -7,6 +7,8 @@ import math
 from pathlib import Path
 from typing import Any
 
+from adrc_mj.cliformat import HelpFormatter
+
 __all__ = ["add_parser", "run"]
 
 
@@ -18,26 +20,35 @@ def add_parser(sub: Any) -> None:
         "struct, NAME_init / NAME_reset / NAME_step, gains as hex-float constants, no "
         "allocation. Compiled with -ffp-contract=off and without fast-math, the double "
         "version computes the Python controller's u bit for bit.",
-        formatter_class=argparse.ArgumentDefaultsHelpFormatter)
+        formatter_class=HelpFormatter)
     p.add_argument("--structure", default="eADRC",
                    help="case label: oADRC-A, oADRC-A1, ..., oADRC-B, eADRC")
-    p.add_argument("--order", type=int, required=True, help="ADRC order n")
+    p.add_argument("--order", type=int, required=True, help="ADRC order n (1, 2, ...)")
     p.add_argument("--b0", type=float, required=True,
-                   help="high-frequency gain estimate (units of y^(n) per unit of u)")
+                   help="high-frequency gain estimate b0 (units of y^(n) per unit of u)")
     p.add_argument("--omega-cl", type=float, required=True,
                    help="closed-loop bandwidth omega_cl (rad/s)")
     p.add_argument("--k-eso", type=float, required=True,
-                   help="observer bandwidth factor (observer poles at k_eso omega_cl)")
+                   help="observer bandwidth factor k_ESO (observer poles at k_eso*omega_cl)")
     p.add_argument("--ts", type=float, default=1e-3, help="sample time (s)")
-    p.add_argument("--observer", choices=("current", "predictive"), default="current")
-    p.add_argument("--u-min", type=float, default=-math.inf, help="lower limit of u")
-    p.add_argument("--u-max", type=float, default=math.inf, help="upper limit of u")
+    p.add_argument("--observer", choices=("current", "predictive"), default="current",
+                   help="discrete ESO: current (corrects with y[k] before u[k]) or "
+                   "predictive (u[k] from the estimate of the previous sample)")
+    p.add_argument("--u-min", type=float, default=-math.inf,
+                   help="lower limit of u (units of u; -inf: none)")
+    p.add_argument("--u-max", type=float, default=math.inf,
+                   help="upper limit of u (units of u; inf: none)")
     p.add_argument("--rate-limit", type=float, default=math.inf,
-                   help="largest rate of change of u (units of u per second)")
-    p.add_argument("--form", choices=("positional", "incremental"), default="positional")
+                   help="largest rate of change of u (units of u per second; inf: none)")
+    p.add_argument("--form", choices=("positional", "incremental"), default="positional",
+                   help="u from the ESO state (positional) or u[k] = u[k-1] + du[k] "
+                   "(incremental, windup-free under limits)")
     p.add_argument("--name", default="adrc", help="C identifier prefix and file name")
-    p.add_argument("--precision", choices=("double", "float"), default="double")
-    p.add_argument("--out", type=Path, default=Path("."), help="output folder")
+    p.add_argument("--precision", choices=("double", "float"), default="double",
+                   help="C floating-point type of the state and the arithmetic (float: "
+                   "equal to the step in numpy.float32)")
+    p.add_argument("--out", type=Path, default=Path("."), metavar="DIR",
+                   help="output folder of NAME.h and NAME.c")
     p.set_defaults(func=run)
 
 

@@ -238,27 +238,36 @@ def _load_gain(config: Any) -> float:
     return float(config.b0 * plant.disturbance_gain / plant.nominal_b0)
 
 
-def summary_markdown(config: Any) -> str:
-    """The comparison's settings as Markdown, controller and plant first (the recording's
-    config tab opens on it)."""
+def setting_rows(config: Any) -> list[tuple[str, str]]:
+    """The comparison's settings as (name, value with unit) rows, controller and plant
+    first."""
     s = config.setting
     unit = units(config)
-    rows = [("structures", ", ".join(config.structures)),
-            ("order n", config.order),
+    y = "" if unit["y"] == "-" else f" {unit['y']}"  # the paper's plants: no unit
+    return [("structures", ", ".join(config.structures)),
+            ("order n", str(config.order)),
             ("omega_cl", f"{config.omega_cl:.4g} rad/s"),
             ("k_eso", f"{config.k_eso:.3g} (ESO at {config.k_eso * config.omega_cl:.4g} rad/s)"),
             ("b0", f"{config.b0:.5g} ({unit['f']}) per {unit['u']}"),
             ("sample time ts", f"{config.ts:g} s"),
             ("tuning", config.tuning_rule),
             ("plant", f"{config.plant}, output {config.output} ({unit['y']})"),
-            ("reference", f"steps to {list(s.step_levels)} {unit['y']} at {list(s.step_times)} "
+            ("reference", f"steps to {list(s.step_levels)}{y} at {list(s.step_times)} "
                           f"s, filter 1/({s.step_tau:g} s + 1)^{config.order}"),
-            ("load", f"steps of {list(s.loads)} at {list(s.load_times)} s"),
-            ("sensor", f"noise std {s.noise_std:g} {unit['y']} from {s.noise_start:g} s, "
-                       f"quantisation {s.resolution:.4g} {unit['y']}"),
+            ("load", f"steps of {list(s.loads)} "
+                     f"{'N m' if config.is_mujoco else 'units of u at the plant input'} at "
+                     f"{list(s.load_times)} s"),
+            ("sensor", f"noise std {s.noise_std:g}{y} from {s.noise_start:g} s, "
+                       f"quantisation {s.resolution:.4g}{y}"),
             ("seeds", f"{config.seeds} from {config.seed} (the recording: seed {config.seed} "
                       "as lines, the others as min/max envelope)"),
             ("duration", f"{s.duration:g} s")]
+
+
+def summary_markdown(config: Any) -> str:
+    """The comparison's settings as Markdown, controller and plant first (the recording's
+    config tab opens on it)."""
+    rows = setting_rows(config)
     report = config.report
     lines = ["# Comparison settings", "", "| setting | value |", "|---|---|",
              *(f"| {k} | {v} |" for k, v in rows)]

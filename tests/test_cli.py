@@ -137,7 +137,9 @@ def test_a_huge_load_step_diverges_in_one_line(tmp_path):
                           capture_output=True, text=True, cwd=tmp_path, timeout=300)
     partial = recording.partial_path(outputs(tmp_path)["rrd"], "*")
     [kept] = tmp_path.glob(partial.name)
-    assert done.returncode == 1 and done.stdout == ""
+    # stdout holds the setting printed before the runs, no results
+    assert done.returncode == 1 and "linear-model loop" in done.stdout
+    assert "metrics over" not in done.stdout
     err = one_line(done.stderr)
     assert err.startswith("adrc-mj compare: error: the simulation diverged at t = 1 s")
     assert err.endswith(f"in run eADRC (seed 0); partial recording kept: {kept}")

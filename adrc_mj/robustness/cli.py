@@ -8,6 +8,7 @@ import time
 from pathlib import Path
 from typing import Any
 
+from adrc_mj.cliformat import HelpFormatter
 from adrc_mj.sweep.cli import add_executor_options
 
 __all__ = ["add_parser", "run"]
@@ -33,10 +34,10 @@ def add_parser(sub: Any) -> None:
         "robustness", help="robustness study: b0 mismatch, plant uncertainty, sensor quality",
         description="Run the robustness study of oADRC-A, oADRC-B, eADRC and PID on the "
         "sweep engine and write its table, claims, figures and worst-run recording to DIR.",
-        epilog=_EPILOG, formatter_class=argparse.RawDescriptionHelpFormatter)
-    p.add_argument("--out", type=Path, required=True, help="output folder")
-    p.add_argument("--draws", type=int, default=250,
-                   help="Monte Carlo draws per structure and plant (default 250)")
+        epilog=_EPILOG, formatter_class=HelpFormatter)
+    p.add_argument("--out", type=Path, required=True, metavar="DIR", help="output folder")
+    p.add_argument("--draws", type=int, default=250, metavar="N",
+                   help="Monte Carlo draws per structure and plant")
     p.add_argument("--quick", action="store_true",
                    help="a reduced study (coarser grids, at most 6 draws; under a minute)")
     add_executor_options(p)
@@ -50,7 +51,7 @@ def run(args: argparse.Namespace) -> int:
     start = time.perf_counter()
     outcome = run_robustness(args.out, draws=args.draws, quick=args.quick,
                              workers=args.workers, scheduler=args.scheduler,
-                             progress=False if args.no_progress else None)
+                             progress=False if args.quiet else None)
     counts = outcome.table["status"].value_counts().to_dict()
     summary = ", ".join(f"{n} {status}" for status, n in sorted(counts.items()))
     print(f"wrote {args.out}: {len(outcome.table)} runs ({summary}) in "

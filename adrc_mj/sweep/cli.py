@@ -7,6 +7,8 @@ import sys
 from pathlib import Path
 from typing import Any
 
+from adrc_mj.cliformat import HelpFormatter, add_quiet
+
 __all__ = ["add_parser", "add_executor_options", "run"]
 
 _EPILOG = """\
@@ -55,22 +57,26 @@ def add_parser(sub: Any) -> None:
         description="Run every closed loop of the study SPEC.toml on the batch engine "
         "(in-process by default, on N local processes with --workers, or on a Dask cluster "
         "with --scheduler) and write its table to DIR/results.parquet.",
-        epilog=_EPILOG, formatter_class=argparse.RawDescriptionHelpFormatter)
+        epilog=_EPILOG, formatter_class=HelpFormatter)
     p.add_argument("spec", type=Path, help="study file (TOML)")
-    p.add_argument("--out", type=Path, required=True,
+    p.add_argument("--out", type=Path, required=True, metavar="DIR",
                    help="output folder (created; a folder of the same study resumes)")
     add_executor_options(p)
     p.set_defaults(func=run)
 
 
 def add_executor_options(p: argparse.ArgumentParser) -> None:
-    """``--workers N | --scheduler ADDR`` and ``--no-progress``: where a study runs."""
+    """``--workers N | --scheduler ADDR``: where a study runs; ``--quiet`` (also
+    ``--no-progress``): no progress bar."""
     where = p.add_mutually_exclusive_group()
-    where.add_argument("--workers", type=int, default=None,
+    where.add_argument("--workers", type=int, default=None, metavar="N",
                        help="local worker processes (default: in-process)")
-    where.add_argument("--scheduler", default=None,
-                       help="address of a Dask scheduler, e.g. tcp://127.0.0.1:8786")
-    p.add_argument("--no-progress", action="store_true", help="no progress bar")
+    where.add_argument("--scheduler", default=None, metavar="ADDR",
+                       help="address of a Dask scheduler, e.g. tcp://127.0.0.1:8786 (default: "
+                       "none)")
+    add_quiet(p)
+    p.add_argument("--no-progress", dest="quiet", action="store_true",
+                   help="the same as --quiet")
 
 
 def run(args: argparse.Namespace) -> int:
@@ -78,7 +84,7 @@ def run(args: argparse.Namespace) -> int:
     from adrc_mj.sweep import run_study
 
     table = run_study(args.spec, args.out, workers=args.workers, scheduler=args.scheduler,
-                      progress=False if args.no_progress else None)
+                      progress=False if args.quiet else None)
     counts = table["status"].value_counts().to_dict() if "status" in table else {}
     summary = ", ".join(f"{n} {status}" for status, n in sorted(counts.items()))
     print(f"wrote {args.out / 'results.parquet'}: {len(table)} runs ({summary})",

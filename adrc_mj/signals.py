@@ -17,18 +17,20 @@ from __future__ import annotations
 
 import dataclasses
 import math
-from collections import deque
-from collections.abc import Callable, Iterator
+from collections.abc import Callable
 from dataclasses import dataclass, field
-from itertools import repeat
 from numbers import Integral
 from typing import Any
 
 import numpy as np
 from numpy.typing import ArrayLike
 
+from adrc_mj.disturbances import (Disturbance, NoDisturbance, PlantChange, StepDisturbance,
+                                  check_changes)
+from adrc_mj.sensors import Sensor, SensorModel
 from adrc_mj.serialize import to_plain
-from adrc_mj.validation import integer, real, whole_periods
+from adrc_mj.validation import (TIME_TOL, finite_floats, integer, real, reached, set_fields,
+                                time_array, whole_periods)
 
 __all__ = [
     "TIME_TOL",
@@ -41,45 +43,12 @@ __all__ = [
     "Disturbance",
     "NoDisturbance",
     "StepDisturbance",
+    "PlantChange",
     "SensorModel",
     "Sensor",
     "Scenario",
     "to_dict",
 ]
-
-#: Relative tolerance (per second of event time, at least 1 s) of the event rule above.
-TIME_TOL = 1e-9
-
-
-# --- validation -------------------------------------------------------------------------
-
-
-def _floats(name: str, values: Any) -> tuple[float, ...]:
-    """Return ``values`` as a tuple of finite floats, or raise ``ValueError``."""
-    arr = np.asarray(values, dtype=float)
-    if arr.ndim != 1 or not np.all(np.isfinite(arr)):
-        raise ValueError(f"{name} must be a 1-D sequence of finite numbers, got {values!r}")
-    return tuple(arr.tolist())
-
-
-def _set(obj: object, **values: Any) -> None:
-    """Store normalised values on a frozen dataclass from its ``__post_init__``."""
-    for name, value in values.items():
-        object.__setattr__(obj, name, value)
-
-
-def _time_array(t: ArrayLike) -> np.ndarray:
-    """Return ``t`` as a 1-D float array of finite times (s)."""
-    arr = np.asarray(t, dtype=float)
-    if arr.ndim != 1 or not np.all(np.isfinite(arr)):
-        raise ValueError(f"t must be a 1-D array of finite times, got shape {arr.shape}")
-    return arr
-
-
-def _reached(t: np.ndarray, event: float) -> np.ndarray:
-    """Boolean mask of the samples ``t`` at or after ``event`` (the module's event rule)."""
-    return t >= event - TIME_TOL * max(1.0, abs(event))
-
 
 # --- references ---------------------------------------------------------------------------
 
@@ -112,7 +81,7 @@ class Reference:
         if isinstance(m, bool) or not isinstance(m, Integral) or not 0 <= m <= top:
             allowed = "an integer >= 0" if top == math.inf else f"an integer in [0, {top}]"
             raise ValueError(f"m must be {allowed} for {type(self).__name__}, got {m!r}")
-        return self._evaluate(_time_array(t), int(m))
+        return self._evaluate(time_array(t), int(m))
 
     def _evaluate(self, t: np.ndarray, m: int) -> np.ndarray:
         raise NotImplementedError
@@ -164,7 +133,7 @@ class FilteredSteps(Reference):
     filter_order: int = 2
 
     def __post_init__(self) -> None:
-        times, levels = _floats("times", self.times), _floats("levels", self.levels)
+        times, levels = finite_floats("times", self.times), finite_floats("levels", self.levels)
         if len(times) != len(levels) or not times:
             raise ValueError(f"times and levels must be non-empty and of equal length, "
                              f"got {len(times)} and {len(levels)}")
@@ -178,7 +147,7 @@ class FilteredSteps(Reference):
         if not np.isfinite(bound):
             raise ValueError(f"tau={tau!r} and levels={levels!r} give derivatives up to order "
                              f"filter_order={n} that overflow (bound {bound})")
-        _set(self, times=times, levels=levels, tau=tau, filter_order=n)
+        set_fields(self, times=times, levels=levels, tau=tau, filter_order=n)
 
     @property
     def max_derivatives(self) -> float:  # type: ignore[override]
@@ -188,7 +157,7 @@ class FilteredSteps(Reference):
         out = np.zeros((t.size, m + 1))
         scale = self.tau ** -np.arange(m + 1)  # d/dt = (1/tau) d/dx
         for t_i, step in zip(self.times, np.diff(self.levels, prepend=0.0)):
-            on = _reached(t, t_i)
+            on = reached(t, t_i)
             x = np.maximum(t[on] - t_i, 0.0) / self.tau
             out[on] += step * scale * _filtered_step_columns(x, self.filter_order, m)
         return out
@@ -210,7 +179,7 @@ class FilteredStep(Reference):
     def __post_init__(self) -> None:
         amplitude, t_step = real("amplitude", self.amplitude), real("t_step", self.t_step)
         steps = FilteredSteps((t_step,), (amplitude,), self.tau, self.filter_order)
-        _set(self, amplitude=amplitude, t_step=t_step, tau=steps.tau,
+        set_fields(self, amplitude=amplitude, t_step=t_step, tau=steps.tau,
              filter_order=steps.filter_order, _steps=steps)
 
     @property
@@ -247,7 +216,7 @@ class Sine(Reference):
         if not math.isfinite(abs(values["amplitude"]) + abs(values["offset"])):
             raise ValueError(f"|amplitude| + |offset| must be finite, got "
                              f"amplitude={self.amplitude!r}, offset={self.offset!r}")
-        _set(self, **values)
+        set_fields(self, **values)
 
     def _evaluate(self, t: np.ndarray, m: int) -> np.ndarray:
         with np.errstate(over="ignore", invalid="ignore"):
@@ -324,7 +293,7 @@ class MotionProfile(Reference):
         if not np.all(np.isfinite(bounds)):
             raise ValueError(f"t_end - t_start = {duration!r} s is too short for end - start = "
                              f"{span!r}: derivatives up to order {p + 1} overflow")
-        _set(self, **values, smoothness=p, _poly=poly, _scales=scales)
+        set_fields(self, **values, smoothness=p, _poly=poly, _scales=scales)
 
     @property
     def max_derivatives(self) -> float:  # type: ignore[override]
@@ -332,7 +301,7 @@ class MotionProfile(Reference):
 
     def _evaluate(self, t: np.ndarray, m: int) -> np.ndarray:
         duration = self.t_end - self.t_start
-        inside = _reached(t, self.t_start) & ~_reached(t, self.t_end)
+        inside = reached(t, self.t_start) & ~reached(t, self.t_end)
         x = np.clip((t - self.t_start) / duration, 0.0, 1.0)
         out = np.zeros((t.size, m + 1))
         out[:, 0] = self.start + (self.end - self.start) * self._poly(x)
@@ -370,7 +339,7 @@ class CallableReference(Reference):
         if not callable(self.fn):
             raise ValueError(f"fn must be callable, got {self.fn!r}")
         if self.max_derivatives != math.inf:
-            _set(self, max_derivatives=integer("max_derivatives", self.max_derivatives, 0))
+            set_fields(self, max_derivatives=integer("max_derivatives", self.max_derivatives, 0))
 
     def _evaluate(self, t: np.ndarray, m: int) -> np.ndarray:
         out = np.asarray(self.fn(t, m), dtype=float)
@@ -378,152 +347,6 @@ class CallableReference(Reference):
             raise ValueError(f"fn(t, {m}) must return shape {(t.size, m + 1)}, "
                              f"got {out.shape}")
         return out
-
-
-# --- disturbances ---------------------------------------------------------------------------
-
-
-class Disturbance:
-    """Disturbance schedule ``d(t)``; ``evaluate(t)`` returns shape (len(t),)."""
-
-    def evaluate(self, t: ArrayLike) -> np.ndarray:
-        """Disturbance at times ``t`` (s), shape (len(t),)."""
-        return self._evaluate(_time_array(t))
-
-    def _evaluate(self, t: np.ndarray) -> np.ndarray:
-        raise NotImplementedError
-
-
-@dataclass(frozen=True)
-class NoDisturbance(Disturbance):
-    """``d(t) = 0``."""
-
-    def _evaluate(self, t: np.ndarray) -> np.ndarray:
-        return np.zeros(t.size)
-
-
-@dataclass(frozen=True)
-class StepDisturbance(Disturbance):
-    """Piecewise constant ``d(t) = sum of amplitudes[i] over times[i] <= t`` (increments).
-
-    A sample at ``t = times[i]`` (within the module's event rule) already includes step i.
-
-    Parameters
-    ----------
-    times : sequence of float
-        Step times (s).
-    amplitudes : sequence of float
-        Step increments (same length as ``times``).
-    """
-
-    times: tuple = ()
-    amplitudes: tuple = ()
-
-    def __post_init__(self) -> None:
-        times, amplitudes = _floats("times", self.times), _floats("amplitudes", self.amplitudes)
-        if len(times) != len(amplitudes):
-            raise ValueError(f"times and amplitudes must have equal length, "
-                             f"got {len(times)} and {len(amplitudes)}")
-        _set(self, times=times, amplitudes=amplitudes)
-
-    def _evaluate(self, t: np.ndarray) -> np.ndarray:
-        d = np.zeros(t.size)
-        for t_i, a_i in zip(self.times, self.amplitudes):
-            d[_reached(t, t_i)] += a_i
-        return d
-
-
-# --- sensors ---------------------------------------------------------------------------------
-
-
-@dataclass(frozen=True)
-class SensorModel:
-    """Measurement model ``y_meas[k] = quantize(y[k - delay]) + noise[k]``.
-
-    Quantization acts on the (delayed) true value, as an encoder quantizes the true angle;
-    the Gaussian noise is added after it, as the additive measurement noise ``n`` of the
-    paper's noise-sensitivity analysis (eqn:noise_sensitivity_tf). In this order the two
-    effects stay separable: ``noise_std`` is the exact std of ``y_meas - quantize(y)``
-    whatever the resolution, and with no noise the error is bounded by ``resolution / 2``.
-
-    Parameters
-    ----------
-    noise_std : float
-        Standard deviation of the white Gaussian noise (units of y), >= 0.
-    noise_start : float
-        Time (s) from which noise is added (the paper: 15 s).
-    resolution : float
-        Quantization step (units of y), >= 0; 0 turns quantization off.
-    delay : int
-        Measurement delay in samples, >= 0.
-    """
-
-    noise_std: float = 0.0
-    noise_start: float = 0.0
-    resolution: float = 0.0
-    delay: int = 0
-
-    def __post_init__(self) -> None:
-        _set(self, noise_std=real("noise_std", self.noise_std, nonnegative=True),
-             noise_start=real("noise_start", self.noise_start),
-             resolution=real("resolution", self.resolution, nonnegative=True),
-             delay=integer("delay", self.delay, 0))
-
-    def make(self, ts: float, rng: np.random.Generator) -> Sensor:
-        """A fresh :class:`Sensor` for one run with sample period ``ts`` (s).
-
-        Parameters
-        ----------
-        ts : float
-            Sample period (s), > 0.
-        rng : numpy.random.Generator
-            Source of the noise (see :meth:`Scenario.rng`).
-        """
-        ts = real("ts", ts, positive=True)
-        if not isinstance(rng, np.random.Generator):
-            raise ValueError(f"rng must be a numpy.random.Generator, got {rng!r}")
-        start = self.noise_start - TIME_TOL * max(1.0, abs(self.noise_start))
-        return Sensor(self, max(0, math.ceil(start / ts)), rng)
-
-
-class Sensor:
-    """Stateful sensor of one run; made by :meth:`SensorModel.make`.
-
-    ``measure(y)`` is called once per sample k = 0, 1, ... and costs well under 1 us. The
-    noise is drawn from the generator in chunks (the same sequence as one
-    ``standard_normal()`` call per sample, about 4x faster).
-    """
-
-    __slots__ = ("_res", "_delay", "_buf", "_noise")
-    CHUNK = 4096
-
-    def __init__(self, model: SensorModel, k_noise: int, rng: np.random.Generator) -> None:
-        self._res, self._delay = model.resolution, model.delay
-        self._buf: deque[float] | None = None
-        self._noise = (_noise_stream(model.noise_std, k_noise, rng, self.CHUNK).__next__
-                       if model.noise_std else None)
-
-    def measure(self, y: float) -> float:
-        """Measured value (float) of the true output ``y`` at the current sample."""
-        y = float(y)
-        if self._delay:
-            if self._buf is None:  # pre-filled with the first y
-                self._buf = deque([y] * (self._delay + 1), maxlen=self._delay + 1)
-            self._buf.append(y)
-            y = self._buf[0]
-        if self._res:
-            y = self._res * round(y / self._res)
-        if self._noise:
-            y += self._noise()
-        return y
-
-
-def _noise_stream(std: float, k_noise: int, rng: np.random.Generator,
-                  chunk: int) -> Iterator[float]:
-    """Noise of samples k = 0, 1, ...: zero before sample ``k_noise``, then N(0, std^2)."""
-    yield from repeat(0.0, k_noise)
-    while True:
-        yield from (std * rng.standard_normal(chunk)).tolist()
 
 
 # --- scenario --------------------------------------------------------------------------------
@@ -539,9 +362,14 @@ class Scenario:
     duration : float
         Run length (s), > 0; a whole number of sample periods.
     disturbance : Disturbance
+        Deterministic or random (:mod:`adrc_mj.disturbances`); a run uses
+        :meth:`run_disturbance`.
     sensor : SensorModel
     seed : int
-        Seed of the run's random generator, >= 0.
+        Seed of the run's random generator, >= 0: the sensor noise draws from
+        :meth:`rng`, random disturbances from a child of ``SeedSequence(seed)``.
+    changes : sequence of adrc_mj.disturbances.PlantChange
+        Plant parameters changed during the run (sorted by time here).
     """
 
     reference: Reference
@@ -549,6 +377,10 @@ class Scenario:
     disturbance: Disturbance = NoDisturbance()
     sensor: SensorModel = SensorModel()
     seed: int = 0
+    changes: tuple[PlantChange, ...] = ()
+
+    #: Spawn key of the disturbance's seed below ``SeedSequence(seed)``.
+    DISTURBANCE_STREAM = 1
 
     def __post_init__(self) -> None:
         for name, kind in (("reference", Reference), ("disturbance", Disturbance),
@@ -556,8 +388,8 @@ class Scenario:
             if not isinstance(getattr(self, name), kind):
                 raise ValueError(f"{name} must be a {kind.__name__}, "
                                  f"got {getattr(self, name)!r}")
-        _set(self, duration=real("duration", self.duration, positive=True),
-             seed=integer("seed", self.seed, 0))
+        set_fields(self, duration=real("duration", self.duration, positive=True),
+                   seed=integer("seed", self.seed, 0), changes=check_changes(self.changes))
 
     def times(self, ts: float) -> np.ndarray:
         """Sample times ``t = k ts``, k = 0..N, ``N = duration / ts`` >= 1 (s), shape (N+1,)."""
@@ -572,6 +404,13 @@ class Scenario:
         """A fresh ``numpy.random.Generator`` seeded with ``seed``."""
         return np.random.default_rng(self.seed)
 
+    def run_disturbance(self, ts: float) -> Disturbance:
+        """The disturbance of one run with sample period ``ts`` (s): random models drawn from
+        ``SeedSequence(seed, spawn_key=(DISTURBANCE_STREAM,))``, so the same for every run of
+        this scenario and independent of the sensor noise."""
+        seq = np.random.SeedSequence(self.seed, spawn_key=(self.DISTURBANCE_STREAM,))
+        return self.disturbance.realise(seq, real("ts", ts, positive=True))
+
     def to_dict(self) -> dict[str, Any]:
         """JSON-able description (see :func:`to_dict`)."""
         return to_dict(self)
@@ -580,13 +419,21 @@ class Scenario:
 def to_dict(obj: Any) -> dict[str, Any]:
     """JSON-able dict of a dataclass: ``{"class": name, field: value, ...}``, recursively.
 
-    Only init fields are recorded; other values are converted by
+    Only init fields are recorded (a dataclass also inside a tuple, e.g. the parts of a
+    :class:`adrc_mj.disturbances.Sum`, as its dict); other values are converted by
     :func:`adrc_mj.serialize.to_plain` (callables become their qualified name).
     """
     out: dict[str, Any] = {"class": type(obj).__name__}
     for f in dataclasses.fields(obj):
         if f.init:
-            value = getattr(obj, f.name)
-            is_data = dataclasses.is_dataclass(value) and not isinstance(value, type)
-            out[f.name] = to_dict(value) if is_data else to_plain(value)
+            out[f.name] = _plain(getattr(obj, f.name))
     return out
+
+
+def _plain(value: Any) -> Any:
+    """A field's value for :func:`to_dict`: dataclasses (also in a tuple) as their dicts."""
+    if dataclasses.is_dataclass(value) and not isinstance(value, type):
+        return to_dict(value)
+    if isinstance(value, (tuple, list)) and any(dataclasses.is_dataclass(v) for v in value):
+        return [_plain(v) for v in value]
+    return to_plain(value)

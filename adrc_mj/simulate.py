@@ -19,7 +19,7 @@ from numpy.typing import ArrayLike
 from adrc_mj.errors import DivergenceError
 from adrc_mj.protocols import Controller, DisturbanceEstimator, Plant
 from adrc_mj.signals import Reference, Scenario
-from adrc_mj.validation import real
+from adrc_mj.validation import TIME_TOL, real
 
 __all__ = ["Trajectory", "ClosedLoop", "simulate", "check_same_ts", "describe",
            "estimate_f"]
@@ -141,6 +141,19 @@ def _all_finite(values: ArrayLike) -> bool:
     return math.isfinite(sum(flat)) or all(map(math.isfinite, flat))
 
 
+def _change_samples(plant: Plant, scenario: Scenario) -> list[tuple[int, Any]]:
+    """``(k, change)`` of the scenario's plant changes: each applied before the period of the
+    first sample ``t_k`` at or after its time; ValueError if the plant has no
+    ``set_parameter``. The plant's ``reset`` restores the parameters."""
+    if not scenario.changes:
+        return []
+    if not callable(getattr(plant, "set_parameter", None)):
+        raise ValueError(f"scenario.changes need a plant with set_parameter (the MuJoCo "
+                         f"plant), got {type(plant).__name__}")
+    return [(max(0, math.ceil((c.time - TIME_TOL * max(1.0, c.time)) / plant.ts)), c)
+            for c in scenario.changes]
+
+
 class ClosedLoop:
     """Plant and scenario set up for one run: the per-sample mechanics of every closed loop.
 
@@ -193,6 +206,8 @@ class ClosedLoop:
         self.n_samples = len(scenario.times(plant.ts))
         rng = scenario.rng() if rng is None else rng
         self._measure = scenario.sensor.make(plant.ts, rng).measure
+        self._disturbance = scenario.run_disturbance(plant.ts)
+        self._changes = _change_samples(plant, scenario)
         self._blocks: list[tuple[np.ndarray, np.ndarray, np.ndarray]] = []
         self._start, self._size = 0, 0
         self._y_true: list[float] = []
@@ -250,6 +265,8 @@ class ClosedLoop:
             raise self._divergence("control signal u not finite", u, self.controller)
         if state is not None and not _all_finite(state):
             raise self._divergence("controller state not finite", state, self.controller)
+        if self._changes and self._changes[0][0] <= self.k:
+            self._apply_changes()
         y = self.plant.step(u, self._d[i])
         if self.record:
             self._u.append(u)
@@ -282,6 +299,12 @@ class ClosedLoop:
             f_hat=estimate_f(self.controller, self.scenario.reference, t, x_hat),
         )
 
+    def _apply_changes(self) -> None:
+        """Set the plant parameters whose change is due at sample k (scenario.changes)."""
+        while self._changes and self._changes[0][0] <= self.k:
+            change = self._changes.pop(0)[1]
+            self.plant.set_parameter(change.parameter, change.value)  # type: ignore[attr-defined]
+
     def _index(self) -> int:
         """Index of sample k in the current block, evaluating the next block when needed."""
         i = self.k - self._start
@@ -296,7 +319,7 @@ class ClosedLoop:
         """Reference, derivatives and disturbance of samples ``k0 ...`` (t = k ts)."""
         t = np.arange(k0, min(k0 + self.BLOCK, self.n_samples)) * float(self.plant.ts)
         ref = self.scenario.reference.evaluate(t, self.m)
-        d = np.asarray(self.scenario.disturbance.evaluate(t), dtype=float)
+        d = np.asarray(self._disturbance.evaluate(t), dtype=float)
         self._t, self._r, self._d = t.tolist(), ref[:, 0].tolist(), d.tolist()
         self._rd = ref[:, 1:].tolist() if self.m else [()] * len(t)
         self._start, self._size = k0, len(t)

@@ -13,10 +13,45 @@ import math
 from numbers import Integral, Real
 from typing import Any
 
-__all__ = ["real", "integer", "limit", "is_real", "flag", "whole_periods"]
+import numpy as np
+
+__all__ = ["real", "integer", "limit", "is_real", "flag", "whole_periods", "TIME_TOL",
+           "reached", "finite_floats", "set_fields", "time_array"]
 
 #: Relative tolerance of "a whole number of periods".
 PERIOD_TOL = 1e-9
+
+#: Relative tolerance (per second of event time, at least 1 s) of the event rule of
+#: :func:`reached` (see :mod:`adrc_mj.signals`).
+TIME_TOL = 1e-9
+
+
+def reached(t: Any, event: float) -> Any:
+    """Boolean mask of the sample times ``t`` (ndarray, s) at or after ``event`` (s): ``t >=
+    event - TIME_TOL * max(1, |event|)``, so an event on the sample grid lands on its sample."""
+    return t >= event - TIME_TOL * max(1.0, abs(event))
+
+
+def finite_floats(name: str, values: Any) -> tuple[float, ...]:
+    """``values`` as a tuple of finite floats (a 1-D sequence), or a ValueError naming ``name``."""
+    arr = np.asarray(values, dtype=float)
+    if arr.ndim != 1 or not np.all(np.isfinite(arr)):
+        raise ValueError(f"{name} must be a 1-D sequence of finite numbers, got {values!r}")
+    return tuple(arr.tolist())
+
+
+def time_array(t: Any) -> np.ndarray:
+    """``t`` as a 1-D float array of finite times (s), or a ValueError."""
+    arr = np.asarray(t, dtype=float)
+    if arr.ndim != 1 or not np.all(np.isfinite(arr)):
+        raise ValueError(f"t must be a 1-D array of finite times, got shape {arr.shape}")
+    return arr
+
+
+def set_fields(obj: object, **values: Any) -> None:
+    """Store normalised values on a frozen dataclass from its ``__post_init__``."""
+    for name, value in values.items():
+        object.__setattr__(obj, name, value)
 
 
 def is_real(value: object) -> bool:

@@ -21,6 +21,8 @@ from typing import Any, Protocol, cast, runtime_checkable
 
 import numpy as np
 
+from adrc_mj.disturbances import Disturbance
+from adrc_mj.sensors import FaultStream
 from adrc_mj.signals import Scenario
 from adrc_mj.simulate import ClosedLoop, Trajectory, check_same_ts, describe, estimate_f
 
@@ -265,6 +267,11 @@ def _noise_stream(scenario: Scenario, ts: float) -> Iterator[float]:
     return cast(Iterator[float], getattr(sensor._noise, "__self__"))
 
 
+def _fault_stream(scenario: Scenario, ts: float) -> FaultStream:
+    """The outliers and dropouts of ``scenario``'s scalar sensor (same draws)."""
+    return cast(FaultStream, scenario.sensor.make(ts, scenario.rng())._faults)
+
+
 class _Sensors:
     """The sensor of every lane (:class:`adrc_mj.signals.SensorModel`), vectorised: delay,
     quantisation, then the noise of each lane's own :class:`adrc_mj.signals.Sensor` stream."""
@@ -281,12 +288,22 @@ class _Sensors:
         self._noisy = np.flatnonzero([m.noise_std > 0 for m in models])
         self._streams = [_noise_stream(scenarios[int(i)], ts) for i in self._noisy]
         self.noise = np.zeros((0, self.n))
+        # outliers and dropouts: each lane's from the scalar Sensor's fault stream
+        self._faulty = np.flatnonzero([m.has_faults for m in models])
+        self._faults = [_fault_stream(scenarios[int(i)], ts) for i in self._faulty]
+        self.spike, self.hold = np.zeros((0, self.n)), np.zeros((0, self.n), dtype=bool)
+        self._last: np.ndarray | None = None
 
     def load_noise(self, size: int) -> None:
         """Noise of the next ``size`` samples, rows of :attr:`noise` (size, N)."""
         self.noise = np.zeros((size, self.n))
         for lane, stream in zip(self._noisy, self._streams):
             self.noise[:, lane] = np.fromiter(itertools.islice(stream, size), float, size)
+        if self._faults:
+            self.spike = np.zeros((size, self.n))
+            self.hold = np.zeros((size, self.n), dtype=bool)
+            for lane, faults in zip(self._faulty, self._faults):
+                self.spike[:, lane], self.hold[:, lane] = faults.next(size)
 
     def measure(self, k: int, row: int, y: np.ndarray) -> np.ndarray:
         """Measured values of sample k (``row`` its row in the noise block)."""
@@ -300,6 +317,12 @@ class _Sensors:
             y = np.where(self._quantized, self.res * np.rint(y / self._safe_res), y)
         if self._noisy.size:
             y = y + self.noise[row]
+        if self._faults:
+            if self._last is None:  # nothing to hold before the first sample
+                self._last = y + self.spike[row]
+            else:
+                self._last = np.where(self.hold[row], self._last, y + self.spike[row])
+            y = self._last
         return y
 
 
@@ -313,16 +336,26 @@ def _cache_key(obj: Any, *extra: Any) -> Any:
     return (obj, *extra)
 
 
-def _inputs(scenarios: Sequence[Scenario], m: np.ndarray, t: np.ndarray,
-            r: np.ndarray, rd: np.ndarray, d: np.ndarray) -> None:
+def _run_disturbances(scenarios: Sequence[Scenario], ts: float) -> list[Disturbance]:
+    """Each lane's :meth:`adrc_mj.signals.Scenario.run_disturbance` (one per distinct
+    scenario object), refusing plant changes (they run in the scalar loop)."""
+    if any(s.changes for s in scenarios):
+        raise ValueError("scenario.changes (plant parameters changed during a run) need the "
+                         "scalar loop adrc_mj.simulate.simulate; simulate_batch has none")
+    made: dict[int, Disturbance] = {}
+    return [made.setdefault(id(s), s.run_disturbance(ts)) for s in scenarios]
+
+
+def _inputs(scenarios: Sequence[Scenario], run_d: Sequence[Disturbance], m: np.ndarray,
+            t: np.ndarray, r: np.ndarray, rd: np.ndarray, d: np.ndarray) -> None:
     """Fill ``r`` (B, N), ``rd`` (B, N, M) and ``d`` (B, N) at times ``t`` (B,): lane i's
-    reference with its ``m[i]`` derivatives and its disturbance, each distinct one
-    evaluated once and written to all its lanes at once."""
+    reference with its ``m[i]`` derivatives and its run's disturbance ``run_d[i]``, each
+    distinct one evaluated once and written to all its lanes at once."""
     references: dict[Any, list[int]] = {}
     disturbances: dict[Any, list[int]] = {}
     for i, (s, mi) in enumerate(zip(_distinct(scenarios), m.tolist())):
         references.setdefault(_cache_key(s.reference, mi), []).append(i)
-        disturbances.setdefault(_cache_key(s.disturbance), []).append(i)
+        disturbances.setdefault(_cache_key(run_d[i]), []).append(i)
     n = len(scenarios)
     for lanes in references.values():
         s, mi = scenarios[lanes[0]], int(m[lanes[0]])
@@ -332,8 +365,7 @@ def _inputs(scenarios: Sequence[Scenario], m: np.ndarray, t: np.ndarray,
         rd[:, index, :mi] = ref[:, None, 1:]
     for lanes in disturbances.values():
         index = slice(None) if len(lanes) == n else np.array(lanes)
-        d[:, index] = np.asarray(scenarios[lanes[0]].disturbance.evaluate(t),
-                                 dtype=float)[:, None]
+        d[:, index] = np.asarray(run_d[lanes[0]].evaluate(t), dtype=float)[:, None]
 
 
 def _distinct(items: Sequence[Scenario]) -> list[Scenario]:
@@ -397,6 +429,7 @@ class _BatchLoop:
         self.n_samples = len(lanes[0].times(self.ts))
         self.m = np.asarray(controller.ref_derivatives, dtype=int).reshape(n)
         self.sensors, self.run = _Sensors(lanes, self.ts), _Run(n)
+        self.disturbances = _run_disturbances(lanes, self.ts)
         self.y = np.asarray(plant.reset(), dtype=float)
         state = controller.state
         rows = self.n_samples if keep else 0
@@ -423,7 +456,7 @@ class _BatchLoop:
         """Samples k0..k1-1 of every lane (see :class:`adrc_mj.simulate.ClosedLoop`)."""
         v = self._views(k0, k1)
         t = np.arange(k0, k1) * self.ts
-        _inputs(self.lanes, self.m, t, v["r"], v["rd"], v["d"])
+        _inputs(self.lanes, self.disturbances, self.m, t, v["r"], v["rd"], v["d"])
         self.sensors.load_noise(k1 - k0)
         c, p, run, measure = self.c, self.p, self.run, self.sensors.measure
         r, rd, d, y = v["r"], v["rd"], v["d"], self.y

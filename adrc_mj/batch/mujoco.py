@@ -31,6 +31,7 @@ import numpy as np
 from mujoco import batch as mjbatch
 
 from adrc_mj.plants.mujoco_plant import BUNDLED_MODELS, MujocoPlant
+from adrc_mj.plants.parameters import axis_inertia as _axis_inertia
 from adrc_mj.validation import integer, real
 
 __all__ = ["BatchMujocoPlant", "PARAMETERS", "Parameter"]
@@ -64,22 +65,6 @@ class Parameter:
     positive: bool
     two_mass: bool
     apply: Callable[[Any, float, MujocoPlant], None]
-
-
-def _axis_inertia(plant: MujocoPlant) -> float:
-    """Moment of inertia (kg m^2) of the load joint's body about that joint's axis, at qpos0:
-    ``a' R diag(I) R' a + m (|r|^2 - (r.a)^2)`` (R: principal axes, r: centre of mass from
-    the joint's anchor, a: the axis)."""
-    model = plant.model
-    data = mujoco.MjData(model)
-    mujoco.mj_forward(model, data)
-    joint = model.joint(plant._layout.load_joint)
-    body = int(joint.bodyid[0])
-    axis = data.xaxis[joint.id]
-    local = data.ximat[body].reshape(3, 3).T @ axis
-    arm = data.xipos[body] - data.xanchor[joint.id]
-    return float(local @ (model.body_inertia[body] * local)
-                 + model.body_mass[body] * (arm @ arm - (arm @ axis) ** 2))
 
 
 def _set_load_inertia(spec: Any, value: float, base: MujocoPlant) -> None:

@@ -33,6 +33,7 @@ import mujoco
 import numpy as np
 
 from adrc_mj.errors import DivergenceError
+from adrc_mj.plants import parameters
 from adrc_mj.validation import real, whole_periods
 
 __all__ = ["MujocoPlant", "BUNDLED_MODELS"]
@@ -280,6 +281,7 @@ class MujocoPlant:
         J, mot = self._output_inertia(), self._motor
         self.nominal_b0 = mot.N * mot.K / (mot.R * J)
         self.disturbance_gain = 1.0 / J
+        self._original: tuple[np.ndarray, ...] | None = None  # before set_parameter
         self.reset()
 
     # -- set-up ------------------------------------------------------------------------
@@ -336,6 +338,7 @@ class MujocoPlant:
         float
             The initial output.
         """
+        parameters.restore(self)
         mujoco.mj_resetData(self.model, self.data)
         mujoco.mj_forward(self.model, self.data)
         self._d = 0.0
@@ -539,6 +542,12 @@ class MujocoPlant:
             num, den = num[:-1], den[:-1]
         num, den = np.trim_zeros(num, "f"), np.trim_zeros(den, "f")
         return control.tf(num / den[0], den / den[0])
+
+    def set_parameter(self, name: str, value: float) -> None:
+        """Change a model parameter during a run; ``reset`` restores the model's value (see
+        :func:`adrc_mj.plants.parameters.set_parameter`: ``load_inertia``, ``friction``,
+        ``motor_damping``)."""
+        parameters.set_parameter(self, name, value)
 
     def config(self) -> dict[str, Any]:
         """Plain-data description for run metadata."""

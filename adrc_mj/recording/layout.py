@@ -12,6 +12,8 @@ from typing import Any
 import numpy as np
 from numpy.typing import ArrayLike
 
+from adrc_mj import disturbances, sensors
+from adrc_mj.plants.parameters import RUN_PARAMETERS
 from adrc_mj.serialize import to_plain
 from adrc_mj.simulate import Trajectory
 
@@ -198,10 +200,51 @@ def settings_markdown(trajectory: Trajectory) -> str:
         if isinstance(value, dict):
             parts += [f"## {key}", "", "| setting | value |", "|---|---|",
                       *(f"| {k} | {_md(v)} |" for k, v in value.items()), ""]
+    parts += scenario_markdown(config)
     rest = {k: v for k, v in config.items() if k not in ("controller", "plant")}
     if rest:
         parts += ["## other", "", "```json", encode(rest, indent=1), "```"]
     return "\n".join(parts) + "\n"
+
+
+def scenario_markdown(config: dict[str, Any]) -> list[str]:
+    """Lines of a Markdown table of the run's disturbance, sensor and plant changes, every
+    parameter with its unit (d: N m on a MuJoCo plant, units of u on an LTI plant)."""
+    scenario = config.get("scenario")
+    if not isinstance(scenario, dict):
+        return []
+    plant = config.get("plant")
+    d_unit = "N m" if isinstance(plant, dict) and plant.get("type") == "MujocoPlant" else \
+        "units of u"
+    rows: list[str] = []
+
+    def walk(prefix: str, value: Any) -> None:
+        cls = getattr(disturbances, str(value.get("class")), None) or getattr(
+            sensors, str(value.get("class")), None)
+        units = dict(getattr(cls, "units", {}))
+        rows.append(f"| {prefix.rstrip('.')} | {value.get('class')} | |")
+        if value.get("class") == "PlantChange":
+            units["value"] = RUN_PARAMETERS.get(value.get("parameter"), "-")
+        for key, item in value.items():
+            if isinstance(item, dict) and "class" in item:
+                walk(f"{prefix}{key}.", item)
+            elif isinstance(item, list) and item and all(isinstance(i, dict) for i in item):
+                for i, entry in enumerate(item):
+                    walk(f"{prefix}{key}[{i}].", entry)
+            elif key != "class":
+                unit = " ".join(d_unit if w == "d" else "units of y" if w == "y" else w
+                                for w in units.get(key, "").replace("/", " / ").split())
+                rows.append(f"| {prefix}{key} | {_md(item)} | {unit.replace(' / ', '/')} |")
+
+    for key in ("disturbance", "sensor", "changes"):
+        item = scenario.get(key)
+        if isinstance(item, dict):
+            walk(f"{key}.", item)
+        elif isinstance(item, list):
+            for i, entry in enumerate(item):
+                walk(f"{key}[{i}].", entry)
+    return ["## scenario", "", "| setting | value | unit |", "|---|---|---|", *rows, ""] \
+        if rows else []
 
 
 def _md(value: Any) -> str:

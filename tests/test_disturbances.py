@@ -1,0 +1,213 @@
+"""Disturbance and sensor-fault models against their defining statistics, and one seed giving
+the same run in simulate, simulate_batch and on a MuJoCo plant with a parameter change.
+
+Tolerances: statistical checks at 4.5 standard errors (two-sided false-alarm rate 7e-6 per
+check for a normal estimator; the seeds are fixed, so each test is deterministic)."""
+
+import math
+
+import numpy as np
+import pytest
+from scipy import stats
+
+from adrc_mj import PID, simulate
+from adrc_mj import disturbances as D
+from adrc_mj import signals as S
+from adrc_mj.batch import BatchLTIPlant, BatchPID, simulate_batch
+from adrc_mj.plants import LTIPlant
+
+Z = 4.5
+
+
+def ou_path(std=0.3, tau=0.05, ts=1e-3, n=200_000, seed=4, mean=0.2):
+    model = D.OrnsteinUhlenbeck(mean=mean, std=std, tau=tau)
+    scenario = S.Scenario(S.FilteredStep(), n * ts, model, seed=seed)
+    return scenario.run_disturbance(ts).evaluate(np.arange(n) * ts), math.exp(-ts / tau)
+
+
+def test_ou_variance_and_lag_correlation():
+    d, a = ou_path()
+    n, std, mean = d.size, 0.3, 0.2
+    # AR(1): var(sample variance) ~ 2 std^4 (1 + a^2) / ((1 - a^2) n)
+    se_var = std**2 * math.sqrt(2 * (1 + a * a) / ((1 - a * a) * n))
+    assert abs(d.var() - std**2) < Z * se_var
+    assert abs(d.mean() - mean) < Z * std * math.sqrt((1 + a) / ((1 - a) * n))
+    x = d - d.mean()
+    for lag in (1, 50, 100):  # rho(lag ts) = exp(-lag ts / tau) = a^lag
+        rho = x[:-lag] @ x[lag:] / (x @ x)
+        # Bartlett's formula for AR(1)
+        b = a ** (2 * lag)
+        se = math.sqrt(((1 + a * a) * (1 - b) / (1 - a * a) - 2 * lag * b) / n)
+        assert abs(rho - a**lag) < Z * se, lag
+
+
+def test_ou_one_step_residuals_are_white_with_the_exact_variance():
+    d, a = ou_path(n=50_000)
+    w = (d[1:] - 0.2) - a * (d[:-1] - 0.2)  # the exact discretisation's innovations
+    var = 0.09 * (1 - a * a)
+    assert abs(w.var() / var - 1) < Z * math.sqrt(2 / w.size)
+    assert abs(np.corrcoef(w[1:], w[:-1])[0, 1]) < Z / math.sqrt(w.size)
+    k = 4096  # across the realisation's chunk boundary
+    assert abs(w[k - 1]) < 6 * math.sqrt(var)
+
+
+def test_random_disturbance_is_the_same_whatever_the_blocks():
+    model = S.Scenario(S.FilteredStep(), 20.0, D.Sum((
+        D.OrnsteinUhlenbeck(std=0.1, tau=0.2), D.RandomSteps(rate=3.0, levels=(-1, 1)),
+        D.StepDisturbance((1.0,), (0.5,)))), seed=9)
+    t = np.arange(20_001) * 1e-3
+    whole = model.run_disturbance(1e-3).evaluate(t)
+    run = model.run_disturbance(1e-3)
+    parts = np.concatenate([run.evaluate(t[i:i + 777]) for i in range(0, t.size, 777)][::-1]
+                           [::-1])
+    late_first = model.run_disturbance(1e-3)
+    late = late_first.evaluate(t[15_000:])
+    assert np.array_equal(whole, parts) and np.array_equal(whole[15_000:], late)
+    other = S.Scenario(model.reference, 20.0, model.disturbance, seed=10)
+    assert not np.array_equal(whole, other.run_disturbance(1e-3).evaluate(t))
+
+
+def test_random_steps_poisson_rate_and_levels():
+    rate, duration, ts = 20.0, 100.0, 1e-4
+    scenario = S.Scenario(S.FilteredStep(), duration, D.RandomSteps(rate, (-2.0, 3.0)), seed=2)
+    d = scenario.run_disturbance(ts).evaluate(np.arange(round(duration / ts)) * ts)
+    jumps = np.count_nonzero(np.diff(d))
+    lo, hi = stats.poisson.interval(1 - 1e-5, rate * duration)  # exact Poisson quantiles
+    assert lo <= jumps <= hi
+    levels = d[np.flatnonzero(np.diff(d)) + 1]
+    assert levels.min() >= -2.0 and levels.max() <= 3.0
+    assert stats.kstest(levels, stats.uniform(-2.0, 5.0).cdf).pvalue > 1e-4
+    assert np.all(d[: int(np.flatnonzero(d)[0])] == 0.0)
+
+
+def test_periodic_harmonic_content_by_fft():
+    f0, ts, periods = 5.0, 1e-3, 10
+    model = D.Periodic(f0, (0.1, 0.05, 0.02), (1, 3, 7), (0.3, -1.0, 2.0), offset=0.01)
+    n = round(periods / f0 / ts)
+    spectrum = np.fft.rfft(model.evaluate(np.arange(n) * ts)) / n
+    amp = 2 * np.abs(spectrum)
+    amp[0] /= 2
+    expected = np.zeros(amp.size)
+    expected[0] = 0.01
+    for a, h in ((0.1, 1), (0.05, 3), (0.02, 7)):
+        expected[h * periods] = a
+    assert np.allclose(amp, expected, atol=1e-12)
+    phase = np.angle(spectrum[3 * periods])  # sin(x + phi) = cos(x + phi - pi/2)
+    assert math.isclose(phase, -1.0 - math.pi / 2, abs_tol=1e-9)
+
+
+def test_ramp_and_bad_values_named():
+    ramp = D.Ramp(slope=2.0, t_start=1.0, t_end=1.5)
+    assert ramp.evaluate([0.0, 1.0, 1.25, 2.0]).tolist() == [0.0, 0.0, 0.5, 1.0]
+    for bad, name in ((lambda: D.OrnsteinUhlenbeck(tau=0.0), "tau"),
+                      (lambda: D.RandomSteps(rate=-1.0), "rate"),
+                      (lambda: D.Periodic(harmonics=(0,)), "harmonics"),
+                      (lambda: D.Ramp(t_start=2.0, t_end=1.0), "t_end"),
+                      (lambda: S.SensorModel(outlier_rate=math.nan), "outlier_rate")):
+        with pytest.raises(ValueError, match=name):
+            bad()
+    with pytest.raises(ValueError, match="realise"):
+        D.OrnsteinUhlenbeck().evaluate([0.0])
+
+
+def sensor_run(model, n=100_000, ts=1e-3, seed=5):
+    sensor = model.make(ts, np.random.default_rng(seed))
+    y = np.sin(np.arange(n) * 1e-3)
+    return y, np.array([sensor.measure(v) for v in y])
+
+
+def test_outliers_poisson_rate():
+    rate, ts = 50.0, 1e-3
+    y, ym = sensor_run(S.SensorModel(outlier_rate=rate, outlier_std=1.0), ts=ts)
+    p = 1 - math.exp(-rate * ts)  # a Poisson event in one period
+    lo, hi = stats.binom.interval(1 - 1e-5, y.size, p)
+    assert lo <= np.count_nonzero(ym != y) <= hi
+    spikes = (ym - y)[ym != y]
+    assert abs(spikes.std() - 1.0) < Z * math.sqrt(0.5 / spikes.size)
+
+
+def test_dropouts_hold_the_last_value_for_their_length():
+    rate, ts, length = 5.0, 1e-3, 0.02
+    model = S.SensorModel(noise_std=1e-3, dropout_rate=rate, dropout_length=length)
+    y, ym = sensor_run(model, ts=ts)
+    _, clean = sensor_run(S.SensorModel(noise_std=1e-3), ts=ts)
+    held = np.concatenate([[False], ym[1:] == ym[:-1]])
+    assert np.array_equal(ym[~held], clean[~held])  # the noise stream is unchanged
+    starts = np.flatnonzero(held[1:] & ~held[:-1]) + 1
+    ends = np.flatnonzero(held[:-1] & ~held[1:]) + 1
+    starts, length_k = starts[: ends.size], round(length / ts)
+    runs = ends - starts  # back-to-back dropouts (no sample between) make one run
+    assert np.all(runs % length_k == 0) and np.mean(runs == length_k) > 0.8
+    count = runs.sum() // length_k
+    delivered = (ends[-1] - starts[0]) - runs.sum()  # between the first and last dropout
+    p = 1 - math.exp(-rate * ts)
+    # after a dropout the next starts after Geometric(p) samples on {0, 1, ...}: mean (1-p)/p
+    mean, sd = (1 - p) / p, math.sqrt(1 - p) / p
+    assert abs(delivered / (count - 1) - mean) < Z * sd / math.sqrt(count - 1)
+
+
+def test_one_seed_one_run_in_simulate_and_simulate_batch():
+    sensor = S.SensorModel(noise_std=0.002, outlier_rate=20.0, outlier_std=0.05,
+                           dropout_rate=3.0, dropout_length=0.01)
+    load = D.Sum((D.OrnsteinUhlenbeck(std=0.2, tau=0.1), D.RandomSteps(2.0, (-0.5, 0.5)),
+                  D.Periodic(2.0, (0.1,), (2,)), D.Ramp(0.1, 1.0)))
+    scenarios = [S.Scenario(S.FilteredStep(), 3.0, load, sensor, seed=s) for s in (1, 2, 3)]
+    plants = [LTIPlant([1.0], [1.0, 2.0, 1.0], ts=1e-3) for _ in scenarios]
+    batch = simulate_batch(BatchPID([2.0] * 3, [3.0] * 3, [0.2] * 3, 1e-3,
+                                    derivative_filter_tau=0.01), BatchLTIPlant(plants),
+                           scenarios)
+    for i, (p, s) in enumerate(zip(plants, scenarios)):
+        ref = simulate(PID(2.0, 3.0, 0.2, 1e-3, derivative_filter_tau=0.01), p, s)
+        lane = batch.lane(i)
+        assert np.array_equal(lane.d, ref.d) and np.array_equal(lane.y_meas, ref.y_meas)
+        assert np.array_equal(lane.u, ref.u)
+    assert not np.array_equal(batch.lane(0).d, batch.lane(1).d)
+
+
+def two_mass_run(changes, plant, duration=1.0):
+    from adrc_mj.registry import MODELS  # noqa: F401  (imports mujoco)
+
+    scenario = S.Scenario(S.FilteredStep(1.0, tau=0.1), duration,
+                          D.StepDisturbance((0.5,), (0.05,)), changes=changes)
+    return simulate(PID(20.0, 5.0, 1.0, 1e-3, derivative_filter_tau=0.01), plant, scenario)
+
+
+def test_plant_change_equals_a_model_compiled_with_it():
+    from adrc_mj.batch.mujoco import BatchMujocoPlant
+    from adrc_mj.plants.mujoco_plant import MujocoPlant
+
+    plant = MujocoPlant("two_mass", output="load_angle")
+    nominal = two_mass_run((), plant)
+    for name, value in (("load_inertia", 2.5e-3), ("friction", 0.02)):
+        twin = BatchMujocoPlant("two_mass", output="load_angle",
+                                params=[{name: value}]).lane_plant(0)
+        compiled = two_mass_run((), twin)
+        changed = two_mass_run((D.PlantChange(0.0, name, value),), plant)
+        assert np.allclose(changed.y, compiled.y, rtol=0, atol=1e-9), name
+        assert np.max(np.abs(changed.y - nominal.y)) > 1e-4, name
+        late = two_mass_run((D.PlantChange(0.6, name, value),), plant)
+        k = 600
+        assert np.array_equal(late.y[: k + 1], nominal.y[: k + 1])
+        assert not np.array_equal(late.y[k + 2:], nominal.y[k + 2:])
+    assert np.array_equal(two_mass_run((), plant).y, nominal.y)  # reset restored the model
+    with pytest.raises(ValueError, match="set_parameter"):
+        simulate(PID(1.0, 0.0, 0.0, 1e-3, derivative_filter_tau=0.01), LTIPlant([1.0], [1.0, 1.0], ts=1e-3),
+                 S.Scenario(S.FilteredStep(), 0.1, changes=(D.PlantChange(0.0, "friction", 0),)))
+    with pytest.raises(ValueError, match="name must be one of"):
+        plant.set_parameter("mass", 1.0)
+
+
+def test_recording_settings_name_every_model_with_its_unit():
+    from adrc_mj.recording.layout import settings_markdown
+
+    scenario = S.Scenario(S.FilteredStep(), 0.01, D.Sum((D.OrnsteinUhlenbeck(std=0.2),
+                                                          D.Ramp(0.5))),
+                          S.SensorModel(outlier_rate=2.0, outlier_std=0.1))
+    md = settings_markdown(simulate(PID(1.0, 0.0, 0.0, 1e-3, derivative_filter_tau=0.01),
+                                    LTIPlant([1.0], [1.0, 1.0], ts=1e-3), scenario))
+    for row in ("| disturbance.parts[0] | OrnsteinUhlenbeck | |",
+                "| disturbance.parts[0].std | 0.2 | units of u |",
+                "| disturbance.parts[0].tau | 0.5 | s |",
+                "| disturbance.parts[1].slope | 0.5 | units of u/s |",
+                "| sensor.outlier_rate | 2 | 1/s |", "| sensor.outlier_std | 0.1 | units of y |"):
+        assert row in md, row

@@ -180,7 +180,8 @@ class StudyStore:
 
 
 def read_results(path: str | os.PathLike[str]) -> tuple[pd.DataFrame, SweepSpec]:
-    """A study's ``results.parquet`` and the spec stored in it.
+    """A study's ``results.parquet`` and the spec stored in it; ``path`` is the file or the
+    study's folder (``--out DIR``).
 
     Raises
     ------
@@ -189,6 +190,8 @@ def read_results(path: str | os.PathLike[str]) -> tuple[pd.DataFrame, SweepSpec]
     """
     import pyarrow.parquet as pq
 
+    if os.path.isdir(path):
+        path = os.path.join(path, "results.parquet")
     try:
         arrow = pq.read_table(path)
     except (OSError, ValueError) as err:

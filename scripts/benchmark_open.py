@@ -5,6 +5,10 @@
   controller, both in :func:`adrc_mj.simulate` on the two-mass rig (load angle, 1 ms, 10 s,
   the reference step, load step, noise and quantiser of ``tests/test_sil.py``). Target:
   ratio <= 1.5.
+- ``linearize``: the FD linear model of the two-mass rig (``linearize``: mjd_transitionFD
+  chained over 10 substeps, b0), its continuous transfer function, and the chirp check
+  (3 s chirp simulated), in a process that has imported mujoco, scipy and python-control
+  already. Target: the linearisation under 1 s.
 
 The timings alternate ``--rounds`` times (load on the machine hits all of them); the best
 and the median of each are kept, the ratios are of the bests. The 1-minute load average
@@ -80,13 +84,33 @@ def sil(duration: float, rounds: int) -> dict[str, Any]:
     return out
 
 
+def linearization(rounds: int) -> dict[str, Any]:
+    """The linearize section (see the module docstring)."""
+    from adrc_mj.plants.linearize import chirp_check, linearize
+
+    plant = MujocoPlant("two_mass", output="load_angle")
+    args = dict(actuator=0, output_dof=plant._sensor_dof["load_angle"], speed=False,
+                load_dof=plant._load_dof, ts=plant.ts)
+    fd = linearize(plant.model, **args)
+    fd.transfer_function()  # imports done before timing
+    times = _rounds({"linearize": lambda: linearize(plant.model, **args),
+                     "transfer_function": lambda: linearize(plant.model, **args)
+                     .transfer_function(),
+                     "chirp_check": lambda: chirp_check(plant, fd, amplitude=0.5,
+                                                        band=(1.0, 300.0), duration=3.0)},
+                    rounds)
+    return {name: {"best_s": min(v), "median_s": statistics.median(v)}
+            for name, v in times.items()}
+
+
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--quick", action="store_true", help="short runs, 2 rounds")
     args = parser.parse_args()
     duration, rounds = (2.0, 2) if args.quick else (10.0, 5)
     load0 = os.getloadavg()[0]
-    results = {"sil": sil(duration, rounds), "rounds": rounds,
+    results = {"sil": sil(duration, rounds), "linearize": linearization(rounds),
+               "rounds": rounds,
                "load_1min_before_after": [load0, os.getloadavg()[0]]}
     for name in ("sil_double", "sil_float", "sil_double_delay"):
         r = results["sil"][name]
@@ -94,6 +118,10 @@ def main() -> None:
               f"{r['ratio_to_python']:.3f}x the Python loop "
               f"({results['sil']['python']['best_us_per_sample']:.1f} us/sample; best of "
               f"{rounds}, {duration:g} s at 1 ms on two_mass)")
+    for name, r in results["linearize"].items():
+        print(f"FD {name:17s}: best {r['best_s'] * 1e3:.1f} ms, median "
+              f"{r['median_s'] * 1e3:.1f} ms (two_mass load_angle; transfer_function "
+              f"includes linearize)")
     print(f"load average (1 min) before/after: {results['load_1min_before_after']}")
     with atomic_file(RESULTS) as tmp:
         tmp.write_text(json.dumps(results, indent=2) + "\n")

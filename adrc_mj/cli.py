@@ -25,6 +25,7 @@ from adrc_mj.errors import DivergenceError
 from adrc_mj.robustness import cli as robustness_cli
 from adrc_mj.sweep import cli as sweep_cli
 from adrc_mj.registry import DESIGN_TARGETS, MODELS
+from adrc_mj.tables import TRACE_FORMATS
 from adrc_mj.validation import integer
 
 if TYPE_CHECKING:
@@ -131,6 +132,10 @@ def _add_compare(sub: argparse._SubParsersAction[argparse.ArgumentParser]) -> No
                    help="metrics with configuration (JSON), instead of DIR/compare.json")
     p.add_argument("--csv", type=Path, default=None, metavar="FILE",
                    help="metrics (CSV), instead of DIR/compare.csv")
+    p.add_argument("--traces", type=Path, default=None, metavar="FILE",
+                   help="also write the signals of seed 0 and of the noise-free twin of "
+                   "every structure as a tidy table, by suffix: .parquet (units in the field "
+                   "metadata), .csv or .mat (MATLAB, scipy.io.savemat); default: none")
     add_quiet(p)
     p.set_defaults(func=_compare)
 
@@ -209,8 +214,9 @@ def _resolve_compare(args: argparse.Namespace) -> ResolvedCompare:
 def compare_paths(args: argparse.Namespace) -> dict[str, Path]:
     """compare's output file per option: the option's path if given, else the file's name
     inside ``--out``."""
-    return {option: getattr(args, option[2:]) or args.out / name
-            for option, name in COMPARE_FILES.items()}
+    paths = {option: getattr(args, option[2:]) or args.out / name
+             for option, name in COMPARE_FILES.items()}
+    return paths | ({} if args.traces is None else {"--traces": args.traces})
 
 
 def _check_outputs(paths: dict[str, Path]) -> None:
@@ -226,8 +232,11 @@ def _check_outputs(paths: dict[str, Path]) -> None:
             raise ValueError(f"{other} and {option} name the same file {str(path)!r}: give "
                              "each output its own")
     recording.check_writable(paths["--rrd"])
-    for option in ("--png", "--json", "--csv"):
+    for option in paths.keys() - {"--rrd"}:
         atomic.check_writable(paths[option], option)
+    if "--traces" in paths and paths["--traces"].suffix.lower() not in TRACE_FORMATS:
+        raise ValueError(f"--traces must name a {', '.join(TRACE_FORMATS)} file, got "
+                         f"{str(paths['--traces'])!r}")
 
 
 def _print_setting(config: ResolvedCompare) -> None:
@@ -297,12 +306,26 @@ def _compare(args: argparse.Namespace) -> int:
         # inside: if an output fails, the recording is kept as partial, not committed
         compare.plot(result, paths["--png"])
         compare.write_outputs(result, json_path=paths["--json"], csv_path=paths["--csv"])
+        if "--traces" in paths:
+            _write_traces(result, paths["--traces"])
     print(f"metrics over {config.seeds} seeds: mean ± half-width of the 95 % confidence "
           "interval of the mean (percentiles in the JSON and CSV)")
     print(compare.format_table(result.metrics))
     print(f"\nrecording: {paths['--rrd']}  (open it: adrc-mj replay {paths['--rrd']})")
     print(f"figure:    {paths['--png']}\nmetrics:   {paths['--json']}, {paths['--csv']}")
+    if "--traces" in paths:
+        print(f"traces:    {paths['--traces']}")
     return 0
+
+
+def _write_traces(result: Any, path: Path) -> None:
+    """Seed 0 and the noise-free twin of every run of a comparison as one tidy table."""
+    from adrc_mj.tables import batch_frame, write_traces
+
+    labels = list(result.trajectories)
+    runs = [result.trajectories[k] for k in labels] + [result.twins[k] for k in labels]
+    kind = [f"seed {result.config.seed}"] * len(labels) + ["noise-free twin"] * len(labels)
+    write_traces(batch_frame(runs, {"run": kind}), path)
 
 
 def _targets_text(report: Any) -> str:

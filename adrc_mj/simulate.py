@@ -81,6 +81,13 @@ class Trajectory:
         """Sample time (s)."""
         return float(self.t[1] - self.t[0])
 
+    def to_pandas(self) -> Any:
+        """The run as a tidy ``pandas.DataFrame``: one row per sample, one column per signal,
+        the units in ``df.attrs["units"]`` (:func:`adrc_mj.tables.trajectory_frame`)."""
+        from adrc_mj.tables import trajectory_frame
+
+        return trajectory_frame(self)
+
 
 def describe(obj: object) -> Any:
     """Plain-data description: ``obj.config()`` / ``obj.to_dict()`` where defined, else repr."""

@@ -242,6 +242,13 @@ class BatchTrajectory:
             raise RuntimeError("this batch kept no signals (simulate_batch keep='none')")
         return [getattr(self, name) for name in names]
 
+    def to_pandas(self) -> Any:
+        """Every :meth:`lane` in one tidy DataFrame with a ``lane`` column (:func:`adrc_mj.
+        tables.batch_frame`)."""
+        from adrc_mj.tables import batch_frame
+
+        return batch_frame(map(self.lane, range(self.n_lanes)), {"lane": range(self.n_lanes)})
+
     def lane(self, i: int) -> Trajectory:
         """Lane i as the :class:`adrc_mj.simulate.Trajectory` that ``simulate`` gives (only
         the samples before a divergence)."""

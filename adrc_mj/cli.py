@@ -26,6 +26,7 @@ from adrc_mj.robustness import cli as robustness_cli
 from adrc_mj.sweep import cli as sweep_cli
 from adrc_mj.registry import DESIGN_TARGETS, MODELS
 from adrc_mj.tables import TRACE_FORMATS
+from adrc_mj.user_model import add_model_options, model_options
 from adrc_mj.validation import integer
 
 if TYPE_CHECKING:
@@ -112,6 +113,7 @@ def _add_compare(sub: argparse._SubParsersAction[argparse.ArgumentParser]) -> No
                    help="realisation of every ADRC's state-space law: u from the ESO state "
                    "(positional) or u[k] = u[k-1] + du[k] (incremental, windup-free under "
                    "limits); default: positional")
+    add_model_options(p)
     p.add_argument("--c-controller", action="append", default=[], metavar="DIR",
                    help="a folder of C sources with the exporter's ABI (adrc-mj export's "
                    "files or hand-written), built with cc and run in the loop next to the "
@@ -201,7 +203,8 @@ def _resolve_compare(args: argparse.Namespace) -> ResolvedCompare:
         step_tau=args.step_tau, load_times=load_times, loads=loads, noise_std=args.noise_std,
         noise_start=args.noise_start, resolution=resolution, seed=args.seed,
         seeds=args.seeds, rate_limit=args.rate_limit, form=args.form,
-        c_controllers=tuple(map(str, args.c_controller)), c_delay=args.c_delay)
+        c_controllers=tuple(map(str, args.c_controller)), c_delay=args.c_delay,
+        **model_options(args))
     resolved = resolve(config)
     if args.ref_derivatives is None:
         return resolved
@@ -369,22 +372,25 @@ def _add_tune(sub: argparse._SubParsersAction[argparse.ArgumentParser]) -> None:
     p.add_argument("--resolution", type=float, default=None,
                    help="sensor quantization step (output unit); default: the model's")
     p.add_argument("--ts", type=float, default=1e-3, help="control period (s)")
+    add_model_options(p)
     p.set_defaults(func=_tune)
 
 
 def _tune(args: argparse.Namespace) -> int:
-    from adrc_mj import assistant
     from adrc_mj.signals import SensorModel
+    from adrc_mj.user_model import tune_signed, user_model
 
-    spec = MODELS[args.plant]
+    spec = MODELS[args.plant] if args.model is None else user_model(
+        args.model, output=args.output or "", actuator=args.actuator,
+        load_joint=args.load_joint, allow_unstable=args.allow_unstable_plant, ts=args.ts)
     plant = spec.make_plant(args.output, args.ts)
     s = spec.scenario
     sensor = SensorModel(noise_std=s.noise_std if args.noise_std is None else args.noise_std,
                          resolution=s.resolution if args.resolution is None
                          else args.resolution)
-    report = assistant.tune(plant, args.order, phase_margin_deg=args.pm,
-                            gain_margin_db=args.gm_db, delay_margin=args.delay_margin,
-                            u_noise_std=args.u_noise, sensor=sensor)
+    report = tune_signed(plant, args.order, phase_margin_deg=args.pm,
+                         gain_margin_db=args.gm_db, delay_margin=args.delay_margin,
+                         u_noise_std=args.u_noise, sensor=sensor)
     print(f"plant {spec.name} ({plant.output if hasattr(plant, 'output') else 'y'}), targets: "
           f"{_targets_text(report)}")
     print(report.format())

@@ -102,6 +102,11 @@ class CompareConfig:
         with its ABI), each run in the loop like a structure, labelled ``C:...``.
     c_delay : bool
         Apply the C controllers' u one sample late (:class:`adrc_mj.sil.OneSampleDelay`).
+    model_file, actuator, load_joint : str or None
+        A user's MJCF rig instead of ``plant`` (:func:`adrc_mj.user_model.user_model`):
+        ``output`` then names ``JOINT[:angle|:speed]``.
+    allow_unstable_plant : bool
+        Accept a rig whose passive dynamics are unstable or not at rest.
     """
 
     plant: str = "two_mass"
@@ -127,6 +132,10 @@ class CompareConfig:
     form: str | None = None
     c_controllers: tuple[str, ...] = ()
     c_delay: bool = False
+    model_file: str | None = None
+    actuator: str | None = None
+    load_joint: str | None = None
+    allow_unstable_plant: bool = False
 
 
 @dataclasses.dataclass(frozen=True)
@@ -225,6 +234,7 @@ class ResolvedCompare:
             from adrc_mj.batch.mujoco import BatchMujocoPlant
 
             plant: Any = BatchMujocoPlant(self.plant, output=self.output, n_lanes=lanes,
+                                          **getattr(self.model, "rig", {}),
                                           control_dt=self.ts)
             scalar = plant.lane_plant(0)
         else:
@@ -315,9 +325,7 @@ def resolve(config: CompareConfig | None = None) -> ResolvedCompare:
     from adrc_mj.design import FORMS, check_rate_limit
 
     config = CompareConfig() if config is None else config
-    if config.plant not in MODELS:
-        raise ValueError(f"plant must be one of {sorted(MODELS)}, got {config.plant!r}")
-    spec = MODELS[config.plant]
+    spec = _model_spec(config)
     structures = tuple(config.structures)
     if not structures:
         raise ValueError("structures must name at least one structure, got none")
@@ -354,6 +362,23 @@ def resolve(config: CompareConfig | None = None) -> ResolvedCompare:
     resolved.scenario()  # and a bad reference, load or sensor setting
     custom = c_runs(config.c_controllers, flag("c_delay", config.c_delay), plant, structures)
     return dataclasses.replace(resolved, custom=custom)
+
+
+def _model_spec(config: CompareConfig) -> ModelSpec:
+    """The registry's model, or the user's MJCF rig of ``model_file``."""
+    if config.model_file is not None:
+        from adrc_mj.user_model import user_model
+
+        if config.output is None:
+            raise ValueError("output must name the rig's JOINT[:angle|:speed] with a model "
+                             "file, got none")
+        return user_model(config.model_file, output=config.output, actuator=config.actuator,
+                          load_joint=config.load_joint, ts=config.ts,
+                          allow_unstable=flag("allow_unstable_plant",
+                                              config.allow_unstable_plant))
+    if config.plant not in MODELS:
+        raise ValueError(f"plant must be one of {sorted(MODELS)}, got {config.plant!r}")
+    return MODELS[config.plant]
 
 
 def _given(value: Any, default: Any) -> Any:

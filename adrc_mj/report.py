@@ -74,12 +74,13 @@ def _hex(color: tuple[int, int, int]) -> str:
 def units(config: Any) -> dict[str, str]:
     """Units of a comparison's signals: ``y`` (and e), ``u``, ``f`` (the total disturbance,
     units of y^(n)), from its output and order."""
-    y = {"load_angle": "rad", "motor_angle": "rad", "angle": "rad", "speed": "rad/s"}.get(
-        config.output, "-")
+    kinds = {"load_angle": "rad", "motor_angle": "rad", "angle": "rad", "speed": "rad/s"}
+    y = kinds.get(config.output, kinds.get(config.output.rpartition(":")[2], "-"))  # JOINT:kind
     power = config.order + (1 if y == "rad/s" else 0)
     per = "s" if power == 1 else f"s^{power}"
     f = f"rad/{per}" if y != "-" else f"1/{per}"
-    return {"y": y, "u": "V" if config.is_mujoco else "-", "f": f, "t": "s"}
+    rig = getattr(getattr(config, "model", None), "layout", None) == "rig"  # a user's MJCF
+    return {"y": y, "u": "V" if config.is_mujoco and not rig else "-", "f": f, "t": "s"}
 
 
 def u_limits_near(u: np.ndarray, limits: tuple[float, float]) -> list[float]:

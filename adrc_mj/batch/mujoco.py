@@ -144,6 +144,9 @@ def _check_lane_params(i: int, params: Any, base: MujocoPlant) -> dict[str, floa
     if not isinstance(params, Mapping):
         raise ValueError(f"params[{i}] must be a dict of parameter overrides or None, got "
                          f"{params!r}")
+    if base._rig is not None:
+        raise ValueError(f"params[{i}]: parameter overrides need a model of the bundled "
+                         f"layout, {base.config()['model']!r} is a rig by joint names")
     two_mass = bool(base._layout.tendons)
     checked = {}
     for name, value in params.items():
@@ -255,8 +258,9 @@ class BatchMujocoPlant:
     def __init__(self, model: str | os.PathLike[str], *, output: str,
                  n_lanes: int | None = None, params: Sequence[Mapping[str, Any] | None]
                  | None = None, control_dt: float = 1e-3, physics_dt: float | None = None,
-                 nthread: int = 1) -> None:
-        base = MujocoPlant(model, output=output, control_dt=control_dt, physics_dt=physics_dt)
+                 nthread: int = 1, **rig: Any) -> None:
+        base = MujocoPlant(model, output=output, control_dt=control_dt, physics_dt=physics_dt,
+                           **rig)
         lanes = self._lane_params(n_lanes, params, base)
         self._keys = [tuple(sorted(p.items())) for p in lanes]
         models: dict[_Key, Any] = {(): base.model}  # one compiled model per distinct override
@@ -268,7 +272,7 @@ class BatchMujocoPlant:
         self._twins: dict[_Key, MujocoPlant] = {(): base}  # lane_plant's, built on demand
         self._params, self._base = lanes, base
         self.ts, self.physics_dt, self.n_substeps = base.ts, base.physics_dt, base.n_substeps
-        self.output, self.n_lanes = output, len(lanes)
+        self.output, self.n_lanes = base.output, len(lanes)
         self.u_min, self.u_max = base.u_min, base.u_max  # no parameter changes the ctrlrange
         self._batch = mjbatch.Batch(base.model, nsim=self.n_lanes,
                                     nthread=integer("nthread", nthread, 1))
@@ -305,7 +309,7 @@ class BatchMujocoPlant:
         self._reads = {name: (self._qvel if name.endswith("speed") else self._qpos, idx)
                        for name, (_, idx) in base._reads.items()}
         self._y_arr, self._y_idx = self._reads[self.output]
-        act = base.model.actuator("motor").id  # dcmotor: gainprm = (R, sqrt(Kt Ke))
+        self._act_id = act = base._ctrl_idx  # dcmotor: gainprm = (R, sqrt(Kt Ke))
         models = [self._models[key] for key in self._keys]
         self._R, self._K, self._N = (np.array([m.actuator_gainprm[act, 0] for m in models]),
                                      np.array([m.actuator_gainprm[act, 1] for m in models]),
@@ -347,7 +351,7 @@ class BatchMujocoPlant:
         live = ~self.diverged
         u, d = _lane_inputs("u", u, live), _lane_inputs("d", d, live)
         np.copyto(self._saved, self._state)
-        self._ctrl[:, 0] = np.minimum(np.maximum(u, self.u_min), self.u_max)
+        self._ctrl[:, self._act_id] = np.minimum(np.maximum(u, self.u_min), self.u_max)
         self._qfrc[:, self._load_dof] = d
         frozen = not live.all()
         self._batch.step(np.flatnonzero(live) if frozen else None, nstep=self.n_substeps)
@@ -378,12 +382,15 @@ class BatchMujocoPlant:
         out = {name: arr[:, idx].copy() for name, (arr, idx) in self._reads.items()}
         if "load_angle" in out:
             out["shaft_twist"] = out["motor_angle"] - out["load_angle"]
-        v = self._ctrl[:, 0].copy()
-        if self._act_adr >= 0:
+        v = self._ctrl[:, self._act_id].copy()
+        if self._base._rig is not None:  # any MJCF: no motor model
+            out["ctrl"] = v
+        elif self._act_adr >= 0:
             out["current"] = self._act[:, self._act_adr].copy()
         else:  # quasi-static armature: v = R i + K N omega
             out["current"] = (v - self._K * self._N * self._qvel[:, self._motor_dof]) / self._R
-        out["voltage"] = v
+        if self._base._rig is None:
+            out["voltage"] = v
         out["load_torque"] = self._d.copy()
         return out
 

@@ -50,6 +50,8 @@ class FDModel:
         The output's natural order: 2 for an angle, 1 for a speed.
     b0 : float
         The high-frequency gain of ``y^(order) = f + b0 u`` (see :func:`linearize`).
+    d_gain : float
+        The same for the load torque: what 1 N m adds to f (``1 / J`` for a rigid body).
     equilibrium_residual : float
         ``max |qacc|`` at the initial state with ctrl 0 (rad/s^2): 0 at an equilibrium.
     unstable_poles : tuple of complex
@@ -65,6 +67,7 @@ class FDModel:
     n_substeps: int
     order: int
     b0: float
+    d_gain: float
     equilibrium_residual: float
     unstable_poles: tuple[complex, ...]
 
@@ -178,43 +181,43 @@ def _chain(A1: np.ndarray, b1: np.ndarray, n: int) -> tuple[np.ndarray, np.ndarr
     return A, b
 
 
-def _b0(model: Any, eps: float, actuator: int, out_dof: int, load_dof: int,
-        order: int) -> float:
-    """b0 from the mechanics without gravity and friction, actuator states quasi-static:
-    the output's acceleration per unit ctrl, ``(M^-1 g)[out]`` with g the generalised force
-    per unit ctrl; where that is zero (the output joint moves only through springs), the
-    rigid-body value, g projected on the stiffness's null space (the joints the springs lock
-    together): the convention of the bundled rigs' ``nominal_b0``. For a speed output the
-    same number is b0 of order 1."""
+def _gains(model: Any, eps: float, actuator: int, out_dof: int,
+           load_dof: int) -> tuple[float, float]:
+    """``(b0, d_gain)`` from the mechanics without gravity and friction, actuator states
+    quasi-static: the output's acceleration per unit ctrl (per N m of load), ``(M^-1 g)[out]``
+    with g the generalised force per unit input; where that is zero for ctrl (the output
+    joint moves only through springs), both are the rigid-body values, g projected on the
+    stiffness's null space (the joints the springs lock together): the convention of the
+    bundled rigs' ``nominal_b0`` and ``disturbance_gain``. For a speed output the same
+    numbers are those of order 1."""
     m = _linear_copy(model, gravity=False)
     data = mujoco.MjData(m)
     mujoco.mj_forward(m, data)
     M = np.zeros((m.nv, m.nv))
     mujoco.mj_fullM(m, data, M)
-    A1, B1, _, _ = _physics_step(m, eps, load_dof)
+    A1, B1, Bd1, _ = _physics_step(m, eps, load_dof)
     h, nv = float(m.opt.timestep), m.nv
-    a = A1 - np.eye(A1.shape[0])  # Euler-rate matrices of one step, per second
-    Ac, bc = a / h, B1[:, actuator] / h
+    Ac, bc = (A1 - np.eye(A1.shape[0])) / h, np.column_stack([B1[:, actuator], Bd1]) / h
     if m.na:  # quasi-static actuator states: act' = 0
         act = slice(2 * nv, 2 * nv + m.na)
         sol = np.linalg.lstsq(Ac[act, act], np.column_stack([Ac[act, :2 * nv], bc[act]]),
                               rcond=None)[0]
-        Ac_m = Ac[:2 * nv, :2 * nv] - Ac[:2 * nv, act] @ sol[:, :-1]
-        bc = bc[:2 * nv] - Ac[:2 * nv, act] @ sol[:, -1]
+        Ac_m = Ac[:2 * nv, :2 * nv] - Ac[:2 * nv, act] @ sol[:, :2 * nv]
+        bc = bc[:2 * nv] - Ac[:2 * nv, act] @ sol[:, 2 * nv:]
     else:
         Ac_m = Ac
-    g = M @ bc[nv:2 * nv]
-    g[np.abs(g) < 1e-6 * np.abs(g).max(initial=0.0)] = 0.0
+    g = M @ bc[nv:2 * nv]  # (nv, 2): per unit ctrl, per unit load torque
+    g[np.abs(g) < 1e-6 * np.abs(g).max(axis=0, initial=0.0)] = 0.0
     accel = np.linalg.solve(M, g)
-    if abs(accel[out_dof]) > 1e-9 * np.abs(accel).max(initial=0.0):
-        return float(accel[out_dof])
+    if abs(accel[out_dof, 0]) > 1e-9 * np.abs(accel[:, 0]).max(initial=0.0):
+        return float(accel[out_dof, 0]), float(accel[out_dof, 1])
     K = -M @ Ac_m[nv:2 * nv, :nv]  # generalised stiffness (springs, tendons)
     K[np.abs(K) < 1e-6 * np.abs(K).max(initial=0.0)] = 0.0
     null = _null_space(K)
     if null.shape[1] == 0:
-        return 0.0
+        return 0.0, 0.0
     rigid = null @ np.linalg.solve(null.T @ M @ null, null.T @ g)
-    return float(rigid[out_dof])
+    return float(rigid[out_dof, 0]), float(rigid[out_dof, 1])
 
 
 def _null_space(K: np.ndarray) -> np.ndarray:
@@ -254,10 +257,11 @@ def linearize(model: Any, *, actuator: int, output_dof: int, speed: bool, load_d
     C = np.zeros(A.shape[0])
     C[m.nv + output_dof if speed else output_dof] = 1.0
     order = 1 if speed else 2
+    b0, d_gain = _gains(model, eps, actuator, output_dof, load_dof)
     eig = np.linalg.eigvals(A)
     unstable = tuple(complex(p) for p in eig if abs(p) > 1.0 + 1e-9)
     return FDModel(A=A, B=B, Bd=Bd, C=C, ts=float(ts), n_substeps=n, order=order,
-                   b0=_b0(model, eps, actuator, output_dof, load_dof, order),
+                   b0=b0, d_gain=d_gain,
                    equilibrium_residual=residual, unstable_poles=unstable)
 
 

@@ -34,7 +34,9 @@ import numpy as np
 
 from adrc_mj.errors import DivergenceError
 from adrc_mj.plants import parameters
-from adrc_mj.validation import real, whole_periods
+from adrc_mj.plants import rig
+from adrc_mj.plants.linearize import FDModel, linearize
+from adrc_mj.validation import flag, real, whole_periods
 
 __all__ = ["MujocoPlant", "BUNDLED_MODELS"]
 
@@ -262,13 +264,19 @@ class MujocoPlant:
     """
 
     def __init__(self, model: str | os.PathLike[str], *, output: str, control_dt: float = 1e-3,
-                 physics_dt: float | None = None) -> None:
+                 physics_dt: float | None = None, actuator: str | int | None = None,
+                 load_joint: str | None = None, allow_unstable: bool = False) -> None:
         route_mujoco_warnings()
         self.model, source, layout = _load(model)
         self._source = model if isinstance(model, str) and model in BUNDLED_MODELS else source
-        self._layout = layout = _layout_for(layout, output, self._source)
-        _check_elements(self.model, layout, source)
-        self.output = output
+        by_joint = (actuator, load_joint) != (None, None) or ":" in str(output) or \
+            mujoco.mj_name2id(self.model, mujoco.mjtObj.mjOBJ_JOINT, str(output)) >= 0
+        self._rig = rig.find_rig(self.model, self._source, actuator=actuator, output=output,
+                                 load_joint=load_joint) if by_joint else None
+        if self._rig is None:
+            self._layout = layout = _layout_for(layout, output, self._source)
+            _check_elements(self.model, layout, source)
+        self.output = output if self._rig is None else self._rig.output
         self.ts = real("control_dt", control_dt, positive=True)
         if physics_dt is not None:
             self.model.opt.timestep = real("physics_dt", physics_dt, positive=True)
@@ -277,10 +285,12 @@ class MujocoPlant:
         self.delay = 0.0
         self.data = mujoco.MjData(self.model)
         self._saved = np.empty(mujoco.mj_stateSize(self.model, _STATE))
-        self._bind()
-        J, mot = self._output_inertia(), self._motor
-        self.nominal_b0 = mot.N * mot.K / (mot.R * J)
-        self.disturbance_gain = 1.0 / J
+        if self._rig is None:
+            self._bind()
+            J, mot = self._output_inertia(), self._motor
+            self.nominal_b0, self.disturbance_gain = mot.N * mot.K / (mot.R * J), 1.0 / J
+        else:
+            self._bind_rig(self._rig, flag("allow_unstable", allow_unstable))
         self._original: tuple[np.ndarray, ...] | None = None  # before set_parameter
         self.reset()
 
@@ -289,10 +299,11 @@ class MujocoPlant:
         """Cache the arrays and indices ``step`` and ``outputs`` touch."""
         m, d = self.model, self.data
         act = m.actuator("motor")
-        self._ctrl = d.ctrl
+        self._ctrl, self._ctrl_idx = d.ctrl, act.id
         lo, hi = act.ctrlrange if act.ctrllimited[0] else (-math.inf, math.inf)
         self.u_min, self.u_max = float(lo), float(hi)
         self._qfrc = d.qfrc_applied
+        self._fd: FDModel | None = None
         self._motor_dof = int(m.joint(self._layout.motor_joint).dofadr[0])
         self._load_dof = int(m.joint(self._layout.load_joint).dofadr[0])
         self._reads, self._sensor_dof = {}, {}
@@ -312,6 +323,26 @@ class MujocoPlant:
         self._qvel = d.qvel
         self._act = d.act
         self._warnings = d.warning.number  # view of the counters, one per mjtWarning
+
+    def _bind_rig(self, r: rig.Rig, allow_unstable: bool) -> None:
+        """``_bind`` for any MJCF (:mod:`adrc_mj.plants.rig`): every hinge's and slide's
+        angle and speed reported, b0 and the linear model from the FD model (checked)."""
+        m, d = self.model, self.data
+        self._ctrl, self._ctrl_idx, self._qfrc = d.ctrl, r.actuator, d.qfrc_applied
+        lo, hi = m.actuator_ctrlrange[r.actuator]
+        self.u_min, self.u_max = (float(lo), float(hi)) if m.actuator_ctrllimited[
+            r.actuator] else (-math.inf, math.inf)
+        self._load_dof = self._motor_dof = r.load_dof
+        self._reads = rig.joint_reads(m, d)
+        self._sensor_dof = {key: idx for key, (arr, idx) in self._reads.items()}
+        self._y_arr, self._y_idx = self._reads[r.output]
+        self._twist, self._act_adr = None, -1
+        self._qvel, self._act, self._warnings = d.qvel, d.act, d.warning.number
+        self._fd = fd = linearize(m, actuator=r.actuator, output_dof=r.output_dof,
+                                  speed=r.speed, load_dof=r.load_dof, ts=self.ts)
+        rig.check_linear(fd, r, self._source, allow_unstable)
+        self.nominal_b0, self.disturbance_gain = fd.b0, fd.d_gain
+        self._linear: dict[str, Any] = {}
 
     def _inertia(self) -> tuple[np.ndarray, Any]:
         """Mass matrix (nv, nv) at qpos0, with joint and reflected rotor armature, and the
@@ -370,7 +401,7 @@ class MujocoPlant:
         """
         u, d = _real_input("u", u), _real_input("d", d)
         mujoco.mj_getState(self.model, self.data, self._saved, _STATE)
-        self._ctrl[0] = min(max(u, self.u_min), self.u_max)
+        self._ctrl[self._ctrl_idx] = min(max(u, self.u_min), self.u_max)
         self._qfrc[self._load_dof] = d
         mujoco.mj_step(self.model, self.data, self.n_substeps)
         if any(self._warnings.tolist()):
@@ -403,9 +434,10 @@ class MujocoPlant:
         if self._twist is not None:
             (ma, mi), (la, li) = self._twist
             out["shaft_twist"] = float(ma[mi] - la[li])
-        v = float(self._ctrl[0])
-        out["current"] = self._current(v)
-        out["voltage"] = v
+        v = float(self._ctrl[self._ctrl_idx])
+        if self._rig is None:
+            out["current"] = self._current(v)
+        out["voltage" if self._rig is None else "ctrl"] = v
         out["load_torque"] = self._d
         return out
 
@@ -447,8 +479,7 @@ class MujocoPlant:
         data = mujoco.MjData(self.model)
         angles = {name: np.asarray(outputs[name])[::stride] for name, (arr, _) in
                   self._reads.items() if arr is self.data.qpos}
-        adr = {name: int(self.model.joint(int(self.model.sensor(name).objid[0])).qposadr[0])
-               for name in angles}
+        adr = {name: idx for name, (arr, idx) in self._reads.items() if name in angles}
         bodies = range(1, self.model.nbody)
         pos: dict[int, list[np.ndarray]] = {b: [] for b in bodies}
         quat: dict[int, list[np.ndarray]] = {b: [] for b in bodies}
@@ -524,6 +555,8 @@ class MujocoPlant:
         """
         if input not in ("u", "d"):
             raise ValueError(f"input must be 'u' or 'd', got {input!r}")
+        if self._fd is not None:  # any MJCF: the FD model's (cached)
+            return self._linear.setdefault(input, self._fd.transfer_function(input))
         M, D, K = self._matrices()
         mot = self._motor
         nv = M.shape[0]
@@ -551,5 +584,7 @@ class MujocoPlant:
 
     def config(self) -> dict[str, Any]:
         """Plain-data description for run metadata."""
+        rig_names = {} if self._rig is None else {
+            "actuator": self._rig.actuator_name, "load_joint": self._rig.load_joint}
         return {"type": "MujocoPlant", "model": self._source, "output": self.output,
-                "control_dt": self.ts, "physics_dt": self.physics_dt}
+                **rig_names, "control_dt": self.ts, "physics_dt": self.physics_dt}

@@ -171,6 +171,58 @@ def test_monte_carlo_draws_lie_in_the_stated_ranges_and_are_paired(quick: pathli
             pd.testing.assert_frame_equal(frames[0], f)
 
 
+def gp2_zoh() -> control.StateSpace:
+    """GP2 = 1/(s+1)^2 as x' = A x + B u, y = x1, sampled with a zero-order hold (matrix
+    exponential of the augmented system)."""
+    A, B = np.array([[0.0, 1.0], [-1.0, -2.0]]), np.array([[0.0], [1.0]])
+    M = scipy.linalg.expm(np.block([[A, B], [np.zeros((1, 3))]]) * TS)
+    return control.ss(M[:2, :2], M[:2, 2:], [[1.0, 0.0]], 0.0, TS)
+
+
+def independent_growth(omega: float, ratio: float) -> float:
+    """max ln|z| / ts of the GP2 ADRC loop (k_eso 8, b0 1) built here, the plant input times
+    ``ratio``."""
+    closed = control.feedback(ratio * gp2_zoh() * adrc_loop(2, 1.0, omega, 8.0), 1)
+    return float(np.log(np.abs(np.linalg.eigvals(closed.A)).max()) / TS)
+
+
+def test_growth_rates_equal_an_independent_loop_and_decide_the_verdict(
+        quick: pathlib.Path) -> None:
+    """The issue's miss: GP2, oADRC-A, omega_cl 1.5, b/b0 = 10 grows at 2.06 /s although its
+    tail shows no growth (1.34 < 2); it is unstable now. Every GP2 ADRC row's growth rate is
+    the independent loop's, and every unstable one is not ok."""
+    table = pd.read_parquet(quick / "results.parquet")
+    gp2 = table[(table["study"] == "b0") & (table["plant"] == "GP2")
+                & (table["controller.structure"] != "PID")]
+    case = gp2[(gp2["controller.structure"] == "oADRC-A") & (gp2["controller.omega_cl"] == 1.5)
+               & np.isclose(gp2["plant.gain_ratio"], 10.0)].iloc[0]
+    assert independent_growth(1.5, 10.0) == pytest.approx(2.06, abs=0.005)  # the issue's
+    assert case["tail_growth"] < 2 and case["status"] == "unstable"
+    for _, row in gp2.iterrows():
+        want = independent_growth(row["controller.omega_cl"], row["plant.gain_ratio"])
+        assert row["linear_growth"] == pytest.approx(want, rel=1e-6, abs=1e-6)
+        if want > 1e-3:
+            assert row["status"] != "ok", row
+
+
+def test_summary_lists_every_disagreement(quick: pathlib.Path) -> None:
+    """The summary's table has one row per run whose simulated verdict (diverged, or the tail
+    rule recomputed here from the tail columns) differs from the linear one."""
+    table = pd.read_parquet(quick / "results.parquet")
+    with np.errstate(invalid="ignore"):
+        tail = (((table["tail_growth"] > 2) & (table["tail_excess"] > 1))
+                | (table["tail_saturation"] >= 0.05))
+    simulated = (table["status"] == "diverged") | tail
+    differ = table[simulated != (table["linear_growth"] > 1e-3)]
+    text = (quick / "summary.md").read_text()
+    section = text.split("Every disagreement")[1].split("\n\n")[1]
+    rows = [line for line in section.splitlines() if line.startswith("| ") and "---" not in line
+            and not line.startswith("| plant")]
+    assert len(rows) == len(differ) >= 1
+    assert "| GP2 | oADRC-A | b0: omega_cl 1.5, b/b0 10 | +2.06 |" in section
+    assert "within one grid step" not in text
+
+
 # --- the instability rule ------------------------------------------------------------------------
 
 
@@ -199,6 +251,9 @@ def test_rule_and_tail_metrics_on_synthetic_signals() -> None:
         acc.update(block)
     status = acc.status(["ok"] * 4)
     assert list(status) == ["ok", "unstable", "unstable", "ok"]
+    # a growing linear loop is unstable whatever the tail; a diverged lane stays diverged
+    status = acc.status(["ok", "ok", "diverged", "ok"], [0.5, -1.0, 3.0, math.nan])
+    assert list(status) == ["unstable", "unstable", "diverged", "ok"]
     got = acc.result(["ok"] * 4)
     tail = (t >= 2.25 - 1e-9)
     for i in range(4):

@@ -26,25 +26,13 @@ import scipy.optimize
 
 from adrc_mj import analysis
 from adrc_mj.design import ADRCDesign
-from adrc_mj.registry import DefaultTuning
 from adrc_mj.sweep import build
+from adrc_mj.sweep.linear import pid_law
 
 __all__ = ["LinearLoop", "critical_gains", "margin_interval", "nominal_omega_limit"]
 
 #: Log-spaced points of the Nyquist grid (plus the refinement of each crossing).
 GRID_POINTS = 4000
-
-
-def _pid_tf(t: DefaultTuning) -> control.TransferFunction:
-    """The feedback law of :class:`adrc_mj.controllers.PID` as a z-transfer function:
-    ``kp + ki ts / (z - 1) + kd / (tau + ts) (z - 1) / (z - a)``, ``a = tau / (tau + ts)``
-    (the integrator uses e up to the previous sample, the filtered derivative backward
-    Euler)."""
-    assert t.kp is not None and t.ki is not None and t.kd is not None
-    tau, ts = float(t.derivative_filter_tau or 0.0), t.ts
-    a, c = tau / (tau + ts), t.kd / (tau + ts)
-    return (control.tf([t.kp], [1.0], ts) + control.tf([t.ki * ts], [1.0, -1.0], ts)
-            + control.tf([c, -c], [1.0, -a], ts))
 
 
 class LinearLoop:
@@ -64,7 +52,7 @@ class LinearLoop:
         self.ts = model.ts
         if not isinstance(self.controller, ADRCDesign):
             plant = control.c2d(control.ss(model.base.linear_model()), self.ts, "zoh")
-            self._pid_loop = control.ss(_pid_tf(self.controller)) * plant
+            self._pid_loop = control.ss(pid_law(self.controller)) * plant
 
     def response(self, w: np.ndarray) -> np.ndarray:
         """``G_OL`` at ``w`` (rad/s), kappa = 1."""

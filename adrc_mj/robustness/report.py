@@ -10,9 +10,10 @@ import pandas as pd
 
 from adrc_mj.robustness import studies as S
 from adrc_mj.robustness.tables import (OMEGA, PERFORMANCE, RATIO, STRUCTURE, boundaries,
-                                       distributions, sensitivities,
+                                       disagreements, distributions, sensitivities,
                                        structure_agreement, unstable_shares)
-from adrc_mj.sweep.metrics import GROWTH_FACTOR, SATURATION_SHARE
+from adrc_mj.sweep.linear import GROWTH_LIMIT
+from adrc_mj.sweep.metrics import GROWTH_FACTOR, SATURATION_SHARE, tail_resolution
 
 __all__ = ["summary", "span_text"]
 
@@ -66,13 +67,13 @@ def _b0_claims(table: pd.DataFrame, bounds: pd.DataFrame) -> list[str]:
         for _, row in at.iterrows():
             lines.append(f"- {row['structure']} stays stable for b/b0 in "
                          f"{span_text(row['sim_low'], row['sim_high'])} at omega_cl = "
-                         f"{_g(w0)} rad/s (simulated, grid step x{_g(row['grid_step'])}); the "
-                         f"linear loop's gain margins give ({_g(row['margin_low'])}, "
+                         f"{_g(w0)} rad/s (verdict on the grid, step x{_g(row['grid_step'])});"
+                         f" the linear loop's gain margins give ({_g(row['margin_low'])}, "
                          f"{_g(row['margin_high'])}).")
         pivot = g.assign(span=[span_text(a, b) for a, b in zip(g["sim_low"], g["sim_high"])]
                          ).pivot_table(index="omega_cl", columns="structure", values="span",
                                        aggfunc="first")
-        lines += ["", "Simulated stable b/b0 span around 1 at each omega_cl (rad/s):", "",
+        lines += ["", "Stable b/b0 span around 1 (the verdict) at each omega_cl (rad/s):", "",
                   "| omega_cl | " + " | ".join(pivot.columns) + " |",
                   "|---" * (len(pivot.columns) + 1) + "|"]
         lines += [f"| {_g(w)} | " + " | ".join(pivot.loc[w]) + " |" for w in pivot.index]
@@ -80,7 +81,26 @@ def _b0_claims(table: pd.DataFrame, bounds: pd.DataFrame) -> list[str]:
     return lines
 
 
-def _cross_checks(bounds: pd.DataFrame, agreement: pd.DataFrame) -> list[str]:
+def _disagreement_rows(bad: pd.DataFrame) -> list[str]:
+    """One table row per disagreeing run."""
+    def side(unstable: object) -> str:
+        return "n/a" if not isinstance(unstable, (bool, np.bool_)) else (
+            "unstable" if unstable else "stable")
+
+    rows = []
+    for _, r in bad.iterrows():
+        where = (f"omega_cl {_g(r['omega_cl'])}, b/b0 {_g(r['ratio'])}" if r["study"] == "b0"
+                 else f"draw {int(r['run'])}")
+        rows.append(f"| {r['plant']} | {r['structure']} | {r['study']}: {where} | "
+                    f"{r['linear_growth']:+.3g} | {side(r['eigenvalues'])} | "
+                    f"{_g(r['tail_growth'])} / {_g(r['tail_excess'])} / "
+                    f"{_g(r['tail_saturation'])} | {side(bool(r['simulated']))} | "
+                    f"{r['status']} |")
+    return rows
+
+
+def _cross_checks(table: pd.DataFrame, bounds: pd.DataFrame,
+                  agreement: pd.DataFrame) -> list[str]:
     lines = ["## Cross-checks", ""]
     nominal = bounds[bounds["margin_low"].notna()]
     exact = int(nominal["margins_exact"].sum())
@@ -89,25 +109,35 @@ def _cross_checks(bounds: pd.DataFrame, agreement: pd.DataFrame) -> list[str]:
                  f"inside the gain-margin interval are exactly those whose closed-loop "
                  f"eigenvalues are stable ({len(bounds) - len(nominal)} loops are unstable at "
                  f"b/b0 = 1).")
-    for plant, g in bounds.groupby("plant", sort=False):
-        bad = g[~g["agree"]]
-        kind = "LTI" if plant.startswith("GP") else "MuJoCo, with friction and quantisation"
-        text = (f"- {plant} ({kind}): the simulated stability boundary is within one grid step "
-                f"of the margin boundary at {len(g) - len(bad)} of {len(g)} loops")
-        if len(bad):
-            shown = "; ".join(f"{r['structure']} at omega_cl = {_g(r['omega_cl'])}: simulated "
-                              f"{span_text(r['sim_low'], r['sim_high'])}, linear "
-                              f"{span_text(r['linear_low'], r['linear_high'])}"
-                              for _, r in bad.head(6).iterrows())
-            text += (f" (not: {shown}{'; ...' if len(bad) > 6 else ''}; a simulated span "
-                     "wider than the linear one is an unstable mode too slow for the rule "
-                     "to see in 3 s, or one that friction and the limits hold; a narrower "
-                     "one, u oscillating between its limits)")
-        lines.append(text + ".")
+    bad = disagreements(table)
+    eig = bad[(bad["study"] == "b0") & (bad["eigenvalues"] != bad["linear"])]
+    n_b0 = int((table["study"] == "b0").sum())
+    lines.append(f"- Two assemblies of the linear loop (the growth rate from python-control's "
+                 f"ZOH and feedback, adrc_mj.sweep.linear; the eigenvalues of "
+                 f"adrc_mj.analysis) give the same verdict at {n_b0 - len(eig)} of {n_b0} "
+                 f"b0 runs.")
+    sim = bad[bad["simulated"] != bad["linear"]]
+    missed = sim[sim["linear"].astype(bool)]
+    lines.append(f"- Simulation alone (diverged, or the tail rule) against the linear loop, "
+                 f"run by run: they agree at {len(table) - len(sim)} of {len(table)} runs. "
+                 f"At {len(missed)} the linear loop grows and the simulated tail does not "
+                 f"show it (the verdict is unstable: a mode slower than the rule's "
+                 f"{_g(tail_resolution(S.DURATION - S.SCENARIO['scenario.noise_start']))} /s "
+                 f"or one the steps barely excite); at {len(sim) - len(missed)} the "
+                 f"simulation is unstable or diverged while the linear loop decays (what the "
+                 f"linear model leaves out: the actuator limits, friction, quantisation).")
+    if len(bad):
+        lines += ["", "Every disagreement (linear growth in 1/s, > "
+                  f"{GROWTH_LIMIT:g} /s is unstable; eigenvalues: adrc_mj.analysis; tail: "
+                  "growth / excess / saturation share; simulated: diverged or the tail rule):",
+                  "", "| plant | structure | run | linear growth (1/s) | eigenvalues | tail "
+                  "| simulated | verdict |", "|---" * 8 + "|"]
+        lines += _disagreement_rows(bad)
+        lines.append("")
     for _, row in agreement.iterrows():
         lines.append(f"- Same G_FB, same region: on {row['plant']} oADRC-A, oADRC-B and eADRC "
                      f"classify {row['points'] - row['sim_differ']} of {row['points']} grid "
-                     f"points (omega_cl, b/b0) alike in simulation and "
+                     f"points (omega_cl, b/b0) alike by the verdict and "
                      f"{row['points'] - row['linear_differ']} by the linear loop"
                      + (f"; they differ at {row['differ_at'][:5]}" if row["sim_differ"] else "")
                      + ".")
@@ -173,6 +203,7 @@ def summary(table: pd.DataFrame, items: Sequence[S.Study],
             quick: bool) -> str:
     """The text of ``summary.md``."""
     bounds = boundaries(table)
+    tail_length = S.DURATION - S.SCENARIO["scenario.noise_start"]
     n_mc = int((table["study"] == "mc").sum())
     lines = [
         "# Robustness of ADRC and PID: b0 mismatch, plant uncertainty, sensor quality", "",
@@ -182,17 +213,23 @@ def summary(table: pd.DataFrame, items: Sequence[S.Study],
         "at ts = 1 ms, the model's reference step at 0 s, its load step at 1.5 s, sensor noise "
         "from 2.25 s (metrics: step 0-1.5 s, load 1.5-2.25 s, tail 2.25-3 s). The gain ratio "
         "b/b0 is an amplifier gain error: the plant receives (b/b0) u.", "",
-        "**Stability.** From the linear model: the closed-loop eigenvalues of the controller "
-        "on the plant's linear model at each b/b0 (ADRC: the design with b0 / (b/b0), "
-        "adrc_mj.analysis), and the gain-margin interval from the crossings of the negative "
-        "real axis. From simulation: a run is *diverged* if a value became non-finite, "
-        f"*unstable* if, over the tail window, the peak |r - y| of its second half exceeds "
-        f"{GROWTH_FACTOR:g} times that of its first half and every error before the tail "
-        "(an envelope growing beyond the steps' responses), or the plant "
-        f"input sits at its lower and at its upper limit in at least {100 * SATURATION_SHARE:g}"
-        " % of the tail's samples each (an oscillation the limits stopped); else *ok*. A "
-        "growth too slow to double within 0.375 s, or a bounded oscillation within the "
-        "limits, stays ok.", "",
+        "**Stability.** The linear loop of every run: the controller on the plant's linear "
+        "model (the MuJoCo rigs' without friction and limits, at the run's drawn parameters) "
+        "with the plant input times b/b0; its growth rate max ln|z| / ts over the closed-loop "
+        "eigenvalues z (adrc_mj.sweep.linear), and for the b0 maps the eigenvalues of "
+        "adrc_mj.analysis (the design with b0 / (b/b0)) and the gain-margin interval from the "
+        "crossings of the negative real axis. The verdict: a run is *diverged* if a value "
+        "became non-finite; *unstable* if its linear loop grows faster than "
+        f"{GROWTH_LIMIT:g} /s, whatever its simulated tail, or if, over the tail window, the "
+        f"peak |r - y| of its second half exceeds {GROWTH_FACTOR:g} times that of its first "
+        "half and every error before the tail (an envelope growing beyond the steps' "
+        "responses), or the plant input sits at its lower and at its upper limit in at "
+        f"least {100 * SATURATION_SHARE:g} % of the tail's samples each (an oscillation the "
+        "limits stopped); else *ok*. The tail rules are the verdict on what the linear model "
+        "leaves out (friction, quantisation, the limits): over the "
+        f"{_g(tail_length)} s tail they see an envelope growing at "
+        f"{_g(tail_resolution(tail_length))} /s or faster (a doubling between its halves), "
+        "and a bounded oscillation within the limits stays ok.", "",
         "Monte Carlo draws: load inertia x U(0.5, 1.5), shaft stiffness x U(0.7, 1.3) "
         "(two-mass), Coulomb friction x U(0, 3), motor resistance x U(0.8, 1.2), encoder "
         "counts log-uniform 1024..65536, noise std x log-uniform "
@@ -202,7 +239,7 @@ def summary(table: pd.DataFrame, items: Sequence[S.Study],
         "each run's seeds are in results.parquet).", ""]
     lines += _tunings(items)
     lines += _b0_claims(table, bounds)
-    lines += _cross_checks(bounds, structure_agreement(table))
+    lines += _cross_checks(table, bounds, structure_agreement(table))
     lines += _nominal_performance(table)
     lines += _monte_carlo(table)
     lines += ["## Recorded runs (worst.rrd)", ""]

@@ -18,8 +18,8 @@ import numpy as np
 import pandas as pd
 
 __all__ = ["RATIO", "OMEGA", "STRUCTURE", "PERFORMANCE", "PARAMETERS", "stable_run",
-           "boundaries", "structure_agreement", "distributions", "unstable_shares",
-           "sensitivities"]
+           "boundaries", "disagreements", "structure_agreement", "distributions",
+           "unstable_shares", "sensitivities"]
 
 RATIO, OMEGA, STRUCTURE = "plant.gain_ratio", "controller.omega_cl", "controller.structure"
 #: The performance metrics the study reports (columns of the table).
@@ -51,22 +51,13 @@ def stable_run(table: pd.DataFrame) -> pd.Series:
     return table["status"] == "ok"
 
 
-def _within_step(a: tuple[float, float], b: tuple[float, float], step: float) -> bool:
-    """Whether two spans of grid values have both ends within one grid step (log scale), or
-    are both empty (NaN)."""
-    if math.isnan(a[0]) or math.isnan(b[0]):
-        return math.isnan(a[0]) and math.isnan(b[0])
-    tol = math.log(step) * (1 + 1e-9)
-    return all(abs(math.log(x / y)) <= tol for x, y in zip(a, b))
-
-
 def boundaries(table: pd.DataFrame) -> pd.DataFrame:
-    """Per plant, structure and omega_cl of the b0 studies: the simulated stable span
-    ``sim_low .. sim_high`` (grid values around b/b0 = 1), the same from the eigenvalues
-    (``linear_low .. linear_high``), the margin interval ``margin_low, margin_high``;
-    ``margins_exact``: the grid points inside the margin interval are exactly those the
-    eigenvalues call stable; ``agree``: the simulated span's ends are within one grid step
-    of the linear span's."""
+    """Per plant, structure and omega_cl of the b0 studies: the stable span ``sim_low ..
+    sim_high`` by the verdict (status ok: the linear loop's growth and the simulated tail,
+    :func:`adrc_mj.sweep.metrics.verdict`; grid values around b/b0 = 1), the same from the
+    eigenvalues of :func:`adrc_mj.analysis.closed_loop_stable` (``linear_low ..
+    linear_high``), the margin interval ``margin_low, margin_high``; ``margins_exact``: the
+    grid points inside the margin interval are exactly those the eigenvalues call stable."""
     b0 = table[table["study"] == "b0"]
     rows = []
     for (plant, structure, omega), g in b0.groupby(["plant", STRUCTURE, OMEGA], sort=False):
@@ -82,8 +73,40 @@ def boundaries(table: pd.DataFrame) -> pd.DataFrame:
                      "sim_low": sim[0], "sim_high": sim[1], "linear_low": lin[0],
                      "linear_high": lin[1], "margin_low": m_lo, "margin_high": m_hi,
                      "margins_exact": bool(np.array_equal(inside, linear)),
-                     "agree": _within_step(sim, lin, step), "grid_step": step})
+                     "grid_step": step})
     return pd.DataFrame(rows)
+
+
+def disagreements(table: pd.DataFrame) -> pd.DataFrame:
+    """Every run whose simulated-only verdict (diverged, or the tail rule:
+    :func:`adrc_mj.sweep.metrics.tail_unstable`) differs from its linear verdict (growth
+    rate ``linear_growth`` above :data:`adrc_mj.sweep.linear.GROWTH_LIMIT`), or whose
+    linear verdict differs from the eigenvalues of :func:`adrc_mj.analysis
+    .closed_loop_stable` (``linear_stable``, b0 studies). Columns: ``study``, ``plant``,
+    ``structure``, ``omega_cl``, ``ratio``, ``run``, ``linear_growth`` (1/s),
+    ``tail_growth``, ``tail_excess``, ``tail_saturation``, ``simulated`` and ``linear``
+    (True: unstable), ``eigenvalues`` (True: unstable; NaN for Monte Carlo runs),
+    ``status`` (the verdict)."""
+    from adrc_mj.sweep.linear import GROWTH_LIMIT
+    from adrc_mj.sweep.metrics import tail_unstable
+
+    simulated = (table["status"] == "diverged") | tail_unstable(
+        table["tail_growth"], table["tail_excess"], table["tail_saturation"])
+    linear = table["linear_growth"] > GROWTH_LIMIT
+    eig = (~table["linear_stable"].astype("boolean")) if "linear_stable" in table else None
+    differ = simulated != linear
+    if eig is not None:
+        differ |= (table["study"] == "b0") & (eig != linear).fillna(False).astype(bool)
+    out = table[differ]
+    return pd.DataFrame({
+        "study": out["study"], "plant": out["plant"], "structure": out[STRUCTURE],
+        "omega_cl": out.get(OMEGA, math.nan), "ratio": out.get(RATIO, math.nan),
+        "run": out["run"], "linear_growth": out["linear_growth"],
+        "tail_growth": out["tail_growth"], "tail_excess": out["tail_excess"],
+        "tail_saturation": out["tail_saturation"], "simulated": simulated[differ],
+        "linear": linear[differ],
+        "eigenvalues": eig[differ] if eig is not None else math.nan,
+        "status": out["status"]}).reset_index(drop=True)
 
 
 def structure_agreement(table: pd.DataFrame,

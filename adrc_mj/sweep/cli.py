@@ -40,9 +40,10 @@ parameters:
 
 Each run's random stream is numpy.random.SeedSequence(seed, spawn_key=(run, ...)): results
 do not depend on the chunking or the executor. Status: ok, diverged (a value became
-non-finite) or unstable (finite, but the error envelope grows beyond the steps' responses
-or u oscillates between its limits at the end: adrc_mj.sweep.metrics). Outputs in DIR:
-results.parquet (one row per run: parameters, metrics, status; the spec in its metadata),
+non-finite) or unstable (finite, but the linear loop at the run's parameters grows faster
+than 1e-3 /s, column linear_growth in 1/s; or the error envelope grows beyond the steps'
+responses or u oscillates between its limits at the end: adrc_mj.sweep.metrics). Outputs in
+DIR: results.parquet (one row per run: parameters, metrics, status; the spec in metadata),
 chunks/ and manifest.json (a
 killed study started again with the same DIR continues from its completed chunks).
 

@@ -34,23 +34,32 @@ the end. Over it:
 * ``tail_saturation``: the share of the tail's samples with the plant input at its lower
   limit, or at its upper limit, whichever is smaller.
 
-**Instability rule.** The batch loop marks a lane ``diverged`` only when a value becomes
-non-finite; a mildly unstable loop grows slowly and stays finite for the whole run. A finite
-lane is ``unstable`` (:meth:`StreamingMetrics.status`) if
+**Stability verdict** (:func:`verdict`). The batch loop marks a lane ``diverged`` only when
+a value becomes non-finite; a mildly unstable loop grows slowly and stays finite for the
+whole run. A finite lane is ``unstable`` if
 
-1. its error envelope grows beyond the scenario's excitation: ``tail_growth >
+1. its linear loop grows: the run's closed-loop growth rate ``linear_growth`` (1/s, from
+   the eigenvalues of the controller on the plant's linear model at the run's gain ratio,
+   tuning and plant variant: :func:`adrc_mj.sweep.linear.growth_rate`) exceeds
+   :data:`adrc_mj.sweep.linear.GROWTH_LIMIT`, whatever the simulated tail shows (a mode
+   the reference and load steps barely excite may stay small for the whole run), or
+2. its error envelope grows beyond the scenario's excitation: ``tail_growth >
    GROWTH_FACTOR`` (2: more than doubling from one half of the tail to the next) and
    ``tail_excess > 1`` (larger at the end than any error the steps caused). A stable loop's
    transients decay and its noise is stationary; the second condition keeps the
    fluctuations of a small noise floor and the slow, oscillating decay of a slow loop (whose
-   peaks over a short window may double) from counting, or
-2. it oscillates between the actuator limits: ``tail_saturation >= SATURATION_SHARE`` (5 %
+   peaks over a short window may double) from counting. This simulated-only rule sees an
+   envelope growing at ``2 ln(GROWTH_FACTOR) / T_tail`` per second or faster
+   (:func:`tail_resolution`; 1.85 /s for a 0.75 s tail) and only once the growing mode
+   dominates the error, or
+3. it oscillates between the actuator limits: ``tail_saturation >= SATURATION_SHARE`` (5 %
    of the tail at each limit): an unstable loop whose growth the limits stopped. A loop
    held at one limit (an actuator too weak for the load) is not counted.
 
-A growth slower than the rule resolves (a loop just beyond its stability boundary) and a
-bounded oscillation inside the limits (e.g. a friction limit cycle) stay ``ok``; their
-``tail_growth`` near 1 and their ``u_noise_std`` show them.
+Rules 2 and 3 are the verdict on what the linear model leaves out (friction, quantisation,
+the actuator limits); a run without a linear model has only them. A bounded oscillation
+inside the limits (e.g. a friction limit cycle) stays ``ok``; its ``tail_growth`` near 1
+and its ``u_noise_std`` show it.
 """
 
 from __future__ import annotations
@@ -66,9 +75,11 @@ from adrc_mj import metrics as scalar
 from adrc_mj.batch import BatchBlock
 from adrc_mj.registry import ScenarioSpec
 from adrc_mj.signals import Reference
+from adrc_mj.sweep.linear import GROWTH_LIMIT
 
 __all__ = ["METRICS", "RECOVERY_BAND", "SETTLING_BAND", "GROWTH_FACTOR", "SATURATION_SHARE",
-           "Windows", "windows", "reference_at", "StreamingMetrics"]
+           "Windows", "windows", "reference_at", "StreamingMetrics", "tail_unstable",
+           "tail_resolution", "verdict"]
 
 #: Metric columns of a sweep's table: the keys of ``adrc-mj compare``'s table, then those of
 #: the tail window (``u_noise_std`` and the two numbers of the instability rule).
@@ -133,6 +144,37 @@ def reference_at(reference: Reference, m: int, k: int, ts: float, n_samples: int
     k0 = (k // block) * block
     t = np.arange(k0, min(k0 + block, n_samples)) * ts
     return float(reference.evaluate(t, m)[k - k0, 0])
+
+
+def tail_unstable(tail_growth: ArrayLike, tail_excess: ArrayLike,
+                  tail_saturation: ArrayLike) -> np.ndarray:
+    """Rules 2 and 3 of the verdict (module docstring) on the tail metrics, per lane: the
+    envelope grows (``tail_growth > GROWTH_FACTOR`` and ``tail_excess > 1``) or u oscillates
+    between its limits (``tail_saturation >= SATURATION_SHARE``); False where NaN."""
+    g, x, s = (np.asarray(a, dtype=float) for a in (tail_growth, tail_excess, tail_saturation))
+    with np.errstate(invalid="ignore"):
+        return ((g > GROWTH_FACTOR) & (x > 1.0)) | (s >= SATURATION_SHARE)
+
+
+def tail_resolution(tail_length: float) -> float:
+    """The slowest envelope growth rate (1/s) the tail rule can show over a tail of
+    ``tail_length`` s: a factor ``GROWTH_FACTOR`` between its halves,
+    ``2 ln(GROWTH_FACTOR) / tail_length``."""
+    return 2.0 * math.log(GROWTH_FACTOR) / tail_length
+
+
+def verdict(status: Sequence[str] | np.ndarray, tail: np.ndarray,
+            linear_growth: ArrayLike | None = None) -> np.ndarray:
+    """The stability verdict per lane (module docstring): ``"unstable"`` for a lane the loop
+    calls "ok" whose linear loop grows faster than
+    :data:`adrc_mj.sweep.linear.GROWTH_LIMIT` (1/s; NaN: no linear model) or whose tail
+    breaks the rule (``tail``, :func:`tail_unstable`), else the loop's status."""
+    bad = np.asarray(tail, dtype=bool)
+    if linear_growth is not None:
+        with np.errstate(invalid="ignore"):
+            bad = bad | (np.asarray(linear_growth, dtype=float) > GROWTH_LIMIT)
+    loop = np.asarray(status, dtype=object)
+    return np.where(bad & (loop == "ok"), "unstable", loop).astype(str)
 
 
 def _last_true(mask: np.ndarray) -> np.ndarray:
@@ -388,12 +430,10 @@ class StreamingMetrics:
         ok = np.asarray(status) == "ok"
         return {**self._step.result(ok), **self._load.result(ok), **self._tail.result(ok)}
 
-    def status(self, status: Sequence[str] | np.ndarray) -> np.ndarray:
-        """The loop's status per lane: ``"unstable"`` for a lane the loop calls "ok" whose
-        tail breaks the rule (``tail_growth > GROWTH_FACTOR`` and ``tail_excess > 1``, or
-        ``tail_saturation >= SATURATION_SHARE``), else the loop's."""
+    def status(self, status: Sequence[str] | np.ndarray,
+               linear_growth: ArrayLike | None = None) -> np.ndarray:
+        """The verdict per lane (:func:`verdict`) from the loop's status, the tail rule and
+        the linear loop's growth rate ``linear_growth`` (1/s, (N,); None: no linear model)."""
         tail = self._tail.result(np.asarray(status) == "ok")
-        with np.errstate(invalid="ignore"):
-            bad = (((tail["tail_growth"] > GROWTH_FACTOR) & (tail["tail_excess"] > 1.0))
-                   | (tail["tail_saturation"] >= SATURATION_SHARE))
-        return np.where(bad, "unstable", np.asarray(status, dtype=object)).astype(str)
+        bad = tail_unstable(tail["tail_growth"], tail["tail_excess"], tail["tail_saturation"])
+        return verdict(status, bad, linear_growth)

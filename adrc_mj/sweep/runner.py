@@ -26,7 +26,7 @@ from adrc_mj.design import ADRCDesign
 from adrc_mj.registry import DefaultTuning
 from adrc_mj.serialize import to_plain
 from adrc_mj.simulate import ClosedLoop, Trajectory
-from adrc_mj.sweep import build
+from adrc_mj.sweep import build, linear
 from adrc_mj.sweep.metrics import METRICS, StreamingMetrics, reference_at
 from adrc_mj.sweep.spec import SweepSpec, check_name, spec_from_dict
 from adrc_mj.validation import integer, real
@@ -35,7 +35,7 @@ if TYPE_CHECKING:
     import pandas as pd
 
 __all__ = ["check_spec", "evaluate_chunk", "run_chunk", "simulate_runs", "ChunkResult",
-           "columns"]
+           "columns", "linear_growths"]
 
 #: Samples per block of the batch runs (the streaming metrics' unit).
 BLOCK = ClosedLoop.BLOCK
@@ -62,9 +62,10 @@ class ChunkResult:
 
 def columns(spec: SweepSpec) -> list[str]:
     """The table's columns: ``run``, every parameter (dotted names), the metrics,
-    ``status`` and ``diverged_at``."""
+    ``linear_growth`` (1/s, :func:`linear_growths`), ``status`` and ``diverged_at``."""
     names = [n for n in spec.names if n != "scenario.seed"]
-    return ["run", *names, "scenario.seed", *METRICS, "status", "diverged_at"]
+    return ["run", *names, "scenario.seed", *METRICS, "linear_growth", "status",
+            "diverged_at"]
 
 
 # --- checks ---------------------------------------------------------------------------------
@@ -213,20 +214,42 @@ def _u_limits(model: build.StudyModel, lanes: Sequence[build.Lane]
     return lo * np.minimum(1.0, 1.0 / ratio), hi * np.minimum(1.0, 1.0 / ratio)
 
 
+def linear_growths(model: build.StudyModel, lanes: Sequence[build.Lane],
+                   plant: Any = None) -> np.ndarray:
+    """Per lane the growth rate (1/s) of its linear loop (:func:`adrc_mj.sweep.linear
+    .growth_rate`: its controller on the linear model of its plant variant, amplified by
+    its gain ratio). ``plant``: the lanes' batch plant (MuJoCo: its lanes' scalar plants
+    give the variants' models; default built here)."""
+    if model.spec.is_mujoco and plant is None:
+        plant = _plant(model, lanes).plant
+    out = np.empty(len(lanes))
+    cache: dict[Any, float] = {}
+    for i, lane in enumerate(lanes):
+        key = (repr(lane.controller), lane.gain_ratio, tuple(sorted(lane.mjcf.items())))
+        if key not in cache:
+            scalar = plant.lane_plant(i) if model.spec.is_mujoco else model.base
+            cache[key] = linear.growth_rate(scalar, lane.controller, lane.gain_ratio)
+        out[i] = cache[key]
+    return out
+
+
 def _run_group(model: build.StudyModel, lanes: Sequence[build.Lane], n_samples: int,
                keep: bool) -> tuple[dict[str, np.ndarray], np.ndarray, BatchTrajectory]:
-    """Simulate lanes of one kind together; their metrics, status (:meth:`StreamingMetrics
-    .status`) and the batch result."""
+    """Simulate lanes of one kind together; their metrics (with ``linear_growth``), verdict
+    (:meth:`StreamingMetrics.status`) and the batch result."""
     ts = model.ts
     ends = [StreamingMetrics.window_end(lane.windows, ts, n_samples) for lane in lanes]
     r_final = [reference_at(lane.scenario.reference, lane.ref_derivatives, k, ts, n_samples,
                             BLOCK) for lane, k in zip(lanes, ends)]
     acc = StreamingMetrics([lane.windows for lane in lanes], r_final, ts, n_samples,
                            u_limits=_u_limits(model, lanes))
-    traj = simulate_batch(_controller(model, lanes), _plant(model, lanes),
+    plant = _plant(model, lanes)
+    growth = linear_growths(model, lanes, plant.plant)
+    traj = simulate_batch(_controller(model, lanes), plant,
                           [lane.scenario for lane in lanes], keep="all" if keep else "none",
                           on_block=acc.update, block=BLOCK)
-    return acc.result(traj.status), acc.status(traj.status), traj
+    return ({**acc.result(traj.status), "linear_growth": growth},
+            acc.status(traj.status, growth), traj)
 
 
 def _trajectory_arrays(traj: BatchTrajectory, i: int) -> dict[str, np.ndarray]:

@@ -267,6 +267,57 @@ def test_rule_and_tail_metrics_on_synthetic_signals() -> None:
     assert got["u_noise_std"][0] == pytest.approx(0.01, rel=0.15)
 
 
+# --- statistics ---------------------------------------------------------------------------------
+
+
+def test_spearman_p_values_are_those_of_a_permutation_test() -> None:
+    """Against scipy.stats.permutation_test on the ranks (every pairing up to n = 9; at
+    n = 15 within the Monte Carlo error of two seeded 99999-pairing tests) and
+    scipy.stats.spearmanr from n = 30; inf values tie at the worst rank."""
+    from scipy import stats
+
+    from adrc_mj.robustness.tables import spearman
+
+    rng = np.random.default_rng(7)
+    for n in (5, 7, 15, 40):
+        x = rng.random(n)
+        y = x + rng.random(n)
+        y[:2] = math.inf
+        ry = stats.rankdata(y)
+        rho, p, method = spearman(x, y)
+        if n == 40:
+            want = stats.spearmanr(x, ry)
+            assert (rho, method) == (pytest.approx(want.statistic), "asymptotic")
+            assert p == pytest.approx(want.pvalue, rel=1e-12)
+            continue
+        ref = stats.permutation_test(
+            (stats.rankdata(x),), lambda a: stats.pearsonr(a, ry).statistic,
+            permutation_type="pairings", n_resamples=math.inf if n <= 9 else 99_999, rng=1)
+        assert rho == pytest.approx(ref.statistic, rel=1e-12)
+        if n <= 9:
+            assert method == "exact" and p == pytest.approx(ref.pvalue, rel=1e-12)
+        else:
+            assert method == "permutation" and p == pytest.approx(ref.pvalue, abs=4e-3)
+
+
+def test_sensitivities_rank_censored_draws_worst_and_drop_none(quick: pathlib.Path) -> None:
+    """Every Monte Carlo draw enters each correlation (n = draws); a draw that is not ok or
+    never recovered is censored, counted, and ties at the worst rank."""
+    from adrc_mj.robustness.tables import sensitivities
+
+    table = pd.read_parquet(quick / "results.parquet")
+    rho = sensitivities(table)
+    assert set(rho["n"]) == {6}
+    mc = table[table["study"] == "mc"]
+    for _, r in rho[rho["metric"] == "disturbance_recovery_s"].iterrows():
+        g = mc[(mc["plant"] == r["plant"]) & (mc["controller.structure"] == r["structure"])]
+        censored = (g["status"] != "ok") | np.isinf(g["disturbance_recovery_s"])
+        assert r["censored"] == int(censored.sum())
+        if np.isfinite(r["rho"]):
+            assert r["method"] == "exact" and r["p"] >= 2 / math.factorial(6) - 1e-15
+    assert rho.loc[rho["censored"] > 0, "n"].eq(6).all() and (rho["censored"] > 0).any()
+
+
 # --- options ------------------------------------------------------------------------------------
 
 

@@ -172,7 +172,7 @@ def _tornado(table: pd.DataFrame, plant: str, path: pathlib.Path) -> pathlib.Pat
     handles, labels = np.atleast_1d(axes)[0].get_legend_handles_labels()
     fig.legend(handles, labels, loc="outside lower center", ncol=len(structures), fontsize=8)
     fig.suptitle(f"{plant}: Spearman rank correlation of each drawn parameter with each "
-                 "metric (stable draws; unstable: all draws)", fontsize=10)
+                 "metric (every draw; not stable or never recovered ranked worst)", fontsize=10)
     return _save(fig, path)
 
 

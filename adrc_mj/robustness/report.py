@@ -9,7 +9,8 @@ import numpy as np
 import pandas as pd
 
 from adrc_mj.robustness import studies as S
-from adrc_mj.robustness.tables import (OMEGA, PERFORMANCE, RATIO, STRUCTURE, boundaries,
+from adrc_mj.robustness.tables import (ASYMPTOTIC_N, EXACT_N, OMEGA, PERFORMANCE,
+                                       PERMUTATIONS, RATIO, STRUCTURE, boundaries,
                                        disagreements, distributions, sensitivities,
                                        structure_agreement, unstable_shares)
 from adrc_mj.sweep.linear import GROWTH_LIMIT
@@ -173,27 +174,42 @@ def _monte_carlo(table: pd.DataFrame) -> list[str]:
     lines = ["## MuJoCo parameter uncertainty (Monte Carlo)", ""]
     for _, r in unstable_shares(table).iterrows():
         lines.append(f"- {r['plant']} {r[STRUCTURE]}: {100 * r['not_ok']:.1f} % of {r['draws']} "
-                     f"draws not stable ({100 * r['unstable']:.1f} % unstable by the rule, "
+                     f"draws not stable ({100 * r['unstable']:.1f} % unstable by the verdict, "
                      f"{100 * r['diverged']:.1f} % diverged).")
     dist = distributions(table)
-    lines += ["", "Median [5 %, 95 %] of the stable draws:", "",
+    lines += ["", "Median [5 %, 95 %] over every draw, the censored ones (not stable, or never "
+              "recovered) ranked worst (inf; the quantiles are draws' values); (n draws, c "
+              "censored):", "",
               "| plant | structure | " + " | ".join(PERFORMANCE) + " |",
               "|---" * (len(PERFORMANCE) + 2) + "|"]
     for (plant, structure), g in dist.groupby(["plant", "structure"], sort=False):
-        cells = [f"{_g(r['median'])} [{_g(r['p05'])}, {_g(r['p95'])}]"
+        cells = [f"{_g(r['median'])} [{_g(r['p05'])}, {_g(r['p95'])}] (n {r['n']}, c "
+                 f"{r['censored']})"
                  for _, r in g.set_index("metric").loc[list(PERFORMANCE)].iterrows()]
         lines.append(f"| {plant} | {structure} | " + " | ".join(cells) + " |")
-    lines += ["", "Strongest driver of each metric (Spearman rank correlation, p < 0.01):", ""]
+    lines += ["", "Strongest driver of each metric: Spearman rank correlation over every draw, "
+              "the censored draws (not stable, never recovered) ranked worst and counted (c); "
+              f"p < 0.01 two-sided, exact over all n! pairings for n <= {EXACT_N}, a "
+              f"permutation test of {PERMUTATIONS} seeded pairings below n = {ASYMPTOTIC_N}, "
+              "Student's t from there; none: no parameter reaches p < 0.01 (the smallest p "
+              "given):", ""]
     rho = sensitivities(table)
     for (plant, metric), g in rho.groupby(["plant", "metric"], sort=False):
         parts = []
         for structure, h in g.groupby("structure", sort=False):
-            h = h[(h["p"] < 0.01) & np.isfinite(h["rho"])]
+            known = h[np.isfinite(h["p"])]
+            h = known[known["p"] < 0.01]
             if len(h):
                 best = h.loc[h["rho"].abs().idxmax()]
-                parts.append(f"{structure}: {best['parameter']} ({best['rho']:+.2f})")
+                parts.append(f"{structure}: {best['parameter']} ({best['rho']:+.2f}, n "
+                             f"{best['n']}, c {best['censored']}, {best['method']} p "
+                             f"{best['p']:.2g})")
+            elif len(known):
+                best = known.loc[known["p"].idxmin()]
+                parts.append(f"{structure}: none (n {best['n']}, c {best['censored']}; "
+                             f"smallest p {best['p']:.2g}, {best['parameter']})")
             else:
-                parts.append(f"{structure}: none")
+                parts.append(f"{structure}: none (no variation)")
         lines.append(f"- {plant} {metric}: " + "; ".join(parts))
     return lines + [""]
 

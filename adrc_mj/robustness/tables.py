@@ -11,6 +11,8 @@ encoder in counts per turn).
 
 from __future__ import annotations
 
+import functools
+import itertools
 import math
 from collections.abc import Sequence
 
@@ -18,8 +20,9 @@ import numpy as np
 import pandas as pd
 
 __all__ = ["RATIO", "OMEGA", "STRUCTURE", "PERFORMANCE", "PARAMETERS", "stable_run",
-           "boundaries", "disagreements", "structure_agreement", "distributions",
-           "unstable_shares", "sensitivities"]
+           "boundaries", "disagreements", "structure_agreement", "censored_values",
+           "distributions", "unstable_shares", "spearman", "sensitivities", "EXACT_N",
+           "PERMUTATIONS", "ASYMPTOTIC_N"]
 
 RATIO, OMEGA, STRUCTURE = "plant.gain_ratio", "controller.omega_cl", "controller.structure"
 #: The performance metrics the study reports (columns of the table).
@@ -139,45 +142,112 @@ def unstable_shares(table: pd.DataFrame) -> pd.DataFrame:
     return out.reset_index()
 
 
+def censored_values(g: pd.DataFrame, metric: str) -> np.ndarray:
+    """A metric over every draw of ``g``, the censored ones as ``inf`` (the worst: every
+    performance metric is better smaller): draws that are not ok (unstable, diverged) and
+    values that are already inf (e.g. never recovered). NaN only where the metric does not
+    apply to an ok draw (e.g. no reference step)."""
+    x = g[metric].to_numpy(dtype=float).copy()
+    x[~stable_run(g).to_numpy()] = math.inf
+    return x
+
+
 def distributions(table: pd.DataFrame,
                   metrics: Sequence[str] = PERFORMANCE) -> pd.DataFrame:
-    """Per plant, structure and metric of the Monte Carlo's stable draws: count, median,
-    5 % and 95 % quantiles, mean."""
-    mc = table[(table["study"] == "mc") & stable_run(table)]
+    """Per plant, structure and metric of the Monte Carlo, over every draw with the censored
+    ones at inf (:func:`censored_values`): ``n`` (draws where the metric applies),
+    ``censored`` (of them, not ok or never recovered), median, 5 % and 95 % quantiles (the
+    nearest draw, inf where it is censored), mean of the uncensored values."""
+    mc = table[table["study"] == "mc"]
     rows = []
     for (plant, structure), g in mc.groupby(["plant", STRUCTURE], sort=False):
         for metric in metrics:
-            x = g[metric].to_numpy(dtype=float)
-            x = x[np.isfinite(x)]
-            q = np.quantile(x, [0.05, 0.5, 0.95]) if x.size else [math.nan] * 3
+            x = censored_values(g, metric)
+            x = x[~np.isnan(x)]
+            q = (np.quantile(x, [0.05, 0.5, 0.95], method="inverted_cdf") if x.size
+                 else [math.nan] * 3)
+            finite = x[np.isfinite(x)]
             rows.append({"plant": plant, "structure": structure, "metric": metric,
-                         "n": int(x.size), "p05": float(q[0]), "median": float(q[1]),
-                         "p95": float(q[2]), "mean": float(x.mean()) if x.size else math.nan})
+                         "n": int(x.size), "censored": int(np.isinf(x).sum()),
+                         "p05": float(q[0]), "median": float(q[1]), "p95": float(q[2]),
+                         "mean": float(finite.mean()) if finite.size else math.nan})
     return pd.DataFrame(rows)
+
+
+#: Spearman p-values: all n! pairings up to this n (exact), a permutation test of
+#: :data:`PERMUTATIONS` random pairings below :data:`ASYMPTOTIC_N`, the t approximation from
+#: there on.
+EXACT_N = 9
+PERMUTATIONS = 99_999
+ASYMPTOTIC_N = 30
+
+
+@functools.lru_cache(maxsize=EXACT_N)
+def _pairings(n: int) -> np.ndarray:
+    """Every permutation of ``range(n)``, shape (n!, n)."""
+    return np.array(list(itertools.permutations(range(n))), dtype=np.intp)
+
+
+def _rho(rx: np.ndarray, ry: np.ndarray) -> np.ndarray:
+    """Pearson correlation of the rank vector ``rx`` (n,) with each row of ``ry`` (m, n)."""
+    a, b = rx - rx.mean(), ry - ry.mean(axis=-1, keepdims=True)
+    return (b @ a) / np.sqrt(np.sum(a * a) * np.sum(b * b, axis=-1))
+
+
+def spearman(x: np.ndarray, y: np.ndarray, seed: int = 0) -> tuple[float, float, str]:
+    """Spearman's rho of ``x`` and ``y`` (ties, inf included, at their average rank) and
+    its two-sided p-value ``2 min(P(rho* >= rho), P(rho* <= rho))`` (at most 1) over the
+    pairings rho* of x with permuted y: ``(rho, p, method)``. Method ``"exact"``: every
+    pairing (n <= :data:`EXACT_N`); ``"permutation"``: :data:`PERMUTATIONS` random pairings
+    (seeded; the observed one counted in, ``(k + 1) / (M + 1)``; n < :data:`ASYMPTOTIC_N`);
+    ``"asymptotic"``: Student's t (scipy.stats.spearmanr)."""
+    from scipy import stats
+
+    rx, ry = stats.rankdata(x), stats.rankdata(y)
+    n = rx.size
+    if n >= ASYMPTOTIC_N:
+        res = stats.spearmanr(rx, ry)
+        return float(res.statistic), float(res.pvalue), "asymptotic"
+    rho = float(_rho(rx, ry[None, :])[0])
+    tol = 1e-12 * max(1.0, abs(rho))
+    if n <= EXACT_N:
+        null = _rho(rx, ry[_pairings(n)])
+        extra, total, method = 0, null.size, "exact"
+    else:
+        rng = np.random.default_rng(seed)
+        null = _rho(rx, rng.permuted(np.broadcast_to(ry, (PERMUTATIONS, n)), axis=1))
+        extra, total, method = 1, PERMUTATIONS + 1, "permutation"
+    above = int(np.sum(null >= rho - tol)) + extra
+    below = int(np.sum(null <= rho + tol)) + extra
+    return rho, min(1.0, 2.0 * min(above, below) / total), method
 
 
 def sensitivities(table: pd.DataFrame,
                   metrics: Sequence[str] = (*PERFORMANCE, "unstable")) -> pd.DataFrame:
-    """Spearman rank correlation (:func:`scipy.stats.spearmanr`) of every drawn parameter
-    with every metric, per plant and structure of the Monte Carlo. Performance metrics over
-    the stable draws (finite values); ``unstable`` (1 if the status is not ok) over all."""
-    from scipy import stats
-
+    """Spearman rank correlation (:func:`spearman`) of every drawn parameter with every
+    metric, per plant and structure of the Monte Carlo, over every draw: performance
+    metrics with the censored draws ranked worst (:func:`censored_values`), ``unstable``
+    (1 if the status is not ok). Columns ``rho``, ``p``, ``method``, ``n`` (draws),
+    ``censored`` (of them)."""
     mc = table[table["study"] == "mc"].assign(unstable=lambda t: (t["status"] != "ok") * 1.0)
     rows = []
     for (plant, structure), g in mc.groupby(["plant", STRUCTURE], sort=False):
         for metric in metrics:
-            sel = g if metric == "unstable" else g[stable_run(g)]
+            y_all = g[metric].to_numpy(float) if metric == "unstable" else censored_values(
+                g, metric)
             for name in PARAMETERS:
                 column = f"draw.{name}"
-                if column not in sel or sel[column].isna().all():
+                if column not in g or g[column].isna().all():
                     continue
-                x, y = sel[column].to_numpy(float), sel[metric].to_numpy(float)
-                keep = np.isfinite(x) & np.isfinite(y)
-                rho, p = math.nan, math.nan
-                if keep.sum() >= 3 and np.ptp(y[keep]) > 0 and np.ptp(x[keep]) > 0:
-                    res = stats.spearmanr(x[keep], y[keep])
-                    rho, p = float(res.statistic), float(res.pvalue)
+                x = g[column].to_numpy(float)
+                keep = ~np.isnan(x) & ~np.isnan(y_all)
+                y = y_all[keep]
+                rho, p, method = math.nan, math.nan, "-"
+                if keep.sum() >= 3 and len(set(y)) > 1 and np.ptp(x[keep]) > 0:
+                    rho, p, method = spearman(x[keep], y)
                 rows.append({"plant": plant, "structure": structure, "metric": metric,
-                             "parameter": name, "rho": rho, "p": p, "n": int(keep.sum())})
+                             "parameter": name, "rho": rho, "p": p, "method": method,
+                             "n": int(keep.sum()),
+                             "censored": int(np.isinf(y).sum()) if metric != "unstable"
+                             else int(y.sum())})
     return pd.DataFrame(rows)

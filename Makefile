@@ -12,7 +12,7 @@ $(STAMP): pyproject.toml constraints.txt
 	$(VENV)/bin/python $(PIP_INSTALL) -c constraints.txt -e ".[test,distributed]"
 	touch $(STAMP)
 
-.PHONY: demo test test-latest paper bench
+.PHONY: demo test test-latest paper bench rl-train rl-test
 demo: $(STAMP)
 	$(VENV)/bin/adrc-mj compare
 
@@ -38,3 +38,16 @@ bench: $(STAMP)
 	$(VENV)/bin/python scripts/benchmark_batch.py
 	$(VENV)/bin/python scripts/benchmark_batch_mujoco.py
 	$(VENV)/bin/python scripts/benchmark_sweep.py
+
+# Not part of `make test`: the rl extra (stable-baselines3, torch) and the SAC training, which
+# overwrites scripts/sac_two_mass.npz and its curve (28 min of wall time at most).
+RL_STAMP := $(VENV)/.installed-rl
+$(RL_STAMP): $(STAMP)
+	$(VENV)/bin/python $(PIP_INSTALL) -c constraints.txt -e ".[test,distributed,rl]"
+	touch $(RL_STAMP)
+
+rl-train: $(RL_STAMP)
+	nice -n 15 $(VENV)/bin/python scripts/train_sac.py --minutes 28
+
+rl-test: $(RL_STAMP)
+	$(VENV)/bin/python -m pytest -q tests_rl

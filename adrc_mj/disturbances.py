@@ -200,25 +200,31 @@ class OrnsteinUhlenbeck(Disturbance):
         Stationary standard deviation (units of d), >= 0.
     tau : float
         Correlation time (s), > 0.
+    dt : float, optional
+        Period (s) of the realisation's own grid, held in between; None: the run's sample
+        period. Give one to have runs at different sample periods see the same load path.
     """
 
     mean: float = 0.0
     std: float = 0.01
     tau: float = 0.5
-    units: ClassVar[dict[str, str]] = {"mean": "d", "std": "d", "tau": "s"}
+    dt: float | None = None
+    units: ClassVar[dict[str, str]] = {"mean": "d", "std": "d", "tau": "s", "dt": "s"}
 
     def __post_init__(self) -> None:
         set_fields(self, mean=real("mean", self.mean),
                    std=real("std", self.std, nonnegative=True),
-                   tau=real("tau", self.tau, positive=True))
+                   tau=real("tau", self.tau, positive=True),
+                   dt=None if self.dt is None else real("dt", self.dt, positive=True))
 
     def _evaluate(self, t: np.ndarray) -> np.ndarray:
         raise ValueError("an OrnsteinUhlenbeck disturbance is random: evaluate its "
                          "realisation (realise(seed, ts), as Scenario.run_disturbance does)")
 
     def realise(self, seed: np.random.SeedSequence, ts: float) -> Disturbance:
-        a = math.exp(-real("ts", ts, positive=True) / self.tau)
-        return _Sampled(ts, self.CHUNK, _ou_chunks(self.mean, self.std, a, seed))
+        grid = real("ts", ts, positive=True) if self.dt is None else self.dt
+        a = math.exp(-grid / self.tau)
+        return _Sampled(grid, self.CHUNK, _ou_chunks(self.mean, self.std, a, seed))
 
     CHUNK: ClassVar[int] = 4096
 

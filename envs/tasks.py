@@ -64,7 +64,7 @@ class RandomLoadSteps:
         if self.times[0] < 0.0:
             raise ValueError(f"times must lie in t >= 0, got {self.times!r}")
 
-    def draw(self, rng: np.random.Generator) -> StepDisturbance:
+    def draw(self, rng: np.random.Generator) -> Disturbance:
         """The :class:`~adrc_mj.signals.StepDisturbance` of one episode, drawn from ``rng``."""
         times = np.sort(rng.uniform(*self.times, self.count))
         return StepDisturbance(tuple(times.tolist()),

@@ -247,7 +247,7 @@ class TrackingEnv(gym.Env[np.ndarray, np.ndarray]):
         super().reset(seed=seed)
         scenario_seed = int(self.np_random.integers(2**63 - 1))
         load = self.task.episode_load(self.np_random)
-        self.scenario = Scenario(self.reference, self.duration, load, self.sensor, scenario_seed)
+        self.scenario = self._episode_scenario(load, scenario_seed)
         self._loop = ClosedLoop(self.plant, self.scenario, self.ref_derivatives, record=record)
         # the controlled output's sensor draws from scenario.rng(); each further encoder from
         # its own generator seeded (scenario seed, index)
@@ -320,6 +320,10 @@ class TrackingEnv(gym.Env[np.ndarray, np.ndarray]):
         return self._loop.trajectory(label, controller_config)
 
     # -- internals --------------------------------------------------------------------------
+    def _episode_scenario(self, load: Disturbance, seed: int) -> Scenario:
+        """The scenario of an episode with its drawn load schedule and scenario seed."""
+        return Scenario(self.reference, self.duration, load, self.sensor, seed)
+
     def _record_option(self, options: dict[str, Any] | None) -> bool:
         """Whether to record the episode: ``options["record"]``, else ``self.record``."""
         options = {} if options is None else options

@@ -211,3 +211,10 @@ def test_recording_settings_name_every_model_with_its_unit():
                 "| disturbance.parts[1].slope | 0.5 | units of u/s |",
                 "| sensor.outlier_rate | 2 | 1/s |", "| sensor.outlier_std | 0.1 | units of y |"):
         assert row in md, row
+
+
+def test_ou_on_its_own_grid_is_the_same_path_at_any_sample_period():
+    scenario = S.Scenario(S.FilteredStep(), 1.0, D.OrnsteinUhlenbeck(std=0.1, dt=0.01), seed=3)
+    fine = scenario.run_disturbance(1e-3).evaluate(np.arange(1000) * 1e-3)
+    coarse = scenario.run_disturbance(1e-2).evaluate(np.arange(100) * 1e-2)
+    assert np.array_equal(fine, np.repeat(coarse, 10))

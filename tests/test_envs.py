@@ -30,7 +30,9 @@ ENV_IDS = tuple(adrc_mj.envs.ENV_MODELS)
 ENCODER_STEP = 2 * math.pi / 4096  # rad, the default 4096 counts per revolution
 #: the warnings check_env gives for an env in physical units, and no others
 EXPECTED_WARNINGS = ("symmetric and normalized", "minimum value is -infinity",
-                     "maximum value is infinity")
+                     "maximum value is infinity",
+                     # gymnasium's own note on a v0 id once v1 is registered (the v1 envs)
+                     "is out of date. You should consider upgrading to version `v1`")
 
 
 def rollout(env, actions, seed):

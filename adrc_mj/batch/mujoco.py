@@ -328,10 +328,31 @@ class BatchMujocoPlant:
         """
         self._batch.reset()
         self._warning[...] = 0
+        self._initial = self._state.copy()
         self.diverged = np.zeros(self.n_lanes, dtype=bool)
         self.diverged_at = np.full(self.n_lanes, math.nan)
         self.divergence_cause = [""] * self.n_lanes
         self._d = np.zeros(self.n_lanes)
+        return self._y_arr[:, self._y_idx].copy()
+
+    def reset_lanes(self, lanes: Any) -> np.ndarray:
+        """Put only ``lanes`` (indices or a boolean mask (N,)) back at rest at qpos0 at t = 0,
+        as :meth:`reset` does for all; the other lanes keep their state.
+
+        Returns
+        -------
+        ndarray (N,)
+            Every lane's output now.
+        """
+        index = np.flatnonzero(np.asarray(lanes)) if np.asarray(lanes).dtype == bool else \
+            np.asarray(lanes, dtype=int)
+        self._state[index] = self._initial[index]
+        self._warning[index] = 0
+        self.diverged[index] = False
+        self.diverged_at[index] = math.nan
+        for i in index.tolist():
+            self.divergence_cause[i] = ""
+        self._d[index] = 0.0
         return self._y_arr[:, self._y_idx].copy()
 
     def step(self, u: Any, d: Any) -> np.ndarray:

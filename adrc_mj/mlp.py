@@ -1,0 +1,204 @@
+"""A trained policy in plain numpy: an MLP read from an ``.npz``, as a policy and a controller.
+
+:class:`MLPPolicy` is the deterministic actor of a SAC policy (stable-baselines3's
+``latent_pi`` ReLU layers, then ``mu``, squashed by tanh: what ``predict(obs,
+deterministic=True)`` returns for a Box action space of [-1, 1]) after the observation
+normalisation it was trained with (gymnasium's ``NormalizeObservation``: ``(obs - mean) /
+sqrt(var + epsilon)``). It needs neither torch nor jax.
+
+:class:`MLPController` runs it as an :class:`adrc_mj.protocols.Controller`: from ``(r, y_meas,
+rd)`` it builds the v1 envs' observation (:mod:`adrc_mj.features`), so a policy trained on
+``adrc_mj/TwoMass-v1`` runs in :func:`adrc_mj.simulate`, sweeps and robustness studies.
+
+File layout (``.npz``): ``W0, b0, W1, b1, ...`` (layer i maps ``W_i.shape[0]`` inputs to
+``W_i.shape[1]`` outputs; the last layer is the output), ``obs_mean``, ``obs_var`` (shape
+(obs,)), ``obs_epsilon`` (scalar) and ``meta`` (a JSON string: the training configuration,
+the step count, the observation spec).
+"""
+
+from __future__ import annotations
+
+import json
+import math
+import os
+from collections.abc import Sequence
+from typing import Any
+
+import numpy as np
+
+from adrc_mj.features import REF_DERIVATIVES, ObservationSpec, ScalarFeatures
+from adrc_mj.validation import limit, real
+
+__all__ = ["MLPPolicy", "MLPController"]
+
+
+class MLPPolicy:
+    """``a = tanh(W_L relu(... relu(W_0 x + b_0) ...) + b_L)``, ``x`` the normalised observation.
+
+    Parameters
+    ----------
+    weights : sequence of (ndarray (n_in, n_out), ndarray (n_out,))
+        Layers, input first; all but the last followed by ReLU, the last by tanh.
+    obs_mean, obs_var : ndarray (n_obs,), optional
+        Observation normalisation (default none: mean 0, var 1 - epsilon).
+    obs_epsilon : float
+    meta : dict, optional
+        Plain-data description (training configuration, steps).
+    """
+
+    def __init__(self, weights: Sequence[tuple[np.ndarray, np.ndarray]], *,
+                 obs_mean: np.ndarray | None = None, obs_var: np.ndarray | None = None,
+                 obs_epsilon: float = 1e-8, meta: dict[str, Any] | None = None) -> None:
+        self.weights = [(np.ascontiguousarray(W, dtype=float), np.asarray(b, dtype=float))
+                        for W, b in weights]
+        if not self.weights:
+            raise ValueError("weights must hold at least one layer, got none")
+        for i, (W, b) in enumerate(self.weights):
+            if W.ndim != 2 or b.shape != (W.shape[1],) or not (
+                    np.isfinite(W).all() and np.isfinite(b).all()):
+                raise ValueError(f"layer {i} must be a finite (n_in, n_out) matrix and (n_out,) "
+                                 f"bias, got shapes {W.shape}, {b.shape}")
+            if i and W.shape[0] != self.weights[i - 1][0].shape[1]:
+                raise ValueError(f"layer {i} takes {W.shape[0]} inputs, layer {i - 1} gives "
+                                 f"{self.weights[i - 1][0].shape[1]}")
+        self.n_obs, self.n_act = self.weights[0][0].shape[0], self.weights[-1][0].shape[1]
+        eps = real("obs_epsilon", obs_epsilon, nonnegative=True)
+        mean = np.zeros(self.n_obs) if obs_mean is None else np.asarray(obs_mean, dtype=float)
+        var = np.full(self.n_obs, 1.0 - eps) if obs_var is None else np.asarray(obs_var, float)
+        if mean.shape != (self.n_obs,) or var.shape != (self.n_obs,) or not np.all(var + eps > 0):
+            raise ValueError(f"obs_mean and obs_var must have shape ({self.n_obs},), var + "
+                             f"epsilon > 0, got {mean.shape}, {var.shape}")
+        self.obs_mean, self.obs_var, self.obs_epsilon = mean, var, eps
+        self._inv_std = 1.0 / np.sqrt(var + eps)
+        self.meta = dict(meta or {})
+        # the normalisation folded into the first layer: x_n W0 + b0 = x W + b
+        W0, b0 = self.weights[0]
+        self._first = (W0 * self._inv_std[:, None], b0 - (mean * self._inv_std) @ W0)
+        W_out, b_out = self.weights[-1]
+        self._out = (np.ascontiguousarray(W_out[:, 0]), float(b_out[0]))
+
+    def actor(self, x: np.ndarray) -> np.ndarray:
+        """The action of already normalised observations ``x`` (n_obs,) or (N, n_obs)."""
+        h = np.asarray(x, dtype=float)
+        for W, b in self.weights[:-1]:
+            h = h @ W
+            h += b
+            np.maximum(h, 0.0, out=h)
+        W, b = self.weights[-1]
+        return np.tanh(h @ W + b)
+
+    def __call__(self, obs: np.ndarray) -> np.ndarray:
+        """The action in [-1, 1] of raw observations ``obs`` (n_obs,) or (N, n_obs): the
+        normalisation folded into the first layer (equal to ``actor`` of the normalised
+        observations up to rounding)."""
+        W, b = self._first
+        h = np.asarray(obs, dtype=float) @ W
+        h += b
+        if len(self.weights) == 1:
+            return np.tanh(h)
+        np.maximum(h, 0.0, out=h)
+        for W, b in self.weights[1:-1]:
+            h = h @ W
+            h += b
+            np.maximum(h, 0.0, out=h)
+        W, b = self.weights[-1]
+        return np.tanh(h @ W + b)
+
+    def act1(self, obs: Sequence[float]) -> float:
+        """The action (float) of one raw observation given as floats, rounded to float32 as
+        an env's observation is: the per-sample path of :class:`MLPController` (one action
+        only)."""
+        if self.n_act != 1:
+            raise ValueError(f"act1 needs a policy with one action, this one has {self.n_act}")
+        W, b = self._first
+        h = np.array(obs, dtype=np.float32) @ W
+        h += b
+        if len(self.weights) == 1:
+            return math.tanh(float(h[0]))
+        np.maximum(h, 0.0, out=h)
+        for W, b in self.weights[1:-1]:
+            h = h @ W
+            h += b
+            np.maximum(h, 0.0, out=h)
+        return math.tanh(float(h @ self._out[0]) + self._out[1])
+
+    def save(self, path: str | os.PathLike[str]) -> None:
+        """Write the ``.npz`` (atomically: a half-written file never replaces an old one)."""
+        from adrc_mj.atomic import atomic_file
+
+        arrays: dict[str, Any] = {f"{k}{i}": a for i, (W, b) in enumerate(self.weights)
+                                  for k, a in (("W", W), ("b", b))}
+        arrays.update(obs_mean=self.obs_mean, obs_var=self.obs_var,
+                      obs_epsilon=np.float64(self.obs_epsilon),
+                      meta=np.array(json.dumps(self.meta)))
+        with atomic_file(path) as tmp:
+            with open(tmp, "wb") as f:
+                np.savez(f, **arrays)
+
+    @classmethod
+    def load(cls, path: str | os.PathLike[str]) -> MLPPolicy:
+        """Read a policy written by :meth:`save` (or ``scripts/train_sac.py``)."""
+        with np.load(path, allow_pickle=False) as z:
+            n = sum(1 for k in z.files if k.startswith("W"))
+            weights = [(z[f"W{i}"], z[f"b{i}"]) for i in range(n)]
+            return cls(weights, obs_mean=z["obs_mean"], obs_var=z["obs_var"],
+                       obs_epsilon=float(z["obs_epsilon"]), meta=json.loads(str(z["meta"])))
+
+
+class MLPController:
+    """An :class:`MLPPolicy` trained on a v1 env, as a :class:`adrc_mj.protocols.Controller`.
+
+    Parameters
+    ----------
+    policy : MLPPolicy or str or path-like
+        The policy, or its ``.npz``.
+    features : adrc_mj.features.ObservationSpec, optional
+        The observation it was trained on; default from ``policy.meta["features"]``.
+    u_min, u_max : float
+        The voltage range that actions [-1, 1] map to (V), linearly (the env's ctrlrange).
+    label : str
+    """
+
+    ref_derivatives = REF_DERIVATIVES
+
+    def __init__(self, policy: MLPPolicy | str | os.PathLike[str], *,
+                 features: ObservationSpec | None = None, u_min: float = -10.0,
+                 u_max: float = 10.0, label: str = "SAC") -> None:
+        self.policy = policy if isinstance(policy, MLPPolicy) else MLPPolicy.load(policy)
+        if features is None:
+            if "features" not in self.policy.meta:
+                raise ValueError("features must be given: the policy's meta has no 'features'")
+            features = ObservationSpec(**self.policy.meta["features"])
+        if features.size != self.policy.n_obs:
+            raise ValueError(f"features give {features.size} observations, the policy takes "
+                             f"{self.policy.n_obs}")
+        self.features = features
+        self.ts = features.control_dt
+        self.u_min, self.u_max = limit("u_min", u_min), limit("u_max", u_max)
+        if not self.u_min < self.u_max:
+            raise ValueError(f"u_min must be < u_max, got {u_min!r}, {u_max!r}")
+        self.label = label
+        self._memory = ScalarFeatures(features)
+
+    @property
+    def state(self) -> np.ndarray | None:
+        """Last measurement, last action and error integral (a copy)."""
+        m = self._memory
+        return np.array([m.y_prev, m.a_prev, m.z])
+
+    def reset(self, y0: float = 0.0) -> None:
+        self._memory.reset()
+
+    def step(self, r: float, y: float, rd: Sequence[float] = ()) -> float:
+        """Voltage u[k] (V) from reference r, measurement y and ``rd = (r', r'')``."""
+        obs = self._memory.observe(r, rd[0], rd[1], y)
+        # as in the env: float32 observation and action
+        a = float(np.float32(self.policy.act1(obs)))
+        self._memory.a_prev = a
+        return self.u_min + (a + 1.0) * 0.5 * (self.u_max - self.u_min)
+
+    def config(self) -> dict[str, Any]:
+        """Plain-data description: the features, the limits and the policy's meta."""
+        return {"controller": "MLPController", "label": self.label,
+                "features": self.features.config(), "u_min": self.u_min, "u_max": self.u_max,
+                "policy": {k: v for k, v in self.policy.meta.items() if k != "curve"}}

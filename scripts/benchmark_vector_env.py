@@ -1,0 +1,71 @@
+"""Env steps per second: one plain adrc_mj/TwoMass-v1 against the batch-engine vector env.
+
+Each candidate steps random actions for ``--seconds`` of wall time per repeat, the repeats
+interleaved (plain, vector, sync, plain, ...) so that machine load hits all alike; the median
+of the repeats is printed with the ratio vector / plain (env steps: one step of N lanes
+counts N). ``--nthread`` sets the batch physics threads.
+
+    nice -n 10 .venv/bin/python scripts/benchmark_vector_env.py
+"""
+
+from __future__ import annotations
+
+import argparse
+import os
+import statistics
+import time
+
+import gymnasium as gym
+import numpy as np
+
+import adrc_mj  # noqa: F401  (registers the envs)
+
+
+def rate(env, n: int, seconds: float, rng: np.random.Generator) -> float:  # type: ignore[no-untyped-def]
+    """Env steps per second of ``env`` (``n`` lanes; 0: a plain env)."""
+    shape = (n, 1) if n else (1,)
+    env.reset(seed=0)
+    steps, start = 0, time.perf_counter()
+    while time.perf_counter() - start < seconds:
+        for _ in range(50):
+            out = env.step(rng.uniform(-1, 1, shape).astype(np.float32))
+            if not n and (out[2] or out[3]):
+                env.reset()
+        steps += 50 * max(n, 1)
+    return steps / (time.perf_counter() - start)
+
+
+def main() -> None:
+    p = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
+    p.add_argument("--num-envs", type=int, default=8)
+    p.add_argument("--repeats", type=int, default=5)
+    p.add_argument("--seconds", type=float, default=3.0)
+    p.add_argument("--nthread", type=int, default=1)
+    p.add_argument("--control-dt", type=float, default=0.01)
+    args = p.parse_args()
+    n, rng = args.num_envs, np.random.default_rng(0)
+    kwargs = {"control_dt": args.control_dt}
+    envs = {
+        "plain gym.make": (gym.make("adrc_mj/TwoMass-v1", **kwargs), 0),
+        f"make_vec vector_entry_point ({n} lanes, nthread {args.nthread})": (
+            gym.make_vec("adrc_mj/TwoMass-v1", num_envs=n, vectorization_mode="vector_entry_point",
+                         nthread=args.nthread, **kwargs), n),
+        f"make_vec sync ({n} envs)": (
+            gym.make_vec("adrc_mj/TwoMass-v1", num_envs=n, vectorization_mode="sync", **kwargs), n),
+    }
+    rates: dict[str, list[float]] = {name: [] for name in envs}
+    for _ in range(args.repeats):
+        for name, (env, lanes) in envs.items():
+            rates[name].append(rate(env, lanes, args.seconds, rng))
+    print(f"adrc_mj/TwoMass-v1, control_dt {args.control_dt} s, {args.repeats} interleaved "
+          f"repeats of {args.seconds} s, median (min-max) env steps/s; load "
+          f"{os.getloadavg()[0]:.1f} on {os.cpu_count()} cores")
+    plain = statistics.median(rates["plain gym.make"])
+    for name, values in rates.items():
+        med = statistics.median(values)
+        print(f"  {name:48s} {med:8.0f} ({min(values):.0f}-{max(values):.0f})  "
+              f"ratio to plain {med / plain:.2f}")
+
+
+if __name__ == "__main__":
+    main()

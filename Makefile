@@ -9,7 +9,7 @@ PIP_INSTALL = -m pip install --quiet --disable-pip-version-check
 $(STAMP): pyproject.toml constraints.txt
 	$(PYTHON) -m venv $(VENV)
 	$(VENV)/bin/python $(PIP_INSTALL) -c constraints.txt --upgrade pip
-	$(VENV)/bin/python $(PIP_INSTALL) -c constraints.txt -e ".[test,distributed]"
+	$(VENV)/bin/python $(PIP_INSTALL) -c constraints.txt -e ".[test,distributed,identify]"
 	touch $(STAMP)
 
 .PHONY: demo test test-latest paper bench rl-train rl-test

@@ -27,6 +27,7 @@ if TYPE_CHECKING:  # what __getattr__ returns, for type checkers
     from adrc_mj.controllers import PID, ErrorADRC, OutputADRC
     from adrc_mj.design import ADRCDesign
     from adrc_mj.errors import DivergenceError
+    from adrc_mj.identification.fit import identify
     from adrc_mj.policies import run_episode
     from adrc_mj.tf_controller import TransferFunctionADRC
     from adrc_mj.transfer import transfer_functions
@@ -39,6 +40,7 @@ _ATTRIBUTES = {
     "simulate_batch": "adrc_mj.batch", "BatchTrajectory": "adrc_mj.batch",
     "run_episode": "adrc_mj.policies", "transfer_functions": "adrc_mj.transfer",
     "tune": "adrc_mj.assistant", "TuningReport": "adrc_mj.assistant",
+    "identify": "adrc_mj.identification.fit",
 }
 #: Submodules reachable as attributes of the package.
 _SUBMODULES = ("analysis", "assistant", "metrics", "policies", "signals", "transfer", "tuning")

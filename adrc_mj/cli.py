@@ -20,6 +20,7 @@ from pathlib import Path
 from typing import TYPE_CHECKING, Any
 
 from adrc_mj import export_cli
+from adrc_mj.identification import cli as identify_cli
 from adrc_mj.cliformat import HelpFormatter, add_quiet, package_version
 from adrc_mj.errors import DivergenceError
 from adrc_mj.robustness import cli as robustness_cli
@@ -552,6 +553,7 @@ def build_parser() -> argparse.ArgumentParser:
     sweep_cli.add_parser(sub)
     robustness_cli.add_parser(sub)
     export_cli.add_parser(sub)
+    identify_cli.add_parsers(sub)
     return parser
 
 

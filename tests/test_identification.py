@@ -1,0 +1,268 @@
+"""adrc_mj.identification: logs in, parameters out, against hidden rigs the fit never sees.
+
+The truth of every fit here lives in a perturbed copy of a bundled model (bench.hidden_rig),
+simulated by bench.open_loop (mujoco.rollout on a ZOH input shifted by the delay), not by
+the fit's residual pipeline (mujoco.sysid rollouts, delay applied to the outputs); the fit
+receives only the quantised, noisy log.
+"""
+
+import json
+import math
+
+import numpy as np
+import pytest
+from scipy import stats
+
+from adrc_mj.identification import bench, calibrate, fit, logs, params, plan
+from adrc_mj.identification.simulation import open_loop
+
+#: The hidden DC-motor rig of the fits below: factors on the nominal values, input delay.
+FACTORS = {"motor_inertia": 1.3, "friction": 1.5, "gain": 0.9}
+DELAY = 1.5e-3
+FREE = ["motor_inertia", "friction", "gain", "delay"]
+SEEDS = (0, 1, 2)
+
+
+@pytest.fixture(scope="module")
+def dc_plan():
+    return plan.excitation("dc_motor", duration=2.5, period=1.0, step_time=0.15)
+
+
+@pytest.fixture(scope="module")
+def rig():
+    return bench.hidden_rig("dc_motor", FACTORS, delay=DELAY)
+
+
+@pytest.fixture(scope="module")
+def fits(dc_plan, rig):
+    return {seed: fit.identify(bench.bench_log(rig, dc_plan.u, 1e-3, seed=seed),
+                               model="dc_motor", params=FREE) for seed in SEEDS}
+
+
+# --- logs ---------------------------------------------------------------------------------
+
+
+def _arrays(n=50, ts=1e-3):
+    t = np.arange(n) * ts
+    return t, np.sin(40 * t), {"angle": np.cos(30 * t)}
+
+
+def test_csv_roundtrip_with_units_in_the_header(tmp_path):
+    t, u, out = _arrays()
+    path = logs.save_log(logs.make_log(t, u, out), tmp_path / "log.csv")
+    assert path.read_text().splitlines()[0] == "t [s],u [V],angle [rad]"
+    back = logs.load_log(path)
+    np.testing.assert_allclose(back.t, t, rtol=1e-9, atol=1e-12)
+    np.testing.assert_allclose(back.outputs["angle"], out["angle"], rtol=1e-9, atol=1e-12)
+    assert back.ts == pytest.approx(1e-3)
+
+
+def test_sidecar_units_are_converted_to_si(tmp_path):
+    import pandas as pd
+
+    t, u, out = _arrays()
+    pd.DataFrame({"t": t * 1e3, "u": u * 1e3, "angle": np.degrees(out["angle"])}).to_parquet(
+        tmp_path / "log.parquet")
+    (tmp_path / "log.json").write_text(json.dumps({"units": {"t": "ms", "u": "mV",
+                                                             "angle": "deg"}}))
+    back = logs.load_log(tmp_path / "log.parquet")
+    np.testing.assert_allclose(back.t, t, atol=1e-15)
+    np.testing.assert_allclose(back.u, u, atol=1e-15)
+    np.testing.assert_allclose(back.outputs["angle"], out["angle"], atol=1e-14)
+
+
+@pytest.mark.parametrize("edit, message", [
+    (lambda t, u, y: (t.__setitem__(7, t[5]), None), "'t' is not strictly increasing at row 7 (line 9)"),
+    (lambda t, u, y: (y.__setitem__(12, np.nan), None), "column 'angle' has a non-finite value (nan) at row 12 (line 14)"),
+    (lambda t, u, y: (t.__setitem__(slice(30, None), t[30:] + 5e-4), None), "not constant: t[30] - t[29] = 0.0015 s at row 30"),
+])
+def test_bad_logs_name_the_column_and_row(tmp_path, edit, message):
+    import pandas as pd
+
+    t, u, out = _arrays()
+    edit(t, u, out["angle"])
+    pd.DataFrame({"t [s]": t, "u [V]": u, "angle [rad]": out["angle"]}).to_csv(
+        tmp_path / "bad.csv", index=False)
+    with pytest.raises(ValueError) as err:
+        logs.load_log(tmp_path / "bad.csv")
+    assert message in str(err.value)
+
+
+def test_missing_or_unknown_units_are_refused(tmp_path):
+    import pandas as pd
+
+    t, u, out = _arrays()
+    pd.DataFrame({"t": t, "u": u, "angle": out["angle"]}).to_csv(tmp_path / "a.csv",
+                                                                  index=False)
+    with pytest.raises(ValueError, match="no units"):
+        logs.load_log(tmp_path / "a.csv")
+    pd.DataFrame({"t [s]": t, "u [V]": u, "angle [furlong]": out["angle"]}).to_csv(
+        tmp_path / "b.csv", index=False)
+    with pytest.raises(ValueError, match="column 'angle' has unit 'furlong'"):
+        logs.load_log(tmp_path / "b.csv")
+
+
+def test_a_recording_gives_its_runs_u_and_measured_y(tmp_path):
+    from adrc_mj import recording
+    from adrc_mj.simulate import Trajectory
+
+    t, u, out = _arrays()
+    y = out["angle"]
+    run = Trajectory(t=t, r=np.zeros_like(t), rd=np.zeros((t.size, 0)), y=y, y_meas=y + 1e-3,
+                     u=u, d=np.zeros_like(t), x_hat=None, outputs={}, label="eADRC",
+                     config={"plant": {"type": "MujocoPlant", "output": "angle"}})
+    path = recording.record([run], tmp_path / "run.rrd", blueprint=False)
+    back = logs.load_log(path)
+    np.testing.assert_array_equal(back.u, u)
+    np.testing.assert_array_equal(back.outputs["angle"], y + 1e-3)
+    with pytest.raises(ValueError, match="no run 'PID'"):
+        logs.load_log(path, run="PID")
+
+
+def test_log_outputs_must_be_the_models_encoders():
+    t, u, _ = _arrays(200)
+    log = logs.make_log(t, u, {"load_angle": np.zeros_like(t)})
+    with pytest.raises(ValueError, match=r"not encoders of this model; allowed: \['angle'\]"):
+        fit.identify(log, model="dc_motor", params=["friction"])
+    with pytest.raises(ValueError, match="not parameters of this rig"):
+        fit.identify(logs.make_log(t, u, {"angle": np.zeros_like(t)}), model="dc_motor",
+                     params=["stiffness"])
+
+
+# --- parameters and the hidden rigs --------------------------------------------------------
+
+
+def test_nominal_values_are_the_documented_ones():
+    import mujoco
+
+    m = mujoco.MjModel.from_xml_path(str(plan_path("two_mass")))
+    values = params.nominal_values(m, params.rig_names(m))
+    # models/two_mass.xml: N^2 Jm + Jg = 70^2 4.606e-7 + 5.2822e-5, J2 = 5.457e-4 as compiled
+    assert values["motor_inertia"] == pytest.approx(70 ** 2 * 4.606e-7 + 5.2822e-5, rel=1e-12)
+    assert values["inertia"] == pytest.approx(5.457e-4, rel=2e-4)
+    assert (values["stiffness"], values["shaft_damping"], values["friction"]) == \
+        (1.0, 1.5e-3, 0.01)
+
+
+def plan_path(name):
+    from importlib import resources
+
+    return resources.files("adrc_mj.models").joinpath(f"{name}.xml")
+
+
+def test_gain_folded_into_the_motor_is_an_amplifier():
+    """A rig with amplifier gain g driven by u moves exactly as the nominal rig driven by
+    g u (the dcmotor torque N K (g u - N K w) / R), friction and all."""
+    u = plan.excitation("dc_motor", duration=0.6, period=0.3, step_time=0.05).u
+    amplified = bench.hidden_rig("dc_motor", {"gain": 0.8}).model
+    nominal = bench.hidden_rig("dc_motor", {}).model
+    a = open_loop(amplified, u, 1e-3, ("angle",))["angle"]
+    b = open_loop(nominal, 0.8 * u, 1e-3, ("angle",))["angle"]
+    np.testing.assert_allclose(a, b, rtol=1e-9, atol=1e-12)
+    assert np.ptp(a) > 0.05
+
+
+def test_input_delay_shifts_the_response_by_whole_samples():
+    u = plan.excitation("dc_motor", duration=0.6, period=0.3, step_time=0.05).u
+    late = bench.hidden_rig("dc_motor", {}, delay=3e-3)
+    now = bench.hidden_rig("dc_motor", {})
+    a = open_loop(late.model, u, 1e-3, ("angle",), delay=3e-3)["angle"]
+    b = open_loop(now.model, u, 1e-3, ("angle",))["angle"]
+    np.testing.assert_array_equal(a[3:], b[:-3])
+
+
+def test_plan_stays_in_the_band_and_the_amplifiers_range(dc_plan):
+    assert np.max(np.abs(dc_plan.u)) <= 0.3 * 10 + 1e-12
+    broad = dc_plan.u[(dc_plan.t >= dc_plan.rest) & (dc_plan.t < dc_plan.rest + dc_plan.period)]
+    power = np.abs(np.fft.rfft(broad)) ** 2
+    f = np.fft.rfftfreq(broad.size, 1e-3)
+    inside = (f >= dc_plan.band[0] - 1e-9) & (f <= dc_plan.band[1] + 1e-9)
+    assert power[inside].sum() / power.sum() > 0.999
+    # friction steps: +-2, 4, 8 x the breakaway voltage R tau_c / (N K) = 2.6 0.01 / (70 7.68e-3)
+    assert dc_plan.step_levels[:2] == pytest.approx((2 * 0.026 / 0.5376, -2 * 0.026 / 0.5376))
+
+
+# --- fits against the hidden rig -----------------------------------------------------------
+
+
+def test_intervals_cover_the_truth_at_their_level(fits, rig):
+    """Over 3 seeds x 4 parameters, the 95 % intervals must not miss the hidden truth more
+    often than chance allows (binomial, p < 0.01), and must be informative (< +-5 %)."""
+    covered = trials = 0
+    for result in fits.values():
+        for e in result.estimates:
+            assert e.identified, e.reason
+            assert e.half_width < 0.05 * e.value, e
+            covered += abs(e.value - rig.truth[e.name]) <= e.half_width
+            trials += 1
+    threshold = stats.binom.ppf(0.01, trials, 0.95)
+    assert covered >= threshold, f"{covered} of {trials} intervals hold the truth"
+
+
+def test_held_out_error_is_the_encoders_noise(fits):
+    """On the held-out part the calibrated model's error is the measurement's own: the
+    residual is within 10 % of the quantisation-plus-noise std sqrt(q^2/12 + 2e-4^2)."""
+    q = bench.ENCODER_RESOLUTION
+    noise = math.sqrt(q ** 2 / 12 + 2e-4 ** 2)
+    for result in fits.values():
+        y, s = result.log.outputs["angle"], result.simulated["angle"]
+        n = result.fit_samples
+        assert np.sqrt(np.mean((y[n:] - s[n:]) ** 2)) == pytest.approx(noise, rel=0.1)
+        assert result.nrmse_holdout["angle"] < 0.02
+
+
+def test_degenerate_parameters_are_named_not_found(dc_plan):
+    """The disc's inertia and the motor's sit on the same hinge: only their sum acts."""
+    rig = bench.hidden_rig("dc_motor", FACTORS)
+    log = bench.bench_log(rig, dc_plan.u[:1200], 1e-3, seed=9)
+    result = fit.identify(log, model="dc_motor", params=["inertia", "motor_inertia"],
+                          max_iters=8)
+    for name in ("inertia", "motor_inertia"):
+        e = result.estimate(name)
+        assert not e.identified and "correlated with" in e.reason
+    assert abs(result.correlation[0, 1]) > 0.95
+    xml = calibrate.calibrated_xml(result)
+    assert "Not determined by the log" in xml and "inertia (" in xml
+
+
+def test_adrc_tuned_on_the_twin_meets_the_targets_on_the_hidden_rig(fits, rig, tmp_path):
+    import adrc_mj
+    from adrc_mj.analysis import loop_analysis
+    from adrc_mj.registry import DESIGN_TARGETS
+
+    twin = calibrate.calibrated_plant(fits[0], "angle")
+    hidden = rig.plant("angle", tmp_path)
+    assert twin.nominal_b0 == pytest.approx(hidden.nominal_b0, rel=0.01)
+    report = adrc_mj.tune(twin, phase_margin_deg=DESIGN_TARGETS["phase_margin_deg"],
+                          gain_margin_db=DESIGN_TARGETS["gain_margin_db"])
+    margins = loop_analysis(hidden, report.controller("eADRC"))
+    assert margins.stable
+    assert margins.phase_margin_deg >= DESIGN_TARGETS["phase_margin_deg"] - 0.5
+    assert 20 * math.log10(margins.gain_margin) >= DESIGN_TARGETS["gain_margin_db"] - 0.1
+
+
+# --- the commands ---------------------------------------------------------------------------
+
+
+def test_excite_and_identify_commands(tmp_path, capsys):
+    from adrc_mj import cli
+    from adrc_mj.plants import MujocoPlant
+
+    assert cli.main(["excite", "--model", "dc_motor", "--duration", "2", "--out",
+                     str(tmp_path / "plan.csv")]) == 0
+    for name in ("plan.csv", "plan.preview.csv", "plan.png"):
+        assert (tmp_path / name).is_file()
+    out = tmp_path / "id"
+    assert cli.main(["identify", str(tmp_path / "plan.preview.csv"), "--model", "dc_motor",
+                     "--params", "friction,gain", "--out", str(out)]) == 0
+    for name in ("calibrated.xml", "summary.md", "fit.png", "fit.rrd", "result.json"):
+        assert (out / name).is_file()
+    result = json.loads((out / "result.json").read_text())
+    gain = next(e for e in result["estimates"] if e["name"] == "gain")
+    assert abs(gain["value"] - 1.0) <= gain["half_width"] < 0.01  # the preview is nominal
+    plant = MujocoPlant(out / "calibrated.xml", output="angle")
+    assert result["calibrated"]["b0"] == pytest.approx(plant.nominal_b0, rel=1e-12)
+    assert "identified by adrc-mj identify: gain" in (out / "calibrated.xml").read_text()
+    assert cli.main(["identify", str(tmp_path / "plan.preview.csv"), "--model", "dc_motor",
+                     "--params", "stiffness", "--out", str(tmp_path / "x")]) == 2
+    assert "not parameters of this rig" in capsys.readouterr().err

@@ -20,8 +20,8 @@ from pathlib import Path
 from typing import TYPE_CHECKING, Any
 
 from adrc_mj import export_cli
+from adrc_mj.cliformat import HelpFormatter, VersionAction, add_quiet
 from adrc_mj.identification import cli as identify_cli
-from adrc_mj.cliformat import HelpFormatter, add_quiet, package_version
 from adrc_mj.errors import DivergenceError
 from adrc_mj.robustness import cli as robustness_cli
 from adrc_mj.sweep import cli as sweep_cli
@@ -543,8 +543,7 @@ def build_parser() -> argparse.ArgumentParser:
     """The ``adrc-mj`` parser with every subcommand."""
     parser = argparse.ArgumentParser(prog="adrc-mj", description=DESCRIPTION,
                                      formatter_class=HelpFormatter)
-    parser.add_argument("--version", action="version",
-                        version=f"adrc-mj {package_version()}")
+    parser.add_argument("--version", action=VersionAction)
     sub = parser.add_subparsers(dest="command", required=True)
     _add_compare(sub)
     _add_tune(sub)

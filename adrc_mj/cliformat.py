@@ -4,10 +4,11 @@
 from __future__ import annotations
 
 import argparse
-import importlib.metadata
 import textwrap
+from collections.abc import Sequence
+from typing import Any
 
-__all__ = ["HelpFormatter", "add_quiet", "package_version"]
+__all__ = ["HelpFormatter", "VersionAction", "add_quiet", "package_version"]
 
 
 class HelpFormatter(argparse.HelpFormatter):
@@ -41,9 +42,25 @@ def add_quiet(p: argparse.ArgumentParser) -> None:
                    "printed); without a terminal there is no progress bar either")
 
 
+class VersionAction(argparse.Action):
+    """``--version``: print ``PROG VERSION`` and exit; the metadata is read only then (not
+    when the parser is built: ``--help`` stays quick)."""
+
+    def __init__(self, option_strings: Sequence[str], dest: str, **kwargs: Any) -> None:
+        super().__init__(option_strings, dest, nargs=0, default=argparse.SUPPRESS,
+                         help="print the version and exit")
+
+    def __call__(self, parser: argparse.ArgumentParser, namespace: argparse.Namespace,
+                 values: Any, option_string: str | None = None) -> None:
+        print(f"{parser.prog} {package_version()}")
+        parser.exit()
+
+
 def package_version() -> str:
     """The installed distribution's version (package metadata), ``0+unknown`` when the
     package runs from a source tree that was never installed."""
+    import importlib.metadata
+
     try:
         return importlib.metadata.version("adrc-mj")
     except importlib.metadata.PackageNotFoundError:

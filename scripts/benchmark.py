@@ -11,6 +11,7 @@ from __future__ import annotations
 import argparse
 import json
 import math
+import os
 import platform
 import sys
 import timeit
@@ -218,7 +219,11 @@ def main(argv: list[str] | None = None) -> int:
     results = previous.get("sections", {})
     for name in args.only or SECTIONS:
         print(f"== {name}", flush=True)
+        load_before = os.getloadavg()[0]
         results[name] = SECTIONS[name](args.quick)
+        # the machine's 1-minute load average around the section (other work on it)
+        results[name]["load_average_1min"] = {"before": load_before,
+                                              "after": os.getloadavg()[0]}
         print(json.dumps(results[name], indent=2, default=_finite))
     args.out.write_text(json.dumps({"machine": machine(), "sections": results}, indent=2,
                                    default=_finite) + "\n")

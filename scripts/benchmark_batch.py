@@ -13,6 +13,7 @@ from __future__ import annotations
 
 import argparse
 import json
+import os
 import platform
 import time
 from collections.abc import Callable
@@ -88,7 +89,10 @@ def main() -> None:
     parser.add_argument("--lanes", type=int, default=4096, help="batch lanes (default 4096)")
     parser.add_argument("--out", type=Path, default=RESULTS, help="results JSON file")
     args = parser.parse_args()
+    load_before = os.getloadavg()[0]
     results = measure(args.lanes)
+    results["machine"]["load_average_1min"] = {"before": load_before,
+                                               "after": os.getloadavg()[0]}
     text = json.dumps(results, indent=2)
     print(text)
     with atomic_file(args.out) as tmp:

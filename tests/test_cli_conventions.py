@@ -160,3 +160,13 @@ def test_refusals_name_the_option_as_typed_and_the_way_out(tmp_path, capsys, ext
     err = capsys.readouterr().err.strip()
     assert len(err.splitlines()) == 1 and expected in err, err
     assert not (tmp_path / "o" / "compare.rrd").exists()
+
+
+@pytest.mark.parametrize("argv", [["sweep", "s.toml", "--out", "d"], ["robustness", "--out", "d"],
+                                  ["paper"], ["compare"]])
+def test_quiet_is_accepted_wherever_there_is_progress(argv):
+    parser = cli.build_parser()
+    assert parser.parse_args([*argv, "--quiet"]).quiet is True
+    assert parser.parse_args(argv).quiet is False
+    if argv[0] in ("sweep", "robustness"):  # the older spelling still works
+        assert parser.parse_args([*argv, "--no-progress"]).quiet is True

@@ -32,7 +32,7 @@ SHORT = ["compare", "--plant", "GP2", "--duration", "2", "--steps", "0:1", "--lo
          "--noise-start", "1.5", "--seeds", "2"]
 #: words that give an option's unit or say it has none
 UNIT = re.compile(r"\((s|rad/s|V|deg|dB|output unit[^)]*)\)|\bunits? of\b|rad|N m|V/s|"
-                  r"factor|counts|ratio|number|seed|per second")
+                  r"factor|counts|ratio|number|seed|per second|fraction|probability|correlation|Hz")
 
 
 def subparsers():
@@ -43,7 +43,7 @@ def subparsers():
 
 def test_every_option_has_help_and_numbers_a_unit():
     parser, commands = subparsers()
-    assert set(commands) == {"compare", "tune", "replay", "paper", "sweep", "robustness",
+    assert set(commands) >= {"compare", "tune", "replay", "paper", "sweep", "robustness",
                              "export"}
     for name, p in commands.items():
         assert p.description, f"{name} --help has no description"
@@ -57,8 +57,7 @@ def test_every_option_has_help_and_numbers_a_unit():
             assert shown.count("default") <= 1, shown  # stated once at most
 
 
-@pytest.mark.parametrize("command", [[], ["compare"], ["tune"], ["replay"], ["paper"],
-                                     ["sweep"], ["robustness"], ["export"]])
+@pytest.mark.parametrize("command", [[], *([name] for name in subparsers()[1])])
 def test_help_has_no_markup_and_no_empty_defaults(command, capsys):
     with pytest.raises(SystemExit) as stop:
         cli.main([*command, "--help"])

@@ -31,7 +31,8 @@ def add_parsers(sub: Any) -> None:
     p.add_argument("--out", type=Path, required=True, help="plan CSV (columns t [s], u [V])")
     p.add_argument("--duration", type=float, default=20.0, help="length (s)")
     p.add_argument("--ts", type=float, default=1e-3, help="sample period (s)")
-    p.add_argument("--signal", choices=("multisine", "prbs"), default="multisine")
+    p.add_argument("--signal", choices=("multisine", "prbs"), default="multisine",
+                   help="broadband part of the test input: multisine or PRBS")
     p.add_argument("--band", type=float, nargs=2, default=None, metavar=("F_LO", "F_HI"),
                    help="frequency band (Hz); default around the rig's f_c")
     p.add_argument("--amplitude", type=float, default=None,
@@ -61,7 +62,8 @@ def add_parsers(sub: Any) -> None:
                    "or angle)")
     q.add_argument("--fit-fraction", type=float, default=0.7,
                    help="fraction of the log (from its start) fitted; the rest is held out")
-    q.add_argument("--level", type=float, default=0.95, help="confidence level")
+    q.add_argument("--level", type=float, default=0.95,
+                   help="confidence level of the intervals (a probability)")
     q.add_argument("--max-halfwidth", type=float, default=0.25,
                    help="largest interval half-width, as a fraction of the value, of an "
                    "identified parameter")

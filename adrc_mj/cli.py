@@ -42,9 +42,10 @@ A MuJoCo-backed test-bed for linear ADRC in output and error form (Madonski, Her
 Stankovic, Control Theory and Technology 2023).
 
 conventions: --out DIR is the folder of a command's outputs (compare, paper, sweep,
-robustness, export, identify); --quiet drops the progress report (compare, paper, sweep, robustness),
-which is also off when stderr is not a terminal. A refused argument or path writes nothing
-and exits with status 2, a diverged simulation 1, Ctrl-C 130, each with one line on stderr.
+robustness, export, identify); --quiet drops the progress report (compare, paper, sweep,
+robustness), which is also off when stderr is not a terminal. A refused argument or path
+writes nothing and exits with status 2, a diverged simulation 1, Ctrl-C 130, each with one
+line on stderr.
 """
 
 #: compare's output files inside --out, by option.

@@ -39,7 +39,7 @@ def add_parser(sub: Any) -> None:
     p.add_argument("--draws", type=int, default=250, metavar="N",
                    help="Monte Carlo draws per structure and plant")
     p.add_argument("--quick", action="store_true",
-                   help="a reduced study (coarser grids, at most 6 draws; under a minute)")
+                   help="a reduced study (coarser grids, at most 6 draws)")
     add_executor_options(p)
     p.set_defaults(func=run)
 

@@ -30,7 +30,8 @@ from adrc_mj.validation import (finite_floats, integer, real, reached, set_field
                                 time_array)
 
 __all__ = ["Disturbance", "NoDisturbance", "StepDisturbance", "Ramp", "Periodic",
-           "OrnsteinUhlenbeck", "RandomSteps", "Sum", "PlantChange", "child_seed"]
+           "AngleHarmonics", "OrnsteinUhlenbeck", "RandomSteps", "Sum", "PlantChange",
+           "angle_terms", "child_seed"]
 
 
 def child_seed(seed: np.random.SeedSequence, *key: int) -> np.random.SeedSequence:
@@ -181,6 +182,61 @@ class Periodic(Disturbance):
         for a, h, phi in zip(self.amplitudes, self.harmonics, self.phases):
             d += a * np.sin(2.0 * math.pi * h * self.frequency * t + phi)
         return d
+
+
+@dataclass(frozen=True)
+class AngleHarmonics(Disturbance):
+    """A load tied to a shaft angle, e.g. a cogging torque or an eccentric load:
+    ``d = sum_i amplitudes[i] sin(harmonics[i] per_revolution theta + phases[i])``.
+
+    ``theta`` is the plant output ``output`` (rad) at the start of each period, and d is
+    held over the period (a good approximation while theta moves little in one period).
+    The closed loops (:func:`adrc_mj.simulate.simulate`, ``simulate_batch``, the plain envs)
+    add it to the time schedule and record the sum as the run's d; ``evaluate(t)`` gives its
+    part that depends on time alone: zero.
+
+    Parameters
+    ----------
+    output : str
+        The plant output holding the angle (e.g. ``angle``, ``motor_angle``); a plant that
+        does not report it is refused.
+    per_revolution : int
+        Periods of the fundamental per revolution (cogging: the slot/pole count), >= 1.
+    amplitudes, harmonics, phases
+        As :class:`Periodic` (units of d; harmonic numbers; rad).
+    """
+
+    output: str = "angle"
+    per_revolution: int = 1
+    amplitudes: tuple = (0.01,)
+    harmonics: tuple = (1,)
+    phases: tuple = ()
+    units: ClassVar[dict[str, str]] = {"per_revolution": "1/rev", "amplitudes": "d",
+                                       "phases": "rad"}
+
+    def __post_init__(self) -> None:
+        if not isinstance(self.output, str):
+            raise ValueError(f"output must be the name of a plant output, got {self.output!r}")
+        shape = Periodic(1.0, self.amplitudes, self.harmonics, self.phases)  # same checks
+        set_fields(self, per_revolution=integer("per_revolution", self.per_revolution, 1),
+                   amplitudes=shape.amplitudes, harmonics=shape.harmonics, phases=shape.phases)
+
+    def _evaluate(self, t: np.ndarray) -> np.ndarray:
+        return np.zeros(t.size)
+
+    def at(self, outputs: Any) -> Any:
+        """d at the plant outputs ``outputs`` (a mapping; float or per-lane arrays)."""
+        theta = self.per_revolution * np.asarray(outputs[self.output], dtype=float)
+        return sum(a * np.sin(h * theta + phi)
+                   for a, h, phi in zip(self.amplitudes, self.harmonics, self.phases))
+
+
+def angle_terms(disturbance: Disturbance) -> tuple[AngleHarmonics, ...]:
+    """The :class:`AngleHarmonics` parts of ``disturbance`` (itself, or inside a :class:`Sum`)."""
+    if isinstance(disturbance, AngleHarmonics):
+        return (disturbance,)
+    return tuple(term for part in getattr(disturbance, "parts", ())
+                 for term in angle_terms(part))
 
 
 @dataclass(frozen=True)

@@ -161,6 +161,19 @@ def _change_samples(plant: Plant, scenario: Scenario) -> list[tuple[int, Any]]:
             for c in scenario.changes]
 
 
+def _angle_terms(plant: Plant, scenario: Scenario) -> tuple[Any, ...]:
+    """The scenario's angle-tied loads, checked against the plant's outputs."""
+    from adrc_mj.disturbances import angle_terms
+
+    terms = angle_terms(scenario.disturbance)
+    known = plant.outputs() if terms else {}
+    for term in terms:
+        if term.output not in known:
+            raise ValueError(f"AngleHarmonics output must be an output of the plant "
+                             f"{sorted(known)}, got {term.output!r}")
+    return terms
+
+
 class ClosedLoop:
     """Plant and scenario set up for one run: the per-sample mechanics of every closed loop.
 
@@ -215,6 +228,7 @@ class ClosedLoop:
         self._measure = scenario.sensor.make(plant.ts, rng).measure
         self._disturbance = scenario.run_disturbance(plant.ts)
         self._changes = _change_samples(plant, scenario)
+        self._angle = _angle_terms(plant, scenario)
         self._blocks: list[tuple[np.ndarray, np.ndarray, np.ndarray]] = []
         self._start, self._size = 0, 0
         self._y_true: list[float] = []
@@ -245,8 +259,8 @@ class ClosedLoop:
 
     @property
     def disturbance(self) -> float:
-        """Disturbance d[k] of the current sample."""
-        return self._d[self._index()]
+        """Disturbance d[k] of the current sample (after :meth:`observe`)."""
+        return self._applied_d(self._index())
 
     def observe(self) -> tuple[float, Sequence[float], float]:
         """Sample k: return ``(r[k], rd[k], y_meas[k])`` after checking the true output."""
@@ -274,7 +288,7 @@ class ClosedLoop:
             raise self._divergence("controller state not finite", state, self.controller)
         if self._changes and self._changes[0][0] <= self.k:
             self._apply_changes()
-        y = self.plant.step(u, self._d[i])
+        y = self.plant.step(u, self._applied_d(i) if self._angle else self._d[i])
         if self.record:
             self._u.append(u)
             self._states.append(state)
@@ -306,6 +320,17 @@ class ClosedLoop:
             f_hat=estimate_f(self.controller, self.scenario.reference, t, x_hat),
         )
 
+    def _applied_d(self, i: int) -> float:
+        """d of block entry i: the schedule plus the angle-tied terms at the outputs read by
+        the last observe (written back, so the trajectory records what was applied)."""
+        if not self._angle:
+            return self._d[i]
+        d = self._blocks_d[i] + sum(float(term.at(self._now)) for term in self._angle)
+        self._d[i] = d
+        if self.record:
+            self._blocks[-1][2][i] = d
+        return d
+
     def _apply_changes(self) -> None:
         """Set the plant parameters whose change is due at sample k (scenario.changes)."""
         while self._changes and self._changes[0][0] <= self.k:
@@ -328,6 +353,7 @@ class ClosedLoop:
         ref = self.scenario.reference.evaluate(t, self.m)
         d = np.asarray(self._disturbance.evaluate(t), dtype=float)
         self._t, self._r, self._d = t.tolist(), ref[:, 0].tolist(), d.tolist()
+        self._blocks_d = d.tolist()  # the schedule alone (angle-tied terms added per sample)
         self._rd = ref[:, 1:].tolist() if self.m else [()] * len(t)
         self._start, self._size = k0, len(t)
         if self.record:

@@ -18,6 +18,7 @@ from gymnasium.utils import seeding
 from gymnasium.vector.utils import batch_space
 
 from adrc_mj.batch.mujoco import BatchMujocoPlant
+from adrc_mj.disturbances import Disturbance, angle_terms
 from adrc_mj.envs.learning import DCMotorEnv, LearningEnv, TwoMassEnv
 from adrc_mj.features import REF_DERIVATIVES, FeatureState
 from adrc_mj.sensors import Sensor
@@ -46,6 +47,9 @@ class LearningVectorEnv(gym.vector.VectorEnv):
         if env.changes:
             raise ValueError("changes (plant parameters changed during a run) need the plain "
                              "env: the batch engine has none")
+        if isinstance(env.load, Disturbance) and angle_terms(env.load):
+            raise ValueError("an AngleHarmonics load needs the plain env (the vector env "
+                             "evaluates loads by time only)")
         self.env, self.num_envs = env, integer("num_envs", num_envs, 1)
         self.plant = BatchMujocoPlant(env.plant._source, output=env.output, n_lanes=num_envs,
                                       control_dt=env.control_dt, nthread=nthread)

@@ -218,3 +218,60 @@ def test_ou_on_its_own_grid_is_the_same_path_at_any_sample_period():
     fine = scenario.run_disturbance(1e-3).evaluate(np.arange(1000) * 1e-3)
     coarse = scenario.run_disturbance(1e-2).evaluate(np.arange(100) * 1e-2)
     assert np.array_equal(fine, np.repeat(coarse, 10))
+
+
+class ConstantVoltage:
+    """A controller that holds u (V): the open loop, as a Controller."""
+
+    ts, ref_derivatives, u_min, u_max, state = 1e-3, 0, -10.0, 10.0, None
+
+    def __init__(self, u):
+        self.u = u
+
+    def reset(self, y0=0.0):
+        pass
+
+    def step(self, r, y, rd=()):
+        return self.u
+
+    def config(self):
+        return {"controller": "ConstantVoltage", "u": self.u}
+
+
+def test_cogging_torque_follows_the_shaft_angle():
+    from adrc_mj.plants.mujoco_plant import MujocoPlant
+
+    cog = D.AngleHarmonics("angle", per_revolution=4, amplitudes=(0.05, 0.02),
+                           harmonics=(1, 2), phases=(0.0, 0.5))
+    scenario = S.Scenario(S.FilteredStep(), 4.0, D.Sum((D.StepDisturbance((0.0,), (0.01,)),
+                                                        cog)))
+    traj = simulate(ConstantVoltage(5.0), MujocoPlant("dc_motor", output="angle"), scenario)
+    theta = traj.outputs["angle"]  # at the start of each period
+    expected = 0.01 + 0.05 * np.sin(4 * theta) + 0.02 * np.sin(8 * theta + 0.5)
+    assert np.allclose(traj.d, expected, rtol=0, atol=1e-15)
+    # physics: the speed ripples at the cogging frequency 4 omega / (2 pi)
+    speed = traj.outputs["speed"][2000:]  # after the start-up transient
+    spectrum = np.abs(np.fft.rfft(speed - speed.mean()))
+    freq = np.fft.rfftfreq(speed.size, 1e-3)
+    assert abs(freq[np.argmax(spectrum)] - 4 * speed.mean() / (2 * np.pi)) <= freq[1]
+    with pytest.raises(ValueError, match="AngleHarmonics output must be an output"):
+        simulate(ConstantVoltage(1.0), MujocoPlant("dc_motor", output="angle"),
+                 S.Scenario(S.FilteredStep(), 0.1, D.AngleHarmonics("load_angle")))
+
+
+def test_cogging_in_simulate_batch_equals_simulate():
+    from adrc_mj.batch.mujoco import BatchMujocoPlant
+
+    scenarios = [S.Scenario(S.FilteredStep(1.0, tau=0.05), 0.5,
+                            D.AngleHarmonics("angle", 6, (a,), (1,)), seed=i)
+                 for i, a in enumerate((0.05, 0.1))]
+    pid = dict(kp=[5.0, 5.0], ki=[1.0, 1.0], kd=[0.1, 0.1], ts=1e-3, derivative_filter_tau=0.01)
+    batch = simulate_batch(BatchPID(**pid), BatchMujocoPlant("dc_motor", output="angle",
+                                                             n_lanes=2), scenarios)
+    from adrc_mj.plants.mujoco_plant import MujocoPlant
+
+    for i, s in enumerate(scenarios):
+        ref = simulate(PID(5.0, 1.0, 0.1, 1e-3, derivative_filter_tau=0.01),
+                       MujocoPlant("dc_motor", output="angle"), s)
+        assert np.array_equal(batch.lane(i).d, ref.d) and np.array_equal(batch.lane(i).y, ref.y)
+    assert np.ptp(batch.lane(1).d) > 0.15

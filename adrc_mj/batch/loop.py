@@ -14,15 +14,14 @@ none, and ``on_block`` hooks see every block of samples as the run goes (see
 from __future__ import annotations
 
 import dataclasses
-import itertools
-from collections.abc import Callable, Iterator, Mapping, Sequence
+from collections.abc import Callable, Mapping, Sequence
 from numbers import Integral
 from typing import Any, Protocol, cast, runtime_checkable
 
 import numpy as np
 
 from adrc_mj.disturbances import Disturbance
-from adrc_mj.sensors import FaultStream
+from adrc_mj.batch.sensors import BatchSensors as _Sensors
 from adrc_mj.signals import Scenario
 from adrc_mj.simulate import ClosedLoop, Trajectory, check_same_ts, describe, estimate_f
 
@@ -267,73 +266,6 @@ class BatchTrajectory:
             config=self.config(i), label=self.labels[i], f_hat=self._lane_f(i, t, x_hat))
 
 
-def _noise_stream(scenario: Scenario, ts: float) -> Iterator[float]:
-    """The noise samples of ``scenario``'s sensor: the generator behind the scalar
-    :class:`adrc_mj.signals.Sensor`'s noise (its draws in its order)."""
-    sensor = scenario.sensor.make(ts, scenario.rng())
-    return cast(Iterator[float], getattr(sensor._noise, "__self__"))
-
-
-def _fault_stream(scenario: Scenario, ts: float) -> FaultStream:
-    """The outliers and dropouts of ``scenario``'s scalar sensor (same draws)."""
-    return cast(FaultStream, scenario.sensor.make(ts, scenario.rng())._faults)
-
-
-class _Sensors:
-    """The sensor of every lane (:class:`adrc_mj.signals.SensorModel`), vectorised: delay,
-    quantisation, then the noise of each lane's own :class:`adrc_mj.signals.Sensor` stream."""
-
-    def __init__(self, scenarios: Sequence[Scenario], ts: float) -> None:
-        models = [s.sensor for s in scenarios]
-        self.n = len(models)
-        self.delay = np.array([m.delay for m in models])
-        self.res = np.array([m.resolution for m in models])
-        self._quantized = self.res > 0
-        self._safe_res = np.where(self._quantized, self.res, 1.0)
-        self._ring = np.zeros((int(self.delay.max()) + 1, self.n))
-        # each lane's noise comes from the scalar Sensor's own stream (same draws, same order)
-        self._noisy = np.flatnonzero([m.noise_std > 0 for m in models])
-        self._streams = [_noise_stream(scenarios[int(i)], ts) for i in self._noisy]
-        self.noise = np.zeros((0, self.n))
-        # outliers and dropouts: each lane's from the scalar Sensor's fault stream
-        self._faulty = np.flatnonzero([m.has_faults for m in models])
-        self._faults = [_fault_stream(scenarios[int(i)], ts) for i in self._faulty]
-        self.spike, self.hold = np.zeros((0, self.n)), np.zeros((0, self.n), dtype=bool)
-        self._last: np.ndarray | None = None
-
-    def load_noise(self, size: int) -> None:
-        """Noise of the next ``size`` samples, rows of :attr:`noise` (size, N)."""
-        self.noise = np.zeros((size, self.n))
-        for lane, stream in zip(self._noisy, self._streams):
-            self.noise[:, lane] = np.fromiter(itertools.islice(stream, size), float, size)
-        if self._faults:
-            self.spike = np.zeros((size, self.n))
-            self.hold = np.zeros((size, self.n), dtype=bool)
-            for lane, faults in zip(self._faulty, self._faults):
-                self.spike[:, lane], self.hold[:, lane] = faults.next(size)
-
-    def measure(self, k: int, row: int, y: np.ndarray) -> np.ndarray:
-        """Measured values of sample k (``row`` its row in the noise block)."""
-        ring = self._ring
-        if ring.shape[0] > 1:
-            if k == 0:
-                ring[:] = y  # pre-filled with the first y
-            ring[k % ring.shape[0]] = y
-            y = ring[np.maximum(k - self.delay, 0) % ring.shape[0], np.arange(self.n)]
-        if self._quantized.any():
-            y = np.where(self._quantized, self.res * np.rint(y / self._safe_res), y)
-        if self._noisy.size:
-            y = y + self.noise[row]
-        if self._faults:
-            if self._last is None:  # nothing to hold before the first sample
-                self._last = y + self.spike[row]
-            else:
-                self._last = np.where(self.hold[row], self._last, y + self.spike[row])
-            y = self._last
-        return y
-
-
-
 def _cache_key(obj: Any, *extra: Any) -> Any:
     """``(obj, *extra)`` as a dict key (by identity when ``obj`` is not hashable)."""
     try:
@@ -425,6 +357,19 @@ def _lanes(scenarios: Scenario | Sequence[Scenario], n: int, ts: float) -> list[
     return lanes
 
 
+def _lane_angle_terms(scenarios: Sequence[Scenario], plant: BatchPlant) -> list[tuple[int, Any]]:
+    """``(lane, AngleHarmonics)`` of every angle-tied load, checked against the outputs."""
+    from adrc_mj.disturbances import angle_terms
+
+    terms = [(i, term) for i, s in enumerate(scenarios) for term in angle_terms(s.disturbance)]
+    known = plant.outputs() if terms else {}
+    for _, term in terms:
+        if term.output not in known:
+            raise ValueError(f"AngleHarmonics output must be an output of the plant "
+                             f"{sorted(known)}, got {term.output!r}")
+    return terms
+
+
 class _BatchLoop:
     """Controller, plant and scenarios of one batch run: the per-sample mechanics."""
 
@@ -437,6 +382,7 @@ class _BatchLoop:
         self.m = np.asarray(controller.ref_derivatives, dtype=int).reshape(n)
         self.sensors, self.run = _Sensors(lanes, self.ts), _Run(n)
         self.disturbances = _run_disturbances(lanes, self.ts)
+        self.angle = _lane_angle_terms(lanes, plant)
         self.y = np.asarray(plant.reset(), dtype=float)
         state = controller.state
         rows = self.n_samples if keep else 0
@@ -458,6 +404,13 @@ class _BatchLoop:
             if a.shape[0] < size:
                 self.arrays[name] = np.zeros((size, *a.shape[1:]))
         return {name: a[:size] for name, a in self.arrays.items()}
+
+    def _angle_loads(self, outputs: Mapping[str, np.ndarray]) -> np.ndarray:
+        """Each lane's angle-tied load at the outputs now (N,)."""
+        extra = np.zeros(len(self.lanes))
+        for i, term in self.angle:
+            extra[i] += float(term.at({term.output: outputs[term.output][i]}))
+        return extra
 
     def run_block(self, k0: int, k1: int) -> BatchBlock:
         """Samples k0..k1-1 of every lane (see :class:`adrc_mj.simulate.ClosedLoop`)."""
@@ -492,6 +445,8 @@ class _BatchLoop:
                     v["u"][j] = u
                     if x_hat is not None:
                         x_hat[j] = c.state
+                if self.angle:
+                    d[j] += self._angle_loads(p.outputs())
                 dj = d[j]
                 if run.any:
                     u, dj = np.where(run.frozen, 0.0, u), np.where(run.frozen, 0.0, dj)

@@ -1,0 +1,91 @@
+"""ADRC (three structures), PID and the SAC policy on the same seeds and scenarios.
+
+See :mod:`adrc_mj.baseline` for the controllers and scenarios. Writes ``--out`` (JSON: every
+run's metrics, the policy's training meta, the machine load) and ``--figure`` (PNG: seed 0,
+y and u of every controller in each scenario), atomically, and prints the Markdown table.
+
+    nice -n 10 .venv/bin/python scripts/compare_rl.py --seeds 5
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import os
+import time
+from pathlib import Path
+
+import numpy as np
+
+from adrc_mj import baseline
+from adrc_mj.atomic import atomic_file
+from adrc_mj.mlp import MLPPolicy
+
+HERE = Path(__file__).resolve().parent
+COLORS = {"oADRC-A": "tab:blue", "oADRC-B": "tab:orange", "eADRC": "tab:green",
+          "PID": "tab:purple", "SAC": "tab:red"}
+
+
+def figure(path: str, kept: dict, seeds: int) -> None:
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    fig, axes = plt.subplots(3, len(baseline.SCENARIOS), figsize=(14, 8.5), sharex=True)
+    for j, name in enumerate(baseline.SCENARIOS):
+        ax_y, ax_e, ax_u = axes[:, j]
+        for label in baseline.LABELS:
+            traj = kept.get((name, label))
+            if traj is None:
+                continue
+            if label == baseline.LABELS[0]:
+                ax_y.plot(traj.t, traj.r, "k--", lw=1, label="r")
+            kw = dict(color=COLORS[label], lw=0.9, label=label)
+            ax_y.plot(traj.t, traj.y, **kw)
+            ax_e.plot(traj.t, traj.e, **kw)
+            ax_u.step(traj.t, traj.u, where="post", **kw)
+        ax_y.set_title(f"{name} (seed 0)", fontsize=10)
+        ax_e.set_ylim(-0.12, 0.12)
+        ax_u.set_ylim(-10.5, 10.5)
+        ax_u.set_xlabel("t (s)")
+        for ax in (ax_y, ax_e, ax_u):
+            ax.grid(alpha=0.3)
+    axes[0, 0].set_ylabel("load angle y (rad)")
+    axes[1, 0].set_ylabel("e = r - y (rad, clipped at 0.12)")
+    axes[2, 0].set_ylabel("u (V)")
+    axes[0, 0].legend(fontsize=8, loc="center right")
+    fig.suptitle(f"two-mass rig: ADRC and PID at 1 ms, SAC policy at 10 ms; table over "
+                 f"{seeds} seeds in README", fontsize=11)
+    fig.tight_layout()
+    with atomic_file(path) as tmp:
+        fig.savefig(tmp, format="png", dpi=100)
+    plt.close(fig)
+
+
+def main() -> None:
+    p = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
+    p.add_argument("--policy", default=str(HERE / "sac_two_mass.npz"))
+    p.add_argument("--seeds", type=int, default=5)
+    p.add_argument("--out", default=str(HERE / "compare_rl.json"))
+    p.add_argument("--figure", default=str(HERE / "compare_rl.png"))
+    args = p.parse_args()
+    start, load = time.monotonic(), os.getloadavg()
+    rows, kept = baseline.run(args.policy, seeds=args.seeds)
+    wall = time.monotonic() - start
+    meta = MLPPolicy.load(args.policy).meta
+    doc = {"seeds": args.seeds, "wall_s": round(wall, 1), "load_at_start": load,
+           "load_at_end": os.getloadavg(), "nproc": os.cpu_count(),
+           "policy": {k: v for k, v in meta.items() if k != "curve"}, "runs": rows}
+    with atomic_file(args.out) as tmp:
+        tmp.write_text(json.dumps(doc, indent=1, default=lambda v: None if not np.isfinite(v)
+                                  else float(v)) + "\n")
+    figure(args.figure, kept, args.seeds)
+    print(baseline.table(rows))
+    print(f"\n{len(rows)} runs in {wall:.0f} s, load {load[0]:.1f} -> {os.getloadavg()[0]:.1f} "
+          f"on {os.cpu_count()} cores; policy {args.policy} ({meta.get('steps')} steps); "
+          f"wrote {args.out}, {args.figure}")
+
+
+if __name__ == "__main__":
+    main()

@@ -116,6 +116,10 @@ def _add_compare(sub: argparse._SubParsersAction[argparse.ArgumentParser]) -> No
                    "(positional) or u[k] = u[k-1] + du[k] (incremental, windup-free under "
                    "limits); default: positional")
     add_model_options(p)
+    p.add_argument("--controller", action="append", default=[], metavar="MODULE:FACTORY[:LABEL]",
+                   help="a user's controller: factory(info) gets the plant's ts, limits and "
+                   "linear model and returns a Controller (step, reset, ts) or a policy (act); "
+                   "run like a structure; repeatable (see adrc_mj.custom)")
     p.add_argument("--c-controller", action="append", default=[], metavar="DIR",
                    help="a folder of C sources with the exporter's ABI (adrc-mj export's "
                    "files or hand-written), built with cc and run in the loop next to the "
@@ -206,6 +210,7 @@ def _resolve_compare(args: argparse.Namespace) -> ResolvedCompare:
         noise_start=args.noise_start, resolution=resolution, seed=args.seed,
         seeds=args.seeds, rate_limit=args.rate_limit, form=args.form,
         c_controllers=tuple(map(str, args.c_controller)), c_delay=args.c_delay,
+        controllers=tuple(args.controller),
         **model_options(args))
     resolved = resolve(config)
     if args.ref_derivatives is None:
@@ -316,6 +321,8 @@ def _compare(args: argparse.Namespace) -> int:
     print(f"metrics over {config.seeds} seeds: mean ± half-width of the 95 % confidence "
           "interval of the mean (percentiles in the JSON and CSV)")
     print(compare.format_table(result.metrics))
+    for label, why in result.failed.items():
+        print(f"FAILED {label}: {why}")
     print(f"\nrecording: {paths['--rrd']}  (open it: adrc-mj replay {paths['--rrd']})")
     print(f"figure:    {paths['--png']}\nmetrics:   {paths['--json']}, {paths['--csv']}")
     if "--traces" in paths:

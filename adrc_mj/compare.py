@@ -27,10 +27,11 @@ from typing import TYPE_CHECKING, Any
 
 import numpy as np
 
-from adrc_mj.custom import CustomRun, c_runs
+from adrc_mj.custom import CustomRun, c_runs, python_runs
 from adrc_mj.registry import MODELS, ModelSpec, ScenarioSpec
 from adrc_mj.report import (METRIC_COLUMNS, METRIC_DEFINITIONS, STATISTICS_DEFINITIONS,
-                            format_table, plot, summary_markdown, units, write_outputs)
+                            format_table, plot, seed_statistics, summary_markdown, units,
+                            write_outputs)
 from adrc_mj.validation import flag, integer, real
 
 if TYPE_CHECKING:
@@ -102,6 +103,8 @@ class CompareConfig:
         with its ABI), each run in the loop like a structure, labelled ``C:...``.
     c_delay : bool
         Apply the C controllers' u one sample late (:class:`adrc_mj.sil.OneSampleDelay`).
+    controllers : tuple of str
+        A user's controllers, ``module:factory[:label]`` (:mod:`adrc_mj.custom`).
     model_file, actuator, load_joint : str or None
         A user's MJCF rig instead of ``plant`` (:func:`adrc_mj.user_model.user_model`):
         ``output`` then names ``JOINT[:angle|:speed]``.
@@ -132,6 +135,7 @@ class CompareConfig:
     form: str | None = None
     c_controllers: tuple[str, ...] = ()
     c_delay: bool = False
+    controllers: tuple[str, ...] = ()
     model_file: str | None = None
     actuator: str | None = None
     load_joint: str | None = None
@@ -361,6 +365,7 @@ def resolve(config: CompareConfig | None = None) -> ResolvedCompare:
         resolved.make_controller(label, plant)
     resolved.scenario()  # and a bad reference, load or sensor setting
     custom = c_runs(config.c_controllers, flag("c_delay", config.c_delay), plant, structures)
+    custom += python_runs(config.controllers, structures + tuple(c.label for c in custom))
     return dataclasses.replace(resolved, custom=custom)
 
 
@@ -413,6 +418,7 @@ class Comparison:
     margins: dict[str, Any] | None
     envelopes: dict[str, dict[str, Any]] = dataclasses.field(
         default_factory=dict)
+    failed: dict[str, str] = dataclasses.field(default_factory=dict)
 
 
 #: Recovery band after a load step, as a fraction of the peak deviation: 10 %, since a 2 %
@@ -428,27 +434,6 @@ def _metrics(config: ResolvedCompare, traj: Trajectory, twin: Trajectory) -> dic
                            twin=twin if w["noise"] else None, noise_window=w["noise"],
                            disturbance_window_end=w["disturbance_end"],
                            recovery_band=RECOVERY_BAND)
-
-
-def seed_statistics(values: list[float | None]) -> dict[str, Any]:
-    """Statistics of one metric over N seeds (:data:`STATISTICS_DEFINITIONS`): ``mean``,
-    ``ci95`` (the 95 % confidence interval of the mean from Student's t with N - 1 degrees of
-    freedom), ``p2_5_97_5`` and ``values``; None values (a metric that does not apply) give
-    None throughout."""
-    if any(v is None for v in values):
-        return {"mean": None, "ci95": None, "p2_5_97_5": None, "values": values}
-    x = np.asarray(values, dtype=float)
-    finite = bool(np.all(np.isfinite(x)))
-    mean = float(np.mean(x)) if finite else math.inf
-    ci = None
-    if finite and x.size > 1:
-        from scipy import stats
-
-        half = float(stats.t.ppf(0.975, x.size - 1) * np.std(x, ddof=1) / math.sqrt(x.size))
-        ci = [mean - half, mean + half]
-    method = "linear" if finite else "inverted_cdf"
-    pct = [float(v) for v in np.percentile(x, [2.5, 97.5], method=method)]  # type: ignore[call-overload]
-    return {"mean": mean, "ci95": ci, "p2_5_97_5": pct, "values": [float(v) for v in x]}
 
 
 def run(config: CompareConfig | ResolvedCompare | None = None, *,
@@ -496,8 +481,17 @@ def run(config: CompareConfig | ResolvedCompare | None = None, *,
             f"at omega_cl = {config.omega_cl:g} rad/s, k_eso = {config.k_eso:g}: lower them, "
             f"or allow an unstable run explicitly")
     result = Comparison(config, {}, {}, {}, margins)
+    custom = {c.label for c in config.custom}
     for label in config.labels:
-        batch = _run_structure(config, label, recorder, progress)
+        try:
+            batch = _run_structure(config, label, recorder, progress)
+        except Exception as err:  # a user's controller fails its own run only
+            if label not in custom:
+                raise
+            text = (str(err).splitlines() or [""])[0]
+            result.failed[label] = " ".join([f"{type(err).__name__}: {text}",
+                                             *getattr(err, "__notes__", [])])
+            continue
         _collect(result, label, batch)
         if recorder is not None:
             traj = result.trajectories[label]
@@ -528,8 +522,9 @@ def _run_structure(config: ResolvedCompare, label: str, recorder: recording.Reco
     if bad:
         i = bad[0]
         which = "its noise-free twin" if i == config.seeds else f"seed {config.seed_list[i]}"
-        diverged = DivergenceError(batch.causes[i] or "a signal became non-finite",
-                                   t=float(batch.diverged_at[i]), cause=batch.causes[i])
+        cause = (getattr(controller, "errors", None) or [None] * lanes)[i] or batch.causes[i]
+        diverged = DivergenceError(cause or "a signal became non-finite",
+                                   t=float(batch.diverged_at[i]), cause=cause)
         diverged.partial_trajectory = batch.lane(i)
         _record_failed(recorder, config, batch.lane(0), diverged)
         diverged.add_note(f"in run {label} ({which})")

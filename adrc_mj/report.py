@@ -19,7 +19,7 @@ import numpy as np
 from adrc_mj import atomic
 from adrc_mj.serialize import to_plain
 
-__all__ = ["METRIC_COLUMNS", "METRIC_DEFINITIONS", "STATISTICS_DEFINITIONS", "PALETTE",
+__all__ = ["seed_statistics", "METRIC_COLUMNS", "METRIC_DEFINITIONS", "STATISTICS_DEFINITIONS", "PALETTE",
            "REFERENCE_COLOR", "format_table", "write_outputs", "plot", "figure", "units",
            "summary_markdown", "u_limits_near"]
 
@@ -142,7 +142,8 @@ def write_outputs(result: Any, *, json_path: str | PathLike[str],
     doc = to_plain({"config": config.to_dict(), "seeds": config.seed_list,
                     "windows": config.windows(), "linear_model_margins": result.margins,
                     "definitions": METRIC_DEFINITIONS, "statistics": STATISTICS_DEFINITIONS,
-                    "metrics": metrics}, nonfinite="null")
+                    "metrics": metrics, "failed": getattr(result, "failed", {})},
+                   nonfinite="null")
     with atomic.atomic_file(json_path) as tmp:
         tmp.write_text(json.dumps(doc, indent=2) + "\n")
     with atomic.atomic_file(csv_path) as tmp, open(tmp, "w", newline="") as fh:
@@ -275,3 +276,24 @@ def summary_markdown(config: Any) -> str:
     if report is not None:
         lines += ["", "## Tuning assistant", "", report.format().replace("\n", "  \n")]
     return "\n".join(lines) + "\n"
+
+
+def seed_statistics(values: list[float | None]) -> dict[str, Any]:
+    """Statistics of one metric over N seeds (:data:`STATISTICS_DEFINITIONS`): ``mean``,
+    ``ci95`` (the 95 % confidence interval of the mean from Student's t with N - 1 degrees of
+    freedom), ``p2_5_97_5`` and ``values``; None values (a metric that does not apply) give
+    None throughout."""
+    if any(v is None for v in values):
+        return {"mean": None, "ci95": None, "p2_5_97_5": None, "values": values}
+    x = np.asarray(values, dtype=float)
+    finite = bool(np.all(np.isfinite(x)))
+    mean = float(np.mean(x)) if finite else math.inf
+    ci = None
+    if finite and x.size > 1:
+        from scipy import stats
+
+        half = float(stats.t.ppf(0.975, x.size - 1) * np.std(x, ddof=1) / math.sqrt(x.size))
+        ci = [mean - half, mean + half]
+    method = "linear" if finite else "inverted_cdf"
+    pct = [float(v) for v in np.percentile(x, [2.5, 97.5], method=method)]  # type: ignore[call-overload]
+    return {"mean": mean, "ci95": ci, "p2_5_97_5": pct, "values": [float(v) for v in x]}

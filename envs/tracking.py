@@ -102,7 +102,11 @@ class TrackingEnv(gym.Env[np.ndarray, np.ndarray]):
         The task; default: the model's.
     xml_file : str or path-like, optional
         An MJCF file of the model's layout (element names as in ``models/<model>.xml``, see
-        :class:`~adrc_mj.plants.mujoco_plant.MujocoPlant`) to run instead of the bundled one.
+        :class:`~adrc_mj.plants.mujoco_plant.MujocoPlant`) to run instead of the bundled one;
+        with ``output`` (and ``actuator``) any MJCF rig (:mod:`adrc_mj.plants.rig`), the task
+        then controlling and measuring that output (safe range: the task's for its output).
+    actuator, output : str, optional
+        The rig of ``xml_file``: its actuator and ``JOINT[:angle|:speed]``.
     reference : adrc_mj.signals.Reference, optional
         Reference with exact derivatives: ``FilteredSteps``/``FilteredStep``, ``Sine``,
         ``MotionProfile`` or a user's ``CallableReference``; must provide
@@ -156,6 +160,7 @@ class TrackingEnv(gym.Env[np.ndarray, np.ndarray]):
 
     def __init__(self, model: str = "dc_motor", *, task: TrackingTask | None = None,
                  xml_file: str | os.PathLike[str] | None = None,
+                 actuator: str | int | None = None, output: str | None = None,
                  reference: Reference | None = None,
                  load: Disturbance | RandomLoadSteps | None = None,
                  noise_std: float | None = None, encoder_counts: int | None = None,
@@ -175,7 +180,10 @@ class TrackingEnv(gym.Env[np.ndarray, np.ndarray]):
         self.task = dataclasses.replace(TASKS[model] if task is None else task,
                                         **{k: v for k, v in overrides.items() if v is not None})
         spec = MODELS[model]
-        self.plant = spec.make_plant(self.task.output, control_dt, xml_file=xml_file)
+        if (actuator, output) != (None, None):
+            self.plant = self._rig_plant(xml_file, actuator, output, control_dt)
+        else:
+            self.plant = spec.make_plant(self.task.output, control_dt, xml_file=xml_file)
         self._check_outputs()
         self.output, self._measured = self.task.output, self.task.measured
         self.control_dt = self.plant.ts
@@ -208,6 +216,21 @@ class TrackingEnv(gym.Env[np.ndarray, np.ndarray]):
         self._last: tuple[np.ndarray, dict[str, Any]] | None = None  # of the current sample
 
     # -- construction helpers -----------------------------------------------------------
+    def _rig_plant(self, xml_file: Any, actuator: Any, output: Any, control_dt: float) -> Any:
+        """The rig of ``xml_file`` (see the class docstring); the task follows its output."""
+        from adrc_mj.user_model import user_model
+
+        if xml_file is None or output is None:
+            raise ValueError(f"actuator and output select a rig of an xml_file: give both "
+                             f"xml_file and output, got xml_file={xml_file!r}, "
+                             f"output={output!r}")
+        plant = user_model(xml_file, output=output, actuator=actuator,
+                           ts=control_dt).make_plant(None, control_dt)
+        y, limit = plant.output, self.task.safe_range.get(self.task.output, math.inf)
+        self.task = dataclasses.replace(self.task, output=y, measured=(y,),
+                                        safe_range={} if math.isinf(limit) else {y: limit})
+        return plant
+
     def _ctrlrange(self) -> tuple[float, float]:
         lo, hi = self.plant.u_min, self.plant.u_max
         if not (math.isfinite(lo) and math.isfinite(hi)):

@@ -9,6 +9,9 @@
   chained over 10 substeps, b0), its continuous transfer function, and the chirp check
   (3 s chirp simulated), in a process that has imported mujoco, scipy and python-control
   already. Target: the linearisation under 1 s.
+- ``user_mjcf``: a user's MJCF of the two-mass rig's size (``models/two_mass.xml`` with its
+  joints, tendon, actuator and sensors renamed, loaded as a rig by joint names) against the
+  bundled rig, the same ADRC in :func:`adrc_mj.simulate`, 10 s at 1 ms. Target: ratio ~1.
 
 The timings alternate ``--rounds`` times (load on the machine hits all of them); the best
 and the median of each are kept, the ratios are of the bests. The 1-minute load average
@@ -103,6 +106,28 @@ def linearization(rounds: int) -> dict[str, Any]:
             for name, v in times.items()}
 
 
+def user_mjcf(duration: float, rounds: int) -> dict[str, Any]:
+    """The user_mjcf section (see the module docstring)."""
+    from importlib import resources
+
+    text = resources.files("adrc_mj.models").joinpath("two_mass.xml").read_text()
+    for old, new in (('"motor"', '"drive"'), ('"load"', '"arm"'), ('"shaft"', '"spring"')):
+        text = text.replace(f"name={old}", f"name={new}").replace(f"joint={old}",
+                                                                  f"joint={new}")
+    scenario = _scenario(duration)
+    design = ADRCDesign.from_label("oADRC-B", **TUNING)
+    with tempfile.TemporaryDirectory() as tmp:
+        path = Path(tmp) / "my_rig.xml"
+        path.write_text(text)
+        plants = {"bundled": MujocoPlant("two_mass", output="load_angle"),
+                  "user_mjcf": MujocoPlant(path, actuator="drive", output="arm:angle")}
+        times = _rounds({name: (lambda p=p: simulate(design.controller(), p, scenario))
+                         for name, p in plants.items()}, rounds)
+    return {name: {"best_s": min(v), "median_s": statistics.median(v),
+                   "ratio_to_bundled": min(v) / min(times["bundled"])}
+            for name, v in times.items()}
+
+
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--quick", action="store_true", help="short runs, 2 rounds")
@@ -110,6 +135,7 @@ def main() -> None:
     duration, rounds = (2.0, 2) if args.quick else (10.0, 5)
     load0 = os.getloadavg()[0]
     results = {"sil": sil(duration, rounds), "linearize": linearization(rounds),
+               "user_mjcf": user_mjcf(duration, rounds),
                "rounds": rounds,
                "load_1min_before_after": [load0, os.getloadavg()[0]]}
     for name in ("sil_double", "sil_float", "sil_double_delay"):
@@ -122,6 +148,10 @@ def main() -> None:
         print(f"FD {name:17s}: best {r['best_s'] * 1e3:.1f} ms, median "
               f"{r['median_s'] * 1e3:.1f} ms (two_mass load_angle; transfer_function "
               f"includes linearize)")
+    r = results["user_mjcf"]["user_mjcf"]
+    print(f"user MJCF (two-mass size, by joint names): best {r['best_s']:.3f} s, "
+          f"{r['ratio_to_bundled']:.3f}x the bundled rig ({results['user_mjcf']['bundled']['best_s']:.3f} s; "
+          f"{duration:g} s at 1 ms, best of {rounds})")
     print(f"load average (1 min) before/after: {results['load_1min_before_after']}")
     with atomic_file(RESULTS) as tmp:
         tmp.write_text(json.dumps(results, indent=2) + "\n")

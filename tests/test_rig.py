@@ -89,3 +89,47 @@ def test_compare_on_third_party_rigs_tracks_and_rejects_the_load(file, actuator,
     assert peak > 2 * abs(traj.e[before_load]).max()  # the load did push the output
     assert abs(traj.e[-10:]).max() < 0.5 * peak  # and the loop brings it back
     assert traj.config["plant"]["actuator"] in ("#0",)
+
+
+def test_gym_make_runs_a_third_party_rig():
+    """``gym.make(..., xml_file=, actuator=, output=)``: the env's true output is the rig's
+    own plant driven by the same actions (no load)."""
+    import gymnasium as gym
+
+    import adrc_mj  # noqa: F401  (registers the envs)
+    from adrc_mj.signals import StepDisturbance
+
+    env = gym.make("adrc_mj/DCMotor-v0", xml_file=REACHER, actuator="joint0", output="joint0",
+                   control_dt=0.01, load=StepDisturbance())
+    env.reset(seed=0)
+    plant = MujocoPlant(REACHER, actuator="joint0", output="joint0", control_dt=0.01)
+    actions = np.linspace(-0.5, 0.5, 20)
+    ys = [env.step(np.array([a]))[4]["y"] for a in actions]
+    assert ys == [plant.step(float(a)) for a in actions]
+    assert env.unwrapped.observation_names[-1] == "joint0:angle"
+    with pytest.raises(ValueError, match="give both xml_file and output"):
+        gym.make("adrc_mj/DCMotor-v0", actuator="joint0")
+
+
+def test_a_small_sweep_on_a_third_party_rig(tmp_path):
+    """``[study] model = {file, actuator, output}``: the spec round-trips, every run of the
+    grid gets a row, a faster loop tracks better (IAE falls with omega_cl on a stable loop),
+    and MJCF parameter overrides, which need the bundled layout, are refused by name."""
+    from adrc_mj.sweep import run_study
+    from adrc_mj.sweep.spec import spec_from_dict
+
+    doc = {"study": {"name": "swimmer", "duration": 2.0, "ts": 0.01,
+                     "model": {"file": SWIMMER, "actuator": "#0", "output": "motor1_rot"}},
+           "fixed": {"controller.structure": "eADRC", "controller.order": 2,
+                     "controller.k_eso": 4.0},
+           "grid": {"controller.omega_cl": [4.0, 8.0]}}
+    spec = spec_from_dict(doc)
+    assert spec.plant == SWIMMER and spec_from_dict(spec.to_dict()) == spec
+    table = run_study(spec, tmp_path / "out", workers=None, progress=False)
+    assert len(table) == 2 and list(table["status"]) == ["ok", "ok"]
+    assert table["iae"].iloc[1] < table["iae"].iloc[0]
+    doc["grid"]["plant.load_inertia"] = [1e-3]
+    with pytest.raises(ValueError, match="plant.load_inertia|load_inertia"):
+        run_study(spec_from_dict(doc), tmp_path / "out2", workers=None, progress=False)
+    with pytest.raises(ValueError, match="study.model must be a table"):
+        spec_from_dict({**doc, "study": {**doc["study"], "model": {"file": SWIMMER}}})

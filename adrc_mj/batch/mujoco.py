@@ -144,9 +144,11 @@ def _check_lane_params(i: int, params: Any, base: MujocoPlant) -> dict[str, floa
     if not isinstance(params, Mapping):
         raise ValueError(f"params[{i}] must be a dict of parameter overrides or None, got "
                          f"{params!r}")
-    if base._rig is not None:
+    if base._rig is not None and params:
         raise ValueError(f"params[{i}]: parameter overrides need a model of the bundled "
                          f"layout, {base.config()['model']!r} is a rig by joint names")
+    if base._rig is not None:
+        return {}
     two_mass = bool(base._layout.tendons)
     checked = {}
     for name, value in params.items():

@@ -89,20 +89,28 @@ def _mujoco_nominal(base: Any) -> dict[str, float]:
 
 
 @functools.lru_cache(maxsize=8)
-def study_model(plant: str, output: str | None, ts: float) -> StudyModel:
-    """The :class:`StudyModel` of a registry model (ValueError naming a bad one)."""
+def study_model(plant: str, output: str | None, ts: float,
+                rig: tuple[tuple[str, Any], ...] | None = None) -> StudyModel:
+    """The :class:`StudyModel` of a registry model, or of the user's MJCF rig ``rig`` (the
+    spec's ``study.model`` as pairs); ValueError naming a bad one."""
     try:
-        spec = registry.model(plant)
+        spec = registry.model(plant) if rig is None else _user_model(dict(rig), ts)
     except ValueError as err:
-        raise ValueError(f"study.plant: {err}") from None
+        raise ValueError(f"study.{'plant' if rig is None else 'model'}: {err}") from None
     output = spec.check_output(spec.default_output if output is None else output)
     base = spec.make_plant(output, ts)
     nominal = {"plant.gain_ratio": 1.0}
     names: tuple[str, ...] = ("gain_ratio",)
-    if spec.is_mujoco:
+    if spec.is_mujoco and rig is None:
         nominal.update(_mujoco_nominal(base))
         names = tuple(k.partition(".")[2] for k in nominal)
     return StudyModel(spec, output, ts, base, names, nominal)
+
+
+def _user_model(model: dict[str, Any], ts: float) -> registry.ModelSpec:
+    from adrc_mj.user_model import user_model
+
+    return user_model(model.pop("file"), ts=ts, **model)
 
 
 def controller_of(model: StudyModel, values: Mapping[str, Any]) -> ADRCDesign | DefaultTuning:

@@ -134,7 +134,7 @@ def _check_plant(spec: SweepSpec, model: build.StudyModel) -> None:
     for variant in variants:
         try:
             BatchMujocoPlant(model.spec.name, output=model.output, params=[variant],
-                             control_dt=model.ts)
+                             control_dt=model.ts, **getattr(model.spec, "rig", {}))
         except ValueError as err:
             text = str(err)
             text = text[text.find("MuJoCo rejects"):] if "MuJoCo rejects" in text else text
@@ -158,7 +158,8 @@ def check_spec(spec: SweepSpec) -> None:
     if not isinstance(spec, SweepSpec):
         raise ValueError(f"spec must be a SweepSpec, got {spec!r}"[:200])
     _check_study(spec)
-    model = build.study_model(spec.plant, spec.output, real("study.ts", spec.ts, positive=True))
+    model = build.study_model(spec.plant, spec.output, real("study.ts", spec.ts, positive=True),
+                              spec.rig)
     for name in spec.names:
         check_name(name, model.plant_parameters)
     for probe in _probes(spec, "controller", model.nominal):
@@ -198,7 +199,8 @@ def _plant(model: build.StudyModel, lanes: Sequence[build.Lane]) -> build.GainPl
         from adrc_mj.batch.mujoco import BatchMujocoPlant
 
         plant: Any = BatchMujocoPlant(model.spec.name, output=model.output,
-                                      params=[lane.mjcf for lane in lanes], control_dt=model.ts)
+                                      params=[lane.mjcf for lane in lanes], control_dt=model.ts,
+                                      **getattr(model.spec, "rig", {}))
     else:
         plant = BatchLTIPlant([model.base] * len(lanes))
     return build.GainPlant(plant, np.array([lane.gain_ratio for lane in lanes]))
@@ -283,7 +285,7 @@ def run_chunk(doc: Mapping[str, Any], index: int) -> ChunkResult:
 def _run_chunk(spec: SweepSpec, index: int) -> ChunkResult:
     import pandas as pd
 
-    model = build.study_model(spec.plant, spec.output, spec.ts)
+    model = build.study_model(spec.plant, spec.output, spec.ts, spec.rig)
     n_samples = round(spec.duration / spec.ts) + 1
     rows: dict[int, dict[str, Any]] = {}
     lanes = []
@@ -318,7 +320,7 @@ def simulate_runs(spec: SweepSpec, runs: Iterable[int]) -> dict[int, tuple[Traje
     """
     from threadpoolctl import threadpool_limits
 
-    model = build.study_model(spec.plant, spec.output, spec.ts)
+    model = build.study_model(spec.plant, spec.output, spec.ts, spec.rig)
     n_samples = round(spec.duration / spec.ts) + 1
     lanes = [build.resolve(model, spec.run_parameters(run, model.nominal), spec.duration)
              for run in sorted(set(runs))]

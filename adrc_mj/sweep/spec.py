@@ -122,7 +122,10 @@ GROUPS: dict[str, tuple[str, ...]] = {
                  "encoder_counts"),
 }
 _DISTRIBUTIONS = ("uniform", "loguniform", "choice")
-_STUDY_KEYS = ("name", "plant", "duration", "ts", "seed", "chunk_size", "output", "keep")
+_STUDY_KEYS = ("name", "plant", "model", "duration", "ts", "seed", "chunk_size", "output",
+               "keep")
+#: Keys of ``[study] model = {file, actuator, output}``, a user's MJCF rig.
+_MODEL_KEYS = ("file", "actuator", "output", "load_joint", "allow_unstable")
 
 
 @dataclasses.dataclass(frozen=True)
@@ -271,6 +274,9 @@ class SweepSpec:
         The plant output to control (None: the model's default).
     keep : tuple of int
         Runs whose trajectories are kept (written as ``trajectories/run-NNNNNN.npz``).
+    model : mapping or None
+        A user's MJCF rig, ``{file, actuator, output[, load_joint, allow_unstable]}``
+        (:func:`adrc_mj.user_model.user_model`); ``plant`` is then its file.
     """
 
     name: str
@@ -285,6 +291,12 @@ class SweepSpec:
     chunk_size: int = 256
     output: str | None = None
     keep: tuple[int, ...] = ()
+    model: Mapping[str, Any] | None = None
+
+    @property
+    def rig(self) -> tuple[tuple[str, Any], ...] | None:
+        """``model`` as sorted (key, value) pairs (hashable), None for a registry model."""
+        return None if self.model is None else tuple(sorted(self.model.items()))
 
     @property
     def names(self) -> list[str]:
@@ -357,6 +369,8 @@ class SweepSpec:
                                  "chunk_size": self.chunk_size}
         if self.output is not None:
             study["output"] = self.output
+        if self.model is not None:
+            study["model"] = dict(self.model)
         if self.keep:
             study["keep"] = list(self.keep)
         return to_plain({"study": study, "fixed": dict(self.fixed),
@@ -387,6 +401,10 @@ def _unravel(point: int, sizes: Sequence[int]) -> Iterator[int]:
 def _study(doc: Mapping[str, Any]) -> dict[str, Any]:
     """The checked ``[study]`` table as SweepSpec keywords."""
     study = dict(doc.get("study", {}))
+    model = _model_table(study)
+    if model is not None:
+        study.setdefault("plant", model["file"])
+        study.setdefault("output", model["output"])
     for key in ("name", "plant", "duration"):
         if key not in study:
             raise ValueError(f"[study] needs {key!r}")
@@ -405,8 +423,22 @@ def _study(doc: Mapping[str, Any]) -> dict[str, Any]:
                 ts=real("study.ts", study.get("ts", 1e-3), positive=True),
                 seed=integer("study.seed", study.get("seed", 0), 0),
                 chunk_size=integer("study.chunk_size", study.get("chunk_size", 256), 1),
-                output=output,
+                output=output, model=model,
                 keep=tuple(sorted({integer("study.keep[]", k, 0) for k in keep})))
+
+
+def _model_table(study: Mapping[str, Any]) -> dict[str, Any] | None:
+    """The checked ``study.model`` table (file and output strings required), or None."""
+    model = study.get("model")
+    if model is None:
+        return None
+    if not isinstance(model, Mapping) or not {"file", "output"} <= set(model) or \
+            set(model) - set(_MODEL_KEYS) or not all(isinstance(model[k], str)
+                                                    for k in ("file", "output")):
+        raise ValueError(f"study.model must be a table {{file = \"FILE.xml\", actuator = "
+                         f"\"NAME\", output = \"JOINT[:angle|:speed]\"}} (keys "
+                         f"{', '.join(_MODEL_KEYS)}), got {model!r}")
+    return dict(model)
 
 
 def spec_from_dict(doc: Mapping[str, Any]) -> SweepSpec:

@@ -20,7 +20,7 @@ from pathlib import Path
 from typing import TYPE_CHECKING, Any
 
 from adrc_mj import export_cli
-from adrc_mj.cliformat import HelpFormatter, VersionAction, add_quiet
+from adrc_mj.cliformat import HelpFormatter, VersionAction, add_quiet, as_typed
 from adrc_mj.identification import cli as identify_cli
 from adrc_mj.errors import DivergenceError
 from adrc_mj.robustness import cli as robustness_cli
@@ -160,21 +160,11 @@ def _pairs(text: str | None, name: str) -> tuple[tuple[float, ...] | None,
     return tuple(times), tuple(values)
 
 
-#: CompareConfig's parameter names as compare's options: a refusal names what was typed.
-_TYPED = {"plant": "--plant", "output": "--output", "structures": "--structures",
-          "label": "--structures label", "structure": "--structures", "order": "--order",
-          "omega_cl": "--omega-cl", "k_eso": "--k-eso", "b0": "--b0", "ts": "--ts",
-          "duration": "--duration", "step_times": "--steps times", "tau": "--step-tau",
-          "load_times": "--loads times", "noise_std": "--noise-std",
-          "resolution": "--resolution", "seed": "--seed", "seeds": "--seeds",
-          "rate_limit": "--rate-limit", "form": "--form"}
-
-
 def _as_typed(err: ValueError, args: argparse.Namespace) -> ValueError:
-    """``err`` with the parameter it names given as compare's option, and the way out where
-    the tuning rule found no tuning."""
-    name, _, rest = str(err).partition(" ")
-    text = f"{_TYPED.get(name, name)} {rest}".replace("duration = ", "--duration = ")
+    """``err`` with the run length named as its option and the way out where the tuning rule
+    found no tuning (:func:`main` names the leading parameter as typed)."""
+    name = str(err).partition(" ")[0]
+    text = str(err).replace("duration = ", "--duration = ")
     if name == "label" and args.ref_derivatives is not None:
         text += " (from --ref-derivatives: M is 0 .. the order)"
     if name == "no":  # the tuning assistant: "no tuning of ... meets the targets"
@@ -566,7 +556,8 @@ def build_parser() -> argparse.ArgumentParser:
 
 def main(argv: list[str] | None = None) -> int:
     """Entry point of the ``adrc-mj`` console script."""
-    args = build_parser().parse_args(argv)
+    parser = build_parser()
+    args = parser.parse_args(argv)
     try:
         return args.func(args)
     except KeyboardInterrupt as err:
@@ -574,7 +565,10 @@ def main(argv: list[str] | None = None) -> int:
     except DivergenceError as err:
         at = "" if err.t is None else f" at t = {err.t:.6g} s"
         return _fail(args, f"error: the simulation diverged{at}: {err}", err, 1)
-    except (ValueError, OSError) as err:
+    except ValueError as err:  # named as the option typed
+        [sub] = [a for a in parser._actions if isinstance(a, argparse._SubParsersAction)]
+        return _fail(args, f"error: {as_typed(str(err), sub.choices[args.command])}", err, 2)
+    except OSError as err:
         return _fail(args, f"error: {err}", err, 2)
 
 

@@ -8,7 +8,16 @@ import textwrap
 from collections.abc import Sequence
 from typing import Any
 
-__all__ = ["HelpFormatter", "VersionAction", "add_quiet", "package_version"]
+__all__ = ["HelpFormatter", "VersionAction", "add_quiet", "as_typed", "package_version"]
+
+#: The library's parameter names that are not an option's dest: the dests they come from
+#: (the first the command has wins), and what names them (``step_times``: the times of
+#: ``--steps``).
+ALIASES = {"label": ("structures", "structure"), "structure": ("structures",),
+           "tau": ("step_tau",), "step_times": ("steps",), "load_times": ("loads",),
+           "phase_margin_deg": ("pm",), "gain_margin_db": ("gm_db",),
+           "u_noise_std": ("u_noise",), "control_dt": ("ts",)}
+SUFFIX = {"step_times": " times", "load_times": " times", "label": " label"}
 
 
 class HelpFormatter(argparse.HelpFormatter):
@@ -54,6 +63,19 @@ class VersionAction(argparse.Action):
                  values: Any, option_string: str | None = None) -> None:
         print(f"{parser.prog} {package_version()}")
         parser.exit()
+
+
+def as_typed(message: str, parser: argparse.ArgumentParser) -> str:
+    """``message`` (a refusal that starts with the parameter's name, as the library's
+    ValueErrors do) with that name given as the option of ``parser`` the user typed:
+    ``omega_cl must be ...`` becomes ``--omega-cl must be ...``."""
+    options = {a.dest: long[0] for a in parser._actions
+               if (long := [o for o in a.option_strings if o.startswith("--")])}
+    name, sep, rest = message.partition(" ")
+    for dest in (name, *ALIASES.get(name, ())):
+        if dest in options:
+            return f"{options[dest]}{SUFFIX.get(name, '')}{sep}{rest}"
+    return message
 
 
 def package_version() -> str:

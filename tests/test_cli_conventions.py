@@ -169,3 +169,20 @@ def test_quiet_is_accepted_wherever_there_is_progress(argv):
     assert parser.parse_args(argv).quiet is False
     if argv[0] in ("sweep", "robustness"):  # the older spelling still works
         assert parser.parse_args([*argv, "--no-progress"]).quiet is True
+
+
+@pytest.mark.parametrize("argv, expected", [
+    (["export", "--order", "0", "--b0", "1", "--omega-cl", "3", "--k-eso", "8"],
+     "adrc-mj export: error: --order must be an integer >= 1, got 0"),
+    (["export", "--order", "2", "--b0", "1", "--omega-cl", "3", "--k-eso", "8",
+      "--rate-limit", "-1"], "adrc-mj export: error: --rate-limit must be a number > 0"),
+    (["tune", "--plant", "GP2", "--pm", "-5", "--ts", "1e-3"],
+     "adrc-mj tune: error: --pm must be a finite number > 0, got -5.0"),
+    (["robustness", "--draws", "0"],
+     "adrc-mj robustness: error: --draws must be an integer >= 1, got 0"),
+])
+def test_other_commands_name_the_option_as_typed(argv, expected, tmp_path, capsys):
+    out = [] if argv[0] == "tune" else ["--out", str(tmp_path / "o")]  # tune writes nothing
+    assert cli.main([*argv, *out]) == 2
+    assert capsys.readouterr().err.startswith(expected)
+    assert not (tmp_path / "o").exists()

@@ -27,7 +27,7 @@ from adrc_mj.robustness import cli as robustness_cli
 from adrc_mj.sweep import cli as sweep_cli
 from adrc_mj.registry import DESIGN_TARGETS, MODELS
 from adrc_mj.tables import TRACE_FORMATS
-from adrc_mj.user_model import add_model_options, model_options
+from adrc_mj.user_model import add_model_options, chirp_line, model_options
 from adrc_mj.validation import integer
 
 if TYPE_CHECKING:
@@ -253,6 +253,8 @@ def _print_setting(config: ResolvedCompare) -> None:
     for key, value in setting_rows(config):
         if key in ("reference", "load", "sensor", "duration"):
             print(f"{key + ':':11s}{value}")
+    if getattr(config.model, "layout", None) == "rig":  # a user's MJCF: its FD model checked
+        print(chirp_line(config.make_plant()))
 
 
 def _check_margins(config: ResolvedCompare, allow_unstable: bool) -> None:
@@ -392,6 +394,8 @@ def _tune(args: argparse.Namespace) -> int:
                          u_noise_std=args.u_noise, sensor=sensor)
     print(f"plant {spec.name} ({plant.output if hasattr(plant, 'output') else 'y'}), targets: "
           f"{_targets_text(report)}")
+    if args.model is not None:
+        print(chirp_line(plant))
     print(report.format())
     return 0
 

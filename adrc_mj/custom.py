@@ -32,7 +32,7 @@ from typing import Any
 import numpy as np
 
 __all__ = ["CustomRun", "PlantInfo", "PolicyController", "c_runs", "python_runs",
-           "load_factory"]
+           "load_factory", "build_controller"]
 
 
 @dataclasses.dataclass(frozen=True)
@@ -114,7 +114,7 @@ def load_factory(spec: str) -> tuple[Callable[..., Any], str]:
     return factory, parts[2] if len(parts) == 3 and parts[2] else name
 
 
-def _build(factory: Callable[..., Any], label: str, plant: Any) -> Any:
+def build_controller(factory: Callable[..., Any], label: str, plant: Any) -> Any:
     """``factory(PlantInfo.of(plant))`` as a Controller (a policy wrapped), labelled."""
     made = factory(PlantInfo.of(plant))
     if hasattr(made, "act") and not hasattr(made, "step"):
@@ -138,7 +138,7 @@ def python_runs(specs: Sequence[str], taken: Sequence[str] = ()) -> tuple[Custom
         factory, label = load_factory(spec)
 
         def make(plant: Any, factory: Callable[..., Any] = factory, label: str = label) -> Any:
-            return _build(factory, label, plant)
+            return build_controller(factory, label, plant)
 
         runs.append(CustomRun(label, f"python:{spec}", make))
     return _unique(runs, taken, "controllers")

@@ -24,7 +24,7 @@ from typing import Any
 from adrc_mj.registry import AssistantRule, DefaultTuning, ModelSpec, ScenarioSpec
 
 __all__ = ["UserModelSpec", "SignedAssistantRule", "user_model", "tune_signed",
-           "add_model_options", "model_options"]
+           "add_model_options", "model_options", "chirp_line"]
 
 
 class _Negated:
@@ -106,6 +106,24 @@ class UserModelSpec(ModelSpec):
     def describes(self, plant: Any) -> bool:
         config: dict[str, Any] = getattr(plant, "config", dict)()
         return config.get("model") == self.name and config.get("output") == self.default_output
+
+
+def chirp_line(plant: Any) -> str:
+    """The FD linear model's check against a simulated chirp (:func:`adrc_mj.plants.
+    linearize.chirp_check`: 4 s, 5 % of the actuator range, 1 rad/s to 0.3 pi / ts, plant
+    friction on, as the plant is), one line; skipped for passive dynamics unstable at rest."""
+    from adrc_mj.plants.linearize import chirp_check
+
+    fd = getattr(plant, "_fd", None)
+    if fd is None:
+        return "FD linear model: none (the plant has its closed-form model)"
+    if fd.unstable_poles:
+        return ("FD linear model vs a simulated chirp: skipped, the passive dynamics are "
+                "unstable at rest (an open-loop chirp diverges)")
+    u_peak = max(abs(plant.u_min), abs(plant.u_max))
+    check = chirp_check(plant, fd, amplitude=0.05 * (2.0 if math.isinf(u_peak) else u_peak),
+                        band=(1.0, 0.3 * math.pi / plant.ts), duration=4.0, friction=True)
+    return check.describe()
 
 
 def _scenario(plant: Any) -> ScenarioSpec:

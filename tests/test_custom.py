@@ -96,3 +96,27 @@ def test_protocol_breaks_fail_their_run_in_one_line_and_the_others_go_on(tmp_pat
 def test_bad_controller_specs_are_refused_by_name(spec, match):
     with pytest.raises(ValueError, match=match):
         load_factory(spec)
+
+
+def test_a_sweep_runs_a_user_controller_as_the_scalar_loop_does(tmp_path):
+    """``[study] controller = "module:factory"``: each run of the user's controller is the
+    scalar loop of a fresh instance on the run's scenario (its IAE recomputed from
+    ``simulate`` and :func:`adrc_mj.metrics.iae`); a user's controller has no linear
+    model, so the verdict is the loop's and the tail rule's (linear_growth NaN)."""
+    from adrc_mj import metrics
+    from adrc_mj.simulate import simulate
+    from adrc_mj.sweep import build, run_study
+    from adrc_mj.sweep.spec import spec_from_dict
+
+    spec = spec_from_dict({"study": {"name": "lqr", "plant": "two_mass", "duration": 2.0,
+                                     "controller": f"{EXAMPLE}:make:LQR"},
+                           "grid": {"scenario.seed": [1, 2]}})
+    table = run_study(spec, tmp_path / "out", workers=None, progress=False)
+    assert list(table["status"]) == ["ok", "ok"] and table["linear_growth"].isna().all()
+    model = build.study_model(spec.plant, spec.output, spec.ts, spec.rig)
+    for i in range(2):
+        lane = build.resolve(model, spec.run_parameters(i), spec.duration)
+        traj = simulate(lane.controller.make(model.base), model.spec.make_plant(None, spec.ts),
+                        lane.scenario)
+        assert table["iae"].iloc[i] == pytest.approx(metrics.iae(traj, lane.windows.step),
+                                                     rel=1e-9)

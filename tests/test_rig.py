@@ -133,3 +133,21 @@ def test_a_small_sweep_on_a_third_party_rig(tmp_path):
         run_study(spec_from_dict(doc), tmp_path / "out2", workers=None, progress=False)
     with pytest.raises(ValueError, match="study.model must be a table"):
         spec_from_dict({**doc, "study": {**doc["study"], "model": {"file": SWIMMER}}})
+
+
+def test_the_printed_chirp_check_tells_a_linear_rig_from_a_nonlinear_one():
+    """reacher (joint damping and armature only: linear) matches its FD model to round-off;
+    swimmer's quadratic fluid drag, zero at rest, is missing from the linear model; an
+    unstable rig is not driven open loop."""
+    import re
+
+    from adrc_mj.user_model import chirp_line
+
+    def gain_error(line):
+        return float(re.search(r"gain error ([0-9.e+-]+) dB", line).group(1))
+
+    reacher = MujocoPlant(REACHER, actuator="joint0", output="joint0", control_dt=0.01)
+    swimmer = MujocoPlant(SWIMMER, actuator="#0", output="motor1_rot", control_dt=0.01)
+    assert gain_error(chirp_line(reacher)) < 1e-6 and gain_error(chirp_line(swimmer)) > 1.0
+    pendulum = MujocoPlant(PENDULUM, output="hinge", control_dt=0.02, allow_unstable=True)
+    assert "skipped" in chirp_line(pendulum)

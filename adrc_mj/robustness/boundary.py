@@ -50,6 +50,9 @@ class LinearLoop:
         self.model = model
         self.controller = build.controller_of(model, values)
         self.ts = model.ts
+        if isinstance(self.controller, build.CustomController):
+            raise ValueError(f"controller.structure {self.controller.spec!r}: a user's "
+                             f"controller has no linear model for the margin boundary")
         if not isinstance(self.controller, ADRCDesign):
             plant = control.c2d(control.ss(model.base.linear_model()), self.ts, "zoh")
             self._pid_loop = control.ss(pid_law(self.controller)) * plant

@@ -11,7 +11,7 @@ from __future__ import annotations
 import dataclasses
 import functools
 import math
-from collections.abc import Mapping
+from collections.abc import Callable, Mapping
 from typing import Any
 
 import numpy as np
@@ -113,12 +113,58 @@ def _user_model(model: dict[str, Any], ts: float) -> registry.ModelSpec:
     return user_model(model.pop("file"), ts=ts, **model)
 
 
-def controller_of(model: StudyModel, values: Mapping[str, Any]) -> ADRCDesign | DefaultTuning:
-    """The run's ADRC design, or for ``PID`` the tuning whose gains it uses."""
+@dataclasses.dataclass(frozen=True)
+class CustomController:
+    """A user's controller in a sweep, ``controller.structure = "module:factory[:label]"``
+    (:mod:`adrc_mj.custom`): one instance per lane from ``make(plant)``, the factory told the
+    nominal plant's ts, limits and linear model.
+
+    Attributes
+    ----------
+    spec, label : str
+    order : int
+        The order of the reference filter (the model's tuning's).
+    ref_derivatives : int
+        As the factory's controller says.
+    ts : float
+    make : callable
+    """
+
+    spec: str
+    label: str
+    order: int
+    ref_derivatives: int
+    ts: float
+    make: Callable[[Any], Any] = dataclasses.field(compare=False, repr=False)
+
+
+_CUSTOM: dict[tuple[str, int], CustomController] = {}
+
+
+def _custom(model: StudyModel, spec: str, order: int) -> CustomController:
+    """The :class:`CustomController` of ``spec`` (imported and probed once per model)."""
+    from adrc_mj.custom import build_controller, load_factory
+
+    key = (spec, id(model))
+    if key not in _CUSTOM:
+        factory, label = load_factory(spec)
+        probe = build_controller(factory, label, model.base)
+        _CUSTOM[key] = CustomController(
+            spec, label, order, int(probe.ref_derivatives), float(probe.ts),
+            lambda plant: build_controller(factory, label, plant))
+    return _CUSTOM[key]
+
+
+def controller_of(model: StudyModel, values: Mapping[str, Any]
+                  ) -> ADRCDesign | DefaultTuning | CustomController:
+    """The run's ADRC design, for ``PID`` the tuning whose gains it uses, or a user's
+    controller."""
     label = values.get("controller.structure", DEFAULT_STRUCTURE)
     order = values.get("controller.order")
     order = None if order is None else integer("controller.order", order, 1)
     tuning = model.tuning(order)
+    if ":" in str(label):
+        return _custom(model, str(label), tuning.order)
     limits = dict(u_min=getattr(model.base, "u_min", -math.inf),
                   u_max=getattr(model.base, "u_max", math.inf))
     if label == "PID":
@@ -223,8 +269,8 @@ class Lane:
     run : int
     values : dict
         Its parameters (:meth:`adrc_mj.sweep.spec.SweepSpec.run_parameters`).
-    controller : ADRCDesign or DefaultTuning
-        The ADRC design, or the tuning of a PID run.
+    controller : ADRCDesign or DefaultTuning or CustomController
+        The ADRC design, the tuning of a PID run, or a user's controller.
     gain_ratio : float
     mjcf : dict
     scenario : Scenario
@@ -233,24 +279,27 @@ class Lane:
 
     run: int
     values: dict[str, Any]
-    controller: ADRCDesign | DefaultTuning
+    controller: ADRCDesign | DefaultTuning | CustomController
     gain_ratio: float
     mjcf: dict[str, float]
     scenario: Scenario
     windows: Windows
 
     @property
-    def kind(self) -> tuple[str, int]:
-        """``("adrc", order)`` or ``("pid", 0)``: lanes of one kind batch together."""
+    def kind(self) -> tuple[str, Any]:
+        """``("adrc", order)``, ``("pid", 0)`` or ``("custom", spec)``: lanes of one kind
+        batch together."""
         if isinstance(self.controller, ADRCDesign):
             return "adrc", self.controller.order
+        if isinstance(self.controller, CustomController):
+            return "custom", self.controller.spec
         return "pid", 0
 
     @property
     def ref_derivatives(self) -> int:
         """Reference derivatives the controller uses."""
         c = self.controller
-        return c.ref_derivatives if isinstance(c, ADRCDesign) else 0
+        return c.ref_derivatives if isinstance(c, (ADRCDesign, CustomController)) else 0
 
 
 def resolve(model: StudyModel, values: Mapping[str, Any], duration: float) -> Lane:

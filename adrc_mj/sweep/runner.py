@@ -181,9 +181,14 @@ def check_spec(spec: SweepSpec) -> None:
 # --- chunks ---------------------------------------------------------------------------------
 
 
-def _controller(model: build.StudyModel, lanes: Sequence[build.Lane]) -> BatchADRC | BatchPID:
-    """The batch controller of lanes of one kind (PID: limited as the plant)."""
+def _controller(model: build.StudyModel, lanes: Sequence[build.Lane]) -> Any:
+    """The batch controller of lanes of one kind (PID: limited as the plant; a user's
+    controller: one instance per lane)."""
     first = lanes[0].controller
+    if isinstance(first, build.CustomController):
+        from adrc_mj.batch.lanes import ScalarLanes
+
+        return ScalarLanes([first.make(model.base) for _ in lanes], label=first.label)
     if isinstance(first, ADRCDesign):
         return BatchADRC([lane.controller for lane in lanes])  # type: ignore[misc]
     tunings: list[DefaultTuning] = [lane.controller for lane in lanes]  # type: ignore[misc]
@@ -228,6 +233,9 @@ def linear_growths(model: build.StudyModel, lanes: Sequence[build.Lane],
     cache: dict[Any, float] = {}
     for i, lane in enumerate(lanes):
         key = (repr(lane.controller), lane.gain_ratio, tuple(sorted(lane.mjcf.items())))
+        if isinstance(lane.controller, build.CustomController):
+            out[i] = math.nan  # no linear model of a user's controller
+            continue
         if key not in cache:
             scalar = plant.lane_plant(i) if model.spec.is_mujoco else model.base
             cache[key] = linear.growth_rate(scalar, lane.controller, lane.gain_ratio)

@@ -122,8 +122,8 @@ GROUPS: dict[str, tuple[str, ...]] = {
                  "encoder_counts"),
 }
 _DISTRIBUTIONS = ("uniform", "loguniform", "choice")
-_STUDY_KEYS = ("name", "plant", "model", "duration", "ts", "seed", "chunk_size", "output",
-               "keep")
+_STUDY_KEYS = ("name", "plant", "model", "controller", "duration", "ts", "seed",
+               "chunk_size", "output", "keep")
 #: Keys of ``[study] model = {file, actuator, output}``, a user's MJCF rig.
 _MODEL_KEYS = ("file", "actuator", "output", "load_joint", "allow_unstable")
 
@@ -449,6 +449,10 @@ def spec_from_dict(doc: Mapping[str, Any]) -> SweepSpec:
         raise ValueError(f"unknown section(s) {sorted(unknown)}: a spec has [study], [fixed], "
                          f"[grid] and [random]")
     fixed = dict(doc.get("fixed", {}))
+    study = dict(doc.get("study", {}))
+    if "controller" in study:  # [study] controller = "module:factory": every run's
+        fixed.setdefault("controller.structure", str(study.pop("controller")))
+        doc = {**doc, "study": study}
     grid = {name: _axis(name, raw) for name, raw in dict(doc.get("grid", {})).items()}
     random_doc = dict(doc.get("random", {}))
     samples = integer("random.samples", random_doc.pop("samples", 1), 1)

@@ -25,6 +25,11 @@ from pathlib import Path
 
 import numpy as np
 
+# imported before training starts, so that a long run uses one version of the package
+import adrc_mj  # noqa: F401  (registers the envs)
+from adrc_mj.atomic import atomic_file
+from adrc_mj.mlp import MLPPolicy
+
 HERE = Path(__file__).resolve().parent
 
 
@@ -51,8 +56,6 @@ def make_env(seed: int):  # type: ignore[no-untyped-def]
     import gymnasium as gym
     from stable_baselines3.common.monitor import Monitor
 
-    import adrc_mj  # noqa: F401  (registers the envs)
-
     env = gym.make(CONFIG["env"], **CONFIG["env_kwargs"])
     env = gym.wrappers.NormalizeObservation(env)
     env = Monitor(env)
@@ -61,11 +64,9 @@ def make_env(seed: int):  # type: ignore[no-untyped-def]
     return env
 
 
-def export(model, norm, steps: int, meta: dict) -> "MLPPolicy":  # type: ignore[no-untyped-def]
+def export(model, norm, steps: int, meta: dict) -> MLPPolicy:  # type: ignore[no-untyped-def]
     """The SB3 actor (latent_pi ReLU layers, mu, tanh) and the frozen normalisation."""
     import torch
-
-    from adrc_mj.mlp import MLPPolicy
 
     actor = model.policy.actor
     linears = [m for m in actor.latent_pi if isinstance(m, torch.nn.Linear)] + [actor.mu]
@@ -89,8 +90,6 @@ def plot_curve(path: str, steps: list[int], returns: list[float], title: str) ->
 
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
-
-    from adrc_mj.atomic import atomic_file
 
     fig, ax = plt.subplots(figsize=(7, 3.6))
     ax.plot(steps, returns, ".", ms=3, alpha=0.4, label="episode return")
@@ -142,6 +141,7 @@ def main() -> None:
 
     model.learn(total_timesteps=args.steps, callback=Log())
     wall = time.monotonic() - start
+    model.save(Path(args.out).with_suffix(".sb3.zip"))  # the full SB3 model, not committed
     norm = env.get_wrapper_attr("obs_rms"), env.get_wrapper_attr("epsilon")
     features = env.unwrapped.features.config()
     meta = {"config": CONFIG, "seed": args.seed, "wall_s": round(wall, 1),

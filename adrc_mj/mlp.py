@@ -74,8 +74,8 @@ class MLPPolicy:
         # the normalisation folded into the first layer: x_n W0 + b0 = x W + b
         W0, b0 = self.weights[0]
         self._first = (W0 * self._inv_std[:, None], b0 - (mean * self._inv_std) @ W0)
-        W_out, b_out = self.weights[-1]
-        self._out = (np.ascontiguousarray(W_out[:, 0]), float(b_out[0]))
+        if self.n_act == 1:
+            self._per_sample()
 
     def actor(self, x: np.ndarray) -> np.ndarray:
         """The action of already normalised observations ``x`` (n_obs,) or (N, n_obs)."""
@@ -107,20 +107,30 @@ class MLPPolicy:
     def act1(self, obs: Sequence[float]) -> float:
         """The action (float) of one raw observation given as floats, rounded to float32 as
         an env's observation is: the per-sample path of :class:`MLPController` (one action
-        only)."""
+        only; biases folded into the matrices, preallocated buffers: not thread-safe)."""
         if self.n_act != 1:
             raise ValueError(f"act1 needs a policy with one action, this one has {self.n_act}")
-        W, b = self._first
-        h = np.array(obs, dtype=np.float32) @ W
-        h += b
-        if len(self.weights) == 1:
-            return math.tanh(float(h[0]))
-        np.maximum(h, 0.0, out=h)
-        for W, b in self.weights[1:-1]:
-            h = h @ W
-            h += b
-            np.maximum(h, 0.0, out=h)
-        return math.tanh(float(h @ self._out[0]) + self._out[1])
+        x, mats, bufs = self._x, self._aug, self._bufs
+        x[:-1] = obs
+        h = x
+        for M, (buf, view) in zip(mats, bufs):
+            np.matmul(h, M, out=view)
+            np.maximum(view, 0.0, out=view)
+            h = buf
+        return math.tanh(float(h.dot(self._w_out)))
+
+    def _per_sample(self) -> None:
+        """Buffers of :meth:`act1`: each hidden layer [W; b] with a trailing 1 in its input."""
+        W0, b0 = self._first
+        layers = [(W0, b0), *self.weights[1:]]
+        self._aug = [np.vstack([W, b]) for W, b in layers[:-1]]
+        self._bufs = []
+        for M in self._aug:
+            buf = np.ones(M.shape[1] + 1)
+            self._bufs.append((buf, buf[:-1]))
+        W_out, b_out = layers[-1]
+        self._w_out = np.append(W_out[:, 0], b_out[0])
+        self._x = np.ones(self.n_obs + 1, dtype=np.float32)
 
     def save(self, path: str | os.PathLike[str]) -> None:
         """Write the ``.npz`` (atomically: a half-written file never replaces an old one)."""

@@ -6,6 +6,7 @@ import math
 import os
 import subprocess
 import sys
+import warnings
 
 import gymnasium as gym
 import numpy as np
@@ -23,7 +24,10 @@ from adrc_mj.mlp import MLPController, MLPPolicy
 @pytest.mark.parametrize("env_id", sorted(LEARNING_ENVS))
 def test_check_env_spaces_and_registration(env_id):
     env = gym.make(env_id)
-    check_env(env.unwrapped, skip_render_check=True)
+    with warnings.catch_warnings(record=True) as caught:
+        warnings.simplefilter("always")
+        check_env(env.unwrapped, skip_render_check=True)
+    assert [str(w.message) for w in caught] == []  # v0 warned of its spaces
     u = env.unwrapped
     assert env.observation_space.dtype == np.float32 and env.action_space.dtype == np.float32
     assert np.all(np.isfinite(env.observation_space.low)) and env.observation_space.high[0] == 10

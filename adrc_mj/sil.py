@@ -107,6 +107,7 @@ class _Abi:
     def shim(self) -> str:
         """C glue compiled with the sources: a double interface of fixed names."""
         n, up, t = self.name, self.name.upper(), self.ctype
+        ts = f"(double){up}_TS" if self.has_ts else "0.0"
         state = "\n".join([
             "void adrc_sil_state(const void *st, double *out) {",
             f"    int i; for (i = 0; i < {self.n_state}; ++i) "
@@ -115,7 +116,7 @@ class _Abi:
             "#include <stddef.h>", f'#include "{self.header.name}"', "",
             f"size_t adrc_sil_state_size(void) {{ return sizeof({n}_state); }}",
             f"int adrc_sil_ref_derivatives(void) {{ return {up}_REF_DERIVATIVES; }}",
-            f"double adrc_sil_ts(void) {{ return {f'(double){up}_TS' if self.has_ts else '0.0'}; }}",
+            f"double adrc_sil_ts(void) {{ return {ts}; }}",
             f"void adrc_sil_codes(int *c) {{ c[0] = {up}_OK; c[1] = {up}_BAD_INPUT; "
             f"c[2] = {up}_DIVERGED; }}",
             f"void adrc_sil_init(void *st) {{ {n}_init(({n}_state *)st); }}",

@@ -150,7 +150,8 @@ def main() -> None:
               f"includes linearize)")
     r = results["user_mjcf"]["user_mjcf"]
     print(f"user MJCF (two-mass size, by joint names): best {r['best_s']:.3f} s, "
-          f"{r['ratio_to_bundled']:.3f}x the bundled rig ({results['user_mjcf']['bundled']['best_s']:.3f} s; "
+          f"{r['ratio_to_bundled']:.3f}x the bundled rig "
+          f"({results['user_mjcf']['bundled']['best_s']:.3f} s; "
           f"{duration:g} s at 1 ms, best of {rounds})")
     print(f"load average (1 min) before/after: {results['load_1min_before_after']}")
     with atomic_file(RESULTS) as tmp:

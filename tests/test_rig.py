@@ -26,7 +26,8 @@ REACHER, SWIMMER, PENDULUM = (str(ASSETS / f"{n}.xml") for n in
     (dict(model=REACHER, output="wrist:angle", actuator=0), "output must name a joint .*'joint0'"),
     (dict(model=REACHER, output="joint0:torque", actuator=0), "kind 'torque'"),
     (dict(model=REACHER, output="joint0", actuator=0, load_joint="x"), "load_joint must name"),
-    (dict(model=REACHER, output="target_x", actuator="#0", control_dt=0.01), "does not move the output joint"),
+    (dict(model=REACHER, output="target_x", actuator="#0", control_dt=0.01),
+     "does not move the output joint"),
     (dict(model=str(ASSETS / "ant.xml"), output="root", actuator=0), "is a free joint"),
     (dict(model=PENDULUM, output="hinge", control_dt=0.02), "unstable at rest .*4.5"),
 ])
@@ -151,3 +152,21 @@ def test_the_printed_chirp_check_tells_a_linear_rig_from_a_nonlinear_one():
     assert gain_error(chirp_line(reacher)) < 1e-6 and gain_error(chirp_line(swimmer)) > 1.0
     pendulum = MujocoPlant(PENDULUM, output="hinge", control_dt=0.02, allow_unstable=True)
     assert "skipped" in chirp_line(pendulum)
+
+
+def test_sweep_cli_takes_a_rig_instead_of_the_spec_model(tmp_path, capsys):
+    """``adrc-mj sweep SPEC --model FILE --actuator A --output J``: the spec's runs on the rig;
+    ``--model`` without ``--output`` is refused by name."""
+    import pandas as pd
+
+    from adrc_mj import cli
+
+    (tmp_path / "s.toml").write_text('[study]\nname = "s"\nplant = "two_mass"\n'
+                                     'duration = 1.0\nts = 0.01\n')
+    argv = ["sweep", str(tmp_path / "s.toml"), "--out", str(tmp_path / "out"), "--model",
+            REACHER, "--actuator", "joint0"]
+    assert cli.main([*argv, "--output", "joint0"]) == 0
+    table = pd.read_parquet(tmp_path / "out" / "results.parquet")
+    assert len(table) == 1 and table["status"].iloc[0] == "ok"
+    assert cli.main([*argv[:3], str(tmp_path / "out2"), *argv[4:]]) != 0
+    assert "--output must name the rig's" in capsys.readouterr().err

@@ -63,6 +63,11 @@ def add_parser(sub: Any) -> None:
     p.add_argument("--out", type=Path, required=True, metavar="DIR",
                    help="output folder (created; a folder of the same study resumes)")
     add_executor_options(p)
+    from adrc_mj.user_model import add_model_options
+
+    add_model_options(p)
+    p.add_argument("--output", default=None, metavar="JOINT[:angle|:speed]",
+                   help="with --model: the rig's output (replaces the spec's model)")
     p.set_defaults(func=run)
 
 
@@ -84,7 +89,20 @@ def run(args: argparse.Namespace) -> int:
     """Run the study of ``args`` and print where its table is."""
     from adrc_mj.sweep import run_study
 
-    table = run_study(args.spec, args.out, workers=args.workers, scheduler=args.scheduler,
+    spec: Any = args.spec
+    if getattr(args, "model", None) is not None:  # a user's MJCF rig instead of the spec's
+        import dataclasses
+
+        from adrc_mj.sweep.spec import load_spec
+
+        if args.output is None:
+            raise ValueError("--output must name the rig's JOINT[:angle|:speed] with --model")
+        rig = {"file": str(args.model), "output": args.output, "actuator": args.actuator,
+               "load_joint": args.load_joint, "allow_unstable": args.allow_unstable_plant}
+        spec = dataclasses.replace(load_spec(args.spec), plant=str(args.model),
+                                   output=args.output,
+                                   model={k: v for k, v in rig.items() if v not in (None, False)})
+    table = run_study(spec, args.out, workers=args.workers, scheduler=args.scheduler,
                       progress=False if args.quiet else None)
     counts = table["status"].value_counts().to_dict() if "status" in table else {}
     summary = ", ".join(f"{n} {status}" for status, n in sorted(counts.items()))

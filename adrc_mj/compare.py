@@ -307,7 +307,8 @@ class ResolvedCompare:
                 "rate_limit": None if math.isinf(self.rate_limit) else self.rate_limit,
                 "form": self.form, "tuning_rule": self.tuning_rule,
                 "tuning_assistant": report,
-                "custom_controllers": [c.to_dict() for c in self.custom]}
+                **({"custom_controllers": [c.to_dict() for c in self.custom]}
+                   if self.custom else {})}
 
 
 def resolve(config: CompareConfig | None = None) -> ResolvedCompare:

@@ -142,7 +142,8 @@ def write_outputs(result: Any, *, json_path: str | PathLike[str],
     doc = to_plain({"config": config.to_dict(), "seeds": config.seed_list,
                     "windows": config.windows(), "linear_model_margins": result.margins,
                     "definitions": METRIC_DEFINITIONS, "statistics": STATISTICS_DEFINITIONS,
-                    "metrics": metrics, "failed": getattr(result, "failed", {})},
+                    "metrics": metrics, **({"failed": result.failed}
+                                           if getattr(result, "failed", None) else {})},
                    nonfinite="null")
     with atomic.atomic_file(json_path) as tmp:
         tmp.write_text(json.dumps(doc, indent=2) + "\n")

@@ -130,3 +130,54 @@ def bench_log(rig: HiddenRig, u: np.ndarray, ts: float, *, noise_std: float = 2e
         q = np.round(y / resolution) * resolution if resolution > 0 else y
         measured[name] = q + noise_std * rng.standard_normal(y.size)
     return make_log(np.arange(len(u)) * ts, u, measured, source=f"bench (seed {seed})")
+
+
+def coverage_study(model: str, factors: dict[str, float], free: list[str], seeds: range, *,
+                   delay: float = 0.0, duration: float = 2.5, plan_options: dict[str, Any]
+                   | None = None, progress: Any = None, **identify_options: Any
+                   ) -> dict[str, Any]:
+    """How often the intervals of :func:`adrc_mj.identify` hold the hidden truth.
+
+    One hidden rig (``factors``, ``delay``), one plan, one log per seed (its noise); every
+    estimate counts, identified or not (the count of identified ones is given beside).
+
+    Returns
+    -------
+    dict
+        ``n`` (seeds), ``level``, per parameter ``covered``, ``identified``, the
+        Clopper-Pearson 95 % interval of the coverage, the median relative half-width, and
+        the per-seed records.
+    """
+    from scipy import stats
+
+    from adrc_mj.identification.fit import identify
+    from adrc_mj.identification.plan import excitation
+
+    rig = hidden_rig(model, factors, delay=delay)
+    plan = excitation(model, duration=duration, **(plan_options or {}))
+    ts = float(plan.t[1] - plan.t[0])
+    records: list[dict[str, Any]] = []
+    level = identify_options.get("level", 0.95)
+    for seed in seeds:
+        result = identify(bench_log(rig, plan.u, ts, seed=seed), model=model, params=free,
+                          **identify_options)
+        records.append({"seed": seed, "seconds": result.seconds, "estimates": [
+            {"name": e.name, "value": e.value, "half_width": e.half_width,
+             "truth": rig.truth[e.name], "identified": e.identified,
+             "covered": bool(abs(e.value - rig.truth[e.name]) <= e.half_width)}
+            for e in result.estimates]})
+        if progress is not None:
+            progress(records[-1])
+    n = len(records)
+    summary = {}
+    for i, name in enumerate(free):
+        k = sum(r["estimates"][i]["covered"] for r in records)
+        ci = stats.binomtest(k, n).proportion_ci(0.95, method="exact")
+        summary[name] = {"covered": k, "identified": sum(r["estimates"][i]["identified"]
+                                                         for r in records),
+                         "coverage_ci95": [ci.low, ci.high],
+                         "median_rel_half_width": float(np.median(
+                             [r["estimates"][i]["half_width"] / abs(r["estimates"][i]["value"])
+                              for r in records]))}
+    return {"model": model, "factors": factors, "delay": delay, "free": free, "n": n,
+            "level": level, "duration": duration, "parameters": summary, "records": records}

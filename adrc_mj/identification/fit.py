@@ -30,7 +30,7 @@ import numpy as np
 from adrc_mj.identification.logs import MeasuredLog
 from adrc_mj.identification.params import (MAX_DELAY, PARAMETERS, RigNames, apply_values,
                                            nominal_values, parameter_names, rig_names)
-from adrc_mj.validation import real
+from adrc_mj.validation import integer, real
 
 __all__ = ["ParameterEstimate", "Identification", "identify", "Problem"]
 
@@ -380,6 +380,9 @@ def identify(log: MeasuredLog | str | os.PathLike[str], *, model: str | os.PathL
         log = load_log(log)
     fit_fraction = real("fit_fraction", fit_fraction, positive=True)
     level = real("level", level, positive=True)
+    max_iters = integer("max_iters", max_iters, 1)
+    max_halfwidth = real("max_halfwidth", max_halfwidth, positive=True)
+    max_correlation = real("max_correlation", max_correlation, positive=True)
     if not (fit_fraction <= 1 and level < 1):
         raise ValueError(f"fit_fraction must be in (0, 1] and level in (0, 1), got "
                          f"{fit_fraction!r}, {level!r}")

@@ -1,0 +1,98 @@
+"""The two-mass rig's full parameter set, identified from one 20 s log of a hidden rig.
+
+Hidden rig: load inertia x1.2, motor inertia x0.9, shaft stiffness x0.8, shaft damping x1.5,
+Coulomb friction x1.5, viscous damping x1.3, amplifier gain 0.95, input delay 1.5 ms; the
+armature resistance at its nominal value (measured with an ohmmeter on a real bench);
+4096-count encoders on both shafts, 2e-4 rad noise; `adrc-mj excite`'s default 20 s plan.
+
+- all nine parameters: the log cannot separate them; scaling every inertia, stiffness,
+  damping and friction by c and the resistance by 1/c leaves the motion unchanged (the
+  torque N K (g u - N K w) / R scales by c too), so the fit must name them as not
+  identified (the amplifier gain and the delay stay identifiable);
+- the eight without the resistance: every parameter identified, truth within its interval;
+  then the ADRC tuned on the calibrated twin (adrc_mj.tune, phase margin >= 45 deg, gain
+  margin >= 6 dB) is checked on the hidden rig with adrc_mj.analysis.loop_analysis.
+
+Writes scripts/identify_two_mass_full_results.json.
+
+    nice -n 10 .venv/bin/python scripts/identify_two_mass_full.py
+"""
+
+from __future__ import annotations
+
+import json
+import math
+import os
+import tempfile
+import time
+from pathlib import Path
+
+import adrc_mj
+from adrc_mj.analysis import loop_analysis
+from adrc_mj.atomic import atomic_file
+from adrc_mj.identification import bench, calibrate, fit, plan
+from adrc_mj.registry import DESIGN_TARGETS
+
+FACTORS = {"inertia": 1.2, "motor_inertia": 0.9, "stiffness": 0.8, "shaft_damping": 1.5,
+           "friction": 1.5, "damping": 1.3, "gain": 0.95}
+#: Optimiser iterations (the nine-parameter problem is degenerate: it would wander along the
+#: flat direction until the default 50).
+MAX_ITERS = 20
+ALL = ["inertia", "motor_inertia", "stiffness", "shaft_damping", "friction", "damping",
+       "resistance", "gain", "delay"]
+
+
+def estimates(result, rig):
+    rows = []
+    for e in result.estimates:
+        covered = abs(e.value - rig.truth[e.name]) <= e.half_width
+        rows.append({"name": e.name, "truth": rig.truth[e.name], "value": e.value,
+                     "half_width": e.half_width if math.isfinite(e.half_width) else "inf",
+                     "identified": e.identified, "reason": e.reason, "covered": covered})
+        print(f"  {e.name:14s} truth {rig.truth[e.name]:.6g}  fitted {e.value:.6g} +- "
+              f"{e.half_width:.3g}  {'covered' if covered else 'MISSED'}  "
+              f"{'identified' if e.identified else 'not identified: ' + e.reason}")
+    return rows
+
+
+def main() -> None:
+    rig = bench.hidden_rig("two_mass", FACTORS, delay=1.5e-3)
+    log = bench.bench_log(rig, plan.excitation("two_mass", duration=20.0).u, 1e-3, seed=0)
+    out = {"factors": FACTORS, "delay": 1.5e-3, "cases": {}}
+    for label, free in (("all nine", ALL), ("eight (resistance known)",
+                                            [p for p in ALL if p != "resistance"])):
+        t = time.perf_counter()
+        result = fit.identify(log, model="two_mass", params=free, max_iters=MAX_ITERS)
+        print(f"{label}: {time.perf_counter() - t:.0f} s, {result.evaluations} rollouts, "
+              f"held-out NRMSE {result.nrmse_holdout}", flush=True)
+        case = {"estimates": estimates(result, rig), "seconds": result.seconds,
+                "iterations": result.iterations, "rollouts": result.evaluations,
+                "nrmse_holdout": result.nrmse_holdout}
+        if all(e.identified for e in result.estimates):
+            twin = calibrate.calibrated_plant(result, "load_angle")
+            with tempfile.TemporaryDirectory() as folder:
+                hidden = rig.plant("load_angle", folder)
+            report = adrc_mj.tune(twin, phase_margin_deg=DESIGN_TARGETS["phase_margin_deg"],
+                                  gain_margin_db=DESIGN_TARGETS["gain_margin_db"])
+            m = loop_analysis(hidden, report.controller("eADRC"))
+            case["loop"] = {"tuning": {"order": report.order, "omega_cl": report.omega_cl,
+                                       "k_eso": report.k_eso, "b0": report.b0},
+                            "twin": {"pm_deg": report.phase_margin_deg,
+                                     "gm_db": report.gain_margin_db},
+                            "hidden": {"stable": m.stable, "pm_deg": m.phase_margin_deg,
+                                       "gm_db": 20 * math.log10(m.gain_margin)},
+                            "b0_twin": twin.nominal_b0, "b0_hidden": hidden.nominal_b0}
+            print(f"  tuned on the twin: {case['loop']['tuning']}; twin PM "
+                  f"{report.phase_margin_deg:.2f} deg GM {report.gain_margin_db:.2f} dB; hidden "
+                  f"rig: stable {m.stable}, PM {m.phase_margin_deg:.2f} deg, GM "
+                  f"{20 * math.log10(m.gain_margin):.2f} dB (targets 45 deg, 6 dB)")
+        out["cases"][label] = case
+    out["load_average"] = os.getloadavg()
+    path = Path(__file__).with_name("identify_two_mass_full_results.json")
+    with atomic_file(path) as tmp:
+        tmp.write_text(json.dumps(out, indent=1) + "\n")
+    print(f"wrote {path}")
+
+
+if __name__ == "__main__":
+    main()

@@ -13,9 +13,12 @@ paper; with a sample time, the discrete controller on the exact ZOH model of the
 - Frequency responses are evaluated from polynomials in the operator (``s``, or
   ``delta = (z - 1)/ts`` at ``(e^(j w ts) - 1)/ts``), which stay accurate at small ts.
 - Closed-loop stability: eigenvalues of the closed-loop state matrix, a discrete dead time
-  being a chain of ``N = tau / ts`` delay states (never roots of a polynomial with a z^-N
-  factor: python-control's polynomial algebra calls a stable 200-sample-delay loop
-  unstable). A continuous loop with dead time has no finite state matrix; there the Nyquist
+  of up to :data:`NYQUIST_DELAY_SAMPLES` samples being a chain of ``N = tau / ts`` delay
+  states (never roots of a polynomial with a z^-N factor: python-control's polynomial algebra
+  calls a stable 200-sample-delay loop unstable); a longer discrete dead time by the Nyquist
+  criterion on the unit circle (:func:`adrc_mj.nyquist.sampled`, the open-loop poles outside
+  the circle from the controller's Delta and the plant's ZOH model), unless a pole lies on
+  the circle away from z = 1 or the grid does not resolve the loop (then eigenvalues). A continuous loop with dead time has no finite state matrix; there the Nyquist
   criterion counts the closed-loop poles in the right half plane from the exact frequency
   response.
 - Margins follow :func:`control.stability_margins` (gain margin as a ratio at the phase
@@ -41,7 +44,7 @@ import numpy.typing as npt
 import scipy.linalg
 import scipy.optimize
 
-from adrc_mj import transfer
+from adrc_mj import nyquist, transfer
 from adrc_mj.design import ADRCDesign
 from adrc_mj.discretize import zoh
 from adrc_mj.validation import whole_periods
@@ -342,9 +345,37 @@ def _closed_loop_state_space(loop: _Loop) -> control.StateSpace:
     return control.feedback(fb * plant, 1)
 
 
+#: Discrete dead times (samples) above which stability comes from the Nyquist criterion
+#: (:func:`adrc_mj.nyquist.sampled`) instead of the eigenvalues of a state matrix with one
+#: state per delay sample.
+NYQUIST_DELAY_SAMPLES = 20
+
+
+def _discrete_nyquist_stable(loop: _Loop) -> bool | None:
+    """Stability of a discrete loop by the Nyquist criterion on :meth:`_Loop.grid` (the dead
+    time exact), or None where it does not apply: poles on the unit circle other than at
+    z = 1, or a grid that does not resolve the loop."""
+    ts = loop.ts
+    assert ts is not None
+    if loop.axis_poles.size:
+        return None
+    w = loop.grid()
+    L0 = loop.open(w) * np.exp(1j * w * loop.tau)
+    m = nyquist.sampled(w, L0, loop.tau, 1 + loop.origin_poles)
+    if not bool(m.resolved):
+        return None
+    p = np.concatenate([np.roots(loop.form.delta_poly), loop.plant_poles])
+    outside = int(np.sum(np.abs(1.0 + ts * p) > 1.0 + _AXIS_TOL))
+    return bool(m.stable(outside))
+
+
 def _stable(loop: _Loop) -> bool:
     if loop.ts is None and loop.tau > 0:
         return _nyquist_rhp_poles(loop) == 0
+    if loop.ts is not None and (loop.delay_samples or 0) > NYQUIST_DELAY_SAMPLES:
+        verdict = _discrete_nyquist_stable(loop)
+        if verdict is not None:
+            return verdict
     poles = _closed_loop_state_space(loop).poles()
     return bool(np.all(np.abs(poles) < 1.0) if loop.ts is not None else np.all(poles.real < 0))
 
@@ -372,17 +403,34 @@ def closed_loop_stable(plant: Any, controller: Any, *, delay: float | None = Non
     return _stable(_Loop(plant, controller, delay))
 
 
-def loop_analysis(plant: Any, controller: Any, *,
-                  delay: float | None = None) -> LoopMargins:
-    """Margins, crossover frequencies, delay margin and stability of one loop.
+def loop_analysis(plant: Any, controller: Any, *, delay: float | None = None,
+                  method: str = "exact", w: npt.ArrayLike | None = None) -> LoopMargins:
+    """Margins, crossover frequencies, delay margin and stability of one loop: the one margin
+    entry point.
 
-    Parameters as :func:`closed_loop_stable`.
+    Parameters
+    ----------
+    plant, controller, delay
+        As :func:`closed_loop_stable`.
+    method : {"exact", "sampled"}
+        ``"exact"``: every crossing on :meth:`_Loop.grid` refined by root finding, stability
+        from the eigenvalues (or the Nyquist criterion, see the module docstring).
+        ``"sampled"`` (discrete loops): :func:`adrc_mj.nyquist.sampled` on the fixed grid
+        ``w`` (default :func:`nyquist_grid`), crossings by interpolation, stability by the
+        Nyquist count where the open-loop poles besides the integrator lie inside the unit
+        circle and the grid resolves the loop, else by the exact method.
+    w : array_like, optional
+        The sampled method's grid (see :func:`sampled_margins`).
 
     Returns
     -------
     LoopMargins
     """
     loop = _Loop(plant, controller, delay)
+    if method == "sampled":
+        return _sampled(loop, controller, w)
+    if method != "exact":
+        raise ValueError(f"method must be 'exact' or 'sampled', got {method!r}")
     w = loop.grid()
     L = loop.open(w)
     gm, w_pc = _phase_crossover(loop, w, L)
@@ -396,6 +444,21 @@ def loop_analysis(plant: Any, controller: Any, *,
         pm, w_gc, dm = math.inf, math.nan, math.inf if stable else 0.0
     return LoopMargins(gain_margin=gm, phase_margin_deg=pm, w_pc=w_pc, w_gc=w_gc,
                        delay_margin=dm, stable=stable)
+
+
+def _sampled(loop: _Loop, controller: Any, w: npt.ArrayLike | None) -> LoopMargins:
+    """:func:`loop_analysis` by the sampled method (the loop's dead time in ``G_OL``)."""
+    if loop.ts is None:
+        raise ValueError(f"controller must be discrete (ts not None), got {controller!r}")
+    w = _nyquist_frequencies(nyquist_grid(loop.plant_tf, loop.ts, delay=loop.tau)
+                             if w is None else w, loop.ts)
+    m = nyquist.sampled(w, loop.open(w), 0.0, 1 + loop.origin_poles)
+    trusted = bool(m.resolved) and not _poles_not_inside(loop, loop.ts)
+    stable = bool(m.stable(0)) if trusted else _stable(loop)
+    dm = float(m.delay_margin) if stable else 0.0
+    return LoopMargins(gain_margin=float(m.gain_margin),
+                       phase_margin_deg=float(m.phase_margin_deg), w_pc=float(m.w_pc),
+                       w_gc=float(m.w_gc), delay_margin=dm, stable=stable)
 
 
 def nyquist_grid(plant: Any, ts: float, points: int = 1300, *, delay: float | None = None,
@@ -469,22 +532,15 @@ def sampled_margins(plant: Any, controller: Any, w: npt.ArrayLike, *,
         interpolation of ``log|G_OL|`` and of the phase between the two samples bracketing it.
     stable : bool
         Closed-loop stability from the Nyquist criterion ``Z = P + N`` with N the clockwise
-        encirclements of -1 (:func:`_clockwise_encirclements`), valid when P = 0. P and the
+        encirclements of -1 (:func:`adrc_mj.nyquist.sampled`), valid when P = 0. P and the
         poles on the unit circle come from the open-loop poles: the controller's operator form
         (roots of Delta, the poles of G_FB besides the integrator) and the ZOH model of the
         plant's linear model. If any of them lies on or outside the unit circle (P > 0, or
         e.g. an integrating plant or an undamped mode), the closed-loop eigenvalues decide
-        (:func:`closed_loop_stable`).
+        (:func:`closed_loop_stable`), as they do where the grid does not resolve the loop.
     """
-    loop = _Loop(plant, controller, delay)
-    if loop.ts is None:
-        raise ValueError(f"controller must be discrete (ts not None), got {controller!r}")
-    w = _nyquist_frequencies(w, loop.ts)
-    L = loop.open(w)
-    pm = _interpolated_phase_margin(w, L)
-    if _poles_not_inside(loop, loop.ts):
-        return pm, _stable(loop)
-    return pm, _clockwise_encirclements(L) == 0
+    m = loop_analysis(plant, controller, delay=delay, method="sampled", w=w)
+    return m.phase_margin_deg, m.stable
 
 
 def _nyquist_frequencies(w: npt.ArrayLike, ts: float) -> np.ndarray:
@@ -505,40 +561,6 @@ def _poles_not_inside(loop: _Loop, ts: float) -> int:
     G_FB: the controller's (roots of Delta) and the plant's (ZOH model), ``z = 1 + ts p``."""
     p = np.concatenate([np.roots(loop.form.delta_poly), loop.plant_poles])
     return int(np.sum(np.abs(1.0 + ts * p) >= 1.0 - _AXIS_TOL))
-
-
-def _interpolated_phase_margin(w: np.ndarray, L: np.ndarray) -> float:
-    """Phase margin (deg, in [-180, 180)) at the gain crossover of smallest |PM|, from the
-    sampled open loop ``L`` by linear interpolation of log|L| and of the phase between the two
-    samples bracketing each crossover; inf without crossover."""
-    logmag = np.log(np.abs(L))
-    idx = np.nonzero(np.signbit(logmag[:-1]) != np.signbit(logmag[1:]))[0]
-    if not idx.size:
-        return math.inf
-    frac = logmag[idx] / (logmag[idx] - logmag[idx + 1])
-    phase = np.angle(L[idx]) + frac * np.angle(L[idx + 1] / L[idx])
-    pm = np.remainder(np.rad2deg(phase), 360.0) - 180.0
-    return float(pm[np.argmin(np.abs(pm))])
-
-
-def _clockwise_encirclements(L: np.ndarray) -> int:
-    """Clockwise encirclements of -1 by the Nyquist plot of a type-1 discrete loop sampled on
-    ``0 < w <= pi/ts`` (last sample at the Nyquist frequency, where L is real).
-
-    The plot and its mirror image cross the negative real axis left of -1 at the same points;
-    each upward crossing (Im from - to +) is one clockwise turn, each downward one a
-    counter-clockwise turn, both counted twice (plot and mirror); the indentation around the
-    integrator at z = 1 closes the plot through the right half plane. At the Nyquist frequency
-    the plot meets its mirror on the real axis: one crossing, upward if reached from below.
-    """
-    im, re = L.imag[:-1], L.real[:-1]
-    idx = np.nonzero(np.signbit(im[:-1]) != np.signbit(im[1:]))[0]
-    x = re[idx] - im[idx] * (re[idx + 1] - re[idx]) / (im[idx + 1] - im[idx])
-    up = np.sign(im[idx + 1] - im[idx])
-    turns = 2 * int(np.sum(up[x < -1.0]))
-    if L.real[-1] < -1.0:
-        turns += 1 if im[-1] < 0 else -1
-    return turns
 
 
 def open_loop(plant: Any, controller: Any, w: npt.ArrayLike, *,

@@ -28,6 +28,7 @@ from adrc_mj.sweep import cli as sweep_cli
 from adrc_mj.registry import DESIGN_TARGETS, MODELS
 from adrc_mj.tables import TRACE_FORMATS
 from adrc_mj.user_model import add_model_options, chirp_line, model_options
+from adrc_mj.search import U_NOISE_ACTUATOR_FRACTION
 from adrc_mj.validation import integer
 
 if TYPE_CHECKING:
@@ -333,25 +334,34 @@ def _write_traces(result: Any, path: Path) -> None:
 
 
 def _targets_text(report: Any) -> str:
+    """The targets of an assistant's report, with units and the u-noise budget in effect."""
+    from adrc_mj import assistant
+
     t = report.targets
-    parts = [f"phase margin >= {t['phase_margin_deg']:g} deg",
-             f"gain margin >= {t['gain_margin_db']:g} dB"]
-    if t.get("delay_margin") is not None:
-        parts.append(f"delay margin >= {t['delay_margin']:g} s")
-    if t.get("u_noise_std") is not None:
-        parts.append(f"u noise std <= {t['u_noise_std']:g}")
-    return ", ".join(parts)
+    targets = assistant.Targets(**{f: t[f] for f in ("phase_margin_deg", "gain_margin_db",
+                                                      "delay_margin", "u_noise_std")})
+    budget = t.get("u_noise_budget")
+    return targets.describe(budget, report.units[0]) + (
+        f" ({t['u_noise_budget_reason']})" if budget is not None else "")
+
+
+def _optional(text: str) -> float | None:
+    """A float, or None for ``none``."""
+    return None if text.strip().lower() == "none" else float(text)
 
 
 def _add_tune(sub: argparse._SubParsersAction[argparse.ArgumentParser]) -> None:
     p = sub.add_parser(
         "tune", help="the tuning assistant: the highest-bandwidth ADRC tuning meeting targets",
-        description="Search the ADRC tuning (order, omega_cl, k_eso in [2, 10], b0 = "
-        "|(j w_o)^n G(j w_o)| at the ESO bandwidth w_o) with the largest omega_cl whose loop "
-        "on the plant's linear model (ZOH, dead time) meets the phase, gain and delay margin "
-        "targets and the budget on the std of u caused by the encoder's noise and "
-        "quantisation; print it with its margins and the binding constraint. The tuning "
-        "serves every structure (oADRC-A ... oADRC-B, eADRC share G_FB).",
+        description="Search the ADRC tuning (order 1-4, k_eso in [2, 10], omega_cl over four "
+        "decades up to k_eso omega_cl ts = 2, b0 = sign(K) |(j w_o)^n G(j w_o)| at the ESO "
+        "bandwidth w_o) with the largest omega_cl whose loop on the plant's linear model (ZOH, "
+        "dead time) meets the phase, gain and delay margin targets and the budget on the std "
+        "of u caused by the sensor's noise and quantisation (capped at "
+        f"{100 * U_NOISE_ACTUATOR_FRACTION:g} % of the actuator's half-range); print it with "
+        "its margins, the binding constraint and the feasible islands. The tuning serves "
+        "every structure (oADRC-A ... oADRC-B, eADRC share G_FB). The defaults are the "
+        "targets shared with compare, the registry and the envs.",
         formatter_class=HelpFormatter)
     p.add_argument("--plant", default="two_mass", choices=tuple(MODELS), help="plant model")
     p.add_argument("--output", default=None,
@@ -359,15 +369,15 @@ def _add_tune(sub: argparse._SubParsersAction[argparse.ArgumentParser]) -> None:
                    "(two-mass), angle, speed (DC motor); rad or rad/s")
     p.add_argument("--order", type=int, default=None,
                    help="ADRC order 1-4 (default: try each, keep the fastest)")
-    p.add_argument("--pm", type=float, default=DESIGN_TARGETS["phase_margin_deg"],
+    p.add_argument("--pm", type=float, default=DESIGN_TARGETS.phase_margin_deg,
                    help="smallest phase margin (deg)")
-    p.add_argument("--gm-db", type=float, default=DESIGN_TARGETS["gain_margin_db"],
+    p.add_argument("--gm-db", type=float, default=DESIGN_TARGETS.gain_margin_db,
                    help="smallest gain margin (dB)")
-    p.add_argument("--delay-margin", type=float, default=None,
-                   help="smallest delay margin (s); default: none")
-    p.add_argument("--u-noise", type=float, default=None,
-                   help="largest std of u caused by the sensor noise and quantisation (V); "
-                   "default: none")
+    p.add_argument("--delay-margin", type=_optional, default=DESIGN_TARGETS.delay_margin,
+                   help="smallest delay margin (s), or none")
+    p.add_argument("--u-noise", type=_optional, default=DESIGN_TARGETS.u_noise_std,
+                   help="largest std of u caused by the sensor noise and quantisation (units "
+                   "of u: V on the rigs), or none (then only the actuator cap applies)")
     p.add_argument("--noise-std", type=float, default=None,
                    help="sensor noise std (output unit); default: the model's scenario's")
     p.add_argument("--resolution", type=float, default=None,
@@ -378,6 +388,9 @@ def _add_tune(sub: argparse._SubParsersAction[argparse.ArgumentParser]) -> None:
 
 
 def _tune(args: argparse.Namespace) -> int:
+    from tqdm import tqdm
+
+    from adrc_mj import assistant
     from adrc_mj.signals import SensorModel
     from adrc_mj.user_model import tune_signed, user_model
 
@@ -389,9 +402,17 @@ def _tune(args: argparse.Namespace) -> int:
     sensor = SensorModel(noise_std=s.noise_std if args.noise_std is None else args.noise_std,
                          resolution=s.resolution if args.resolution is None
                          else args.resolution)
-    report = tune_signed(plant, args.order, phase_margin_deg=args.pm,
-                         gain_margin_db=args.gm_db, delay_margin=args.delay_margin,
-                         u_noise_std=args.u_noise, sensor=sensor)
+    targets = assistant.Targets(args.pm, args.gm_db, args.delay_margin, args.u_noise)
+    with tqdm(total=1, unit="tuning", delay=0.5, disable=None, file=sys.stderr,
+              bar_format="searching: {percentage:3.0f}%|{bar}| {n}/{total} tunings "
+              "[{elapsed}<{remaining}]") as bar:
+
+        def progress(done: int, total: int) -> None:
+            bar.total = total
+            bar.update(done - bar.n)
+
+        report = tune_signed(plant, args.order, targets=targets, sensor=sensor,
+                             progress=progress)
     print(f"plant {spec.name} ({plant.output if hasattr(plant, 'output') else 'y'}), targets: "
           f"{_targets_text(report)}")
     if args.model is not None:

@@ -206,11 +206,11 @@ class BandwidthRule:
                              rule=rule + "; b0 = |(j w_o)^n G(j w_o)|, w_o = k_eso omega_cl")
 
 
-#: The targets of the nominal tunings and of ``adrc-mj compare``'s default design: phase
-#: margin at least 45 deg, gain margin at least 6 dB (a factor 2 either way), std of u caused
-#: by the encoder's noise and quantisation (:data:`adrc_mj.assistant.ENCODER`) at most 0.1 V.
-DESIGN_TARGETS: dict[str, float] = {"phase_margin_deg": 45.0, "gain_margin_db": 6.0,
-                                    "u_noise_std": 0.1}
+#: The targets of the nominal tunings: :data:`adrc_mj.assistant.DEFAULT_TARGETS`, the one
+#: definition shared with ``adrc-mj tune``, ``adrc-mj compare`` and the envs (phase margin
+#: >= 45 deg, gain margin >= 6 dB, std of u caused by the encoder's noise and quantisation,
+#: :data:`adrc_mj.assistant.ENCODER`, <= 0.1 V).
+DESIGN_TARGETS: assistant.Targets = assistant.DEFAULT_TARGETS
 
 
 @dataclasses.dataclass(frozen=True)
@@ -221,18 +221,15 @@ class AssistantRule:
     u noise from the encoder (:data:`adrc_mj.assistant.ENCODER`) stays in budget. PID gains
     are :class:`BandwidthRule`'s.
 
-    Results are cached per linear model, dead time, sample time, limits and order (a search
-    takes a few seconds).
+    Results are cached per linear model, dead time, sample time, limits and order.
 
     Attributes
     ----------
-    phase_margin_deg, gain_margin_db, u_noise_std : float
-        Targets (deg, dB, units of u); default :data:`DESIGN_TARGETS`.
+    targets : adrc_mj.assistant.Targets
+        Default :data:`DESIGN_TARGETS`.
     """
 
-    phase_margin_deg: float = DESIGN_TARGETS["phase_margin_deg"]
-    gain_margin_db: float = DESIGN_TARGETS["gain_margin_db"]
-    u_noise_std: float = DESIGN_TARGETS["u_noise_std"]
+    targets: assistant.Targets = DESIGN_TARGETS
 
     def report(self, plant: Any, order: int | None = None) -> assistant.TuningReport:
         """The assistant's report for ``plant`` at ``order`` (None: the best order)."""
@@ -242,13 +239,14 @@ class AssistantRule:
         key = (tuple(G.num[0][0]), tuple(G.den[0][0]), float(getattr(plant, "delay", 0.0)),
                float(plant.ts), float(getattr(plant, "u_min", -math.inf)),
                float(getattr(plant, "u_max", math.inf)))
-        return _assisted(key, order, self)
+        return _assisted(key, order, self, assistant.units_of(plant))
 
     def __call__(self, plant: Any, order: int | None = None) -> DefaultTuning:
         report = self.report(plant, order)
         pid = BandwidthRule()(plant, None)
-        rule = (f"tuning assistant (phase margin >= {self.phase_margin_deg:g} deg, gain "
-                f"margin >= {self.gain_margin_db:g} dB, u noise std <= {self.u_noise_std:g} "
+        u_unit = report.units[0]
+        budget = report.targets["u_noise_budget"]
+        rule = (f"tuning assistant ({self.targets.describe(budget, u_unit)} "
                 f"with the 4096-count encoder): order {report.order}, omega_cl = "
                 f"{report.omega_cl:.4g} rad/s, k_eso = {report.k_eso:.3g}, limited by "
                 f"{report.binding_constraint}; PID as BandwidthRule ({pid.rule})")
@@ -259,17 +257,16 @@ class AssistantRule:
 
 
 @functools.lru_cache(maxsize=64)
-def _assisted(key: tuple[Any, ...], order: int | None,
-              rule: AssistantRule) -> assistant.TuningReport:
+def _assisted(key: tuple[Any, ...], order: int | None, rule: AssistantRule,
+              units: tuple[str, str]) -> assistant.TuningReport:
     """:func:`adrc_mj.assistant.tune` of the linear plant ``key`` = (num, den, delay, ts,
-    u_min, u_max), cached."""
+    u_min, u_max), cached; the report in the plant's ``units``."""
     import control
 
     num, den, delay, ts, u_min, u_max = key
     plant = assistant.LinearPlant(control.tf(list(num), list(den)), ts, delay, u_min, u_max)
-    return assistant.tune(plant, order, phase_margin_deg=rule.phase_margin_deg,
-                          gain_margin_db=rule.gain_margin_db, u_noise_std=rule.u_noise_std,
-                          sensor=assistant.ENCODER)
+    report = assistant.tune(plant, order, rule.targets, sensor=assistant.ENCODER)
+    return dataclasses.replace(report, units=units)
 
 
 @dataclasses.dataclass(frozen=True)

@@ -9,7 +9,7 @@ import numpy as np
 import pytest
 
 from adrc_mj import assistant, simulate
-from adrc_mj.assistant import LinearPlant, tune
+from adrc_mj.assistant import LinearPlant, Targets, tune
 from adrc_mj.plants.lti import LTIPlant
 from adrc_mj.registry import DESIGN_TARGETS, MODELS
 from adrc_mj.signals import FilteredSteps, Scenario, SensorModel, StepDisturbance
@@ -33,7 +33,7 @@ def independent_loop(design, plant_tf, ts):
 
 @pytest.fixture(scope="module")
 def gp2_report():
-    return tune(LinearPlant(GP2, TS), 2, u_noise_std=0.5, sensor=SensorModel(noise_std=1e-3))
+    return tune(LinearPlant(GP2, TS), 2, Targets(u_noise_std=0.5), sensor=SensorModel(noise_std=1e-3))
 
 
 def test_reported_margins_are_python_controls_on_an_independent_loop(gp2_report):
@@ -92,7 +92,7 @@ def test_quantisation_counts_as_uniform_noise_approximately():
     simulated loop (measured: 8 % low)."""
     q = 2e-3
     sensor = SensorModel(noise_std=q, resolution=q)
-    assert assistant.noise_variance(sensor) == pytest.approx(q**2 * (1 + 1 / 12))
+    assert assistant.noise_scale(sensor) ** 2 == pytest.approx(q**2 * (1 + 1 / 12))
     plant = LTIPlant([1.0], [1.0, 2.0, 1.0], ts=TS)
     design = assistant.TuningReport(order=2, omega_cl=8.0, k_eso=6.0, b0=1.0, gain_margin=1,
                                     phase_margin_deg=1, delay_margin=1, u_noise_std=0,
@@ -111,9 +111,9 @@ def test_two_mass_design_meets_the_stated_targets_and_names_the_best_order():
     assert report.omega_cl == report.orders[report.order]
     gm, pm, _, _ = control.margin(independent_loop(report.design(), plant.linear_model(),
                                                    TS))
-    assert pm >= DESIGN_TARGETS["phase_margin_deg"] - 0.05
-    assert 20 * math.log10(gm) >= DESIGN_TARGETS["gain_margin_db"] - 0.01
-    assert report.u_noise_std <= DESIGN_TARGETS["u_noise_std"]
+    assert pm >= DESIGN_TARGETS.phase_margin_deg - 0.05
+    assert 20 * math.log10(gm) >= DESIGN_TARGETS.gain_margin_db - 0.01
+    assert report.u_noise_std <= DESIGN_TARGETS.u_noise_std
     assert report.binding_constraint in assistant.CONSTRAINTS
     text = report.format()
     assert f"order {report.order}" in text and "binding constraint" in text
@@ -133,15 +133,20 @@ def test_controller_builds_every_structure_with_the_plants_limits(gp2_report):
 def test_unreachable_targets_name_the_binding_constraint_and_the_best_tuning():
     with pytest.raises(ValueError, match="binding constraint phase_margin; best tuning found: "
                                          "order 2, omega_cl ="):
-        tune(LinearPlant(GP2, TS), 2, phase_margin_deg=179.0)
+        tune(LinearPlant(GP2, TS), 2, Targets(phase_margin_deg=179.0))
     with pytest.raises(ValueError, match="binding constraint u_noise; best tuning found"):
-        tune(LinearPlant(GP2, TS), 2, u_noise_std=1e-9, sensor=SensorModel(noise_std=1e-3))
+        tune(LinearPlant(GP2, TS), 2, Targets(u_noise_std=1e-9), sensor=SensorModel(noise_std=1e-3))
 
 
-@pytest.mark.parametrize("kwargs, name", [
-    (dict(order=5), "order"), (dict(order=True), "order"), (dict(phase_margin_deg=-1), "phase"),
-    (dict(gain_margin_db="6"), "gain_margin_db"), (dict(u_noise_std=0.0), "u_noise_std"),
-    (dict(sensor="encoder"), "sensor")])
-def test_bad_arguments_are_named(kwargs, name):
+@pytest.mark.parametrize("call, name", [
+    (lambda: tune(LinearPlant(GP2, TS), 5), "order"),
+    (lambda: tune(LinearPlant(GP2, TS), True), "order"),
+    (lambda: Targets(phase_margin_deg=-1), "phase"),
+    (lambda: Targets(phase_margin_deg=180), "phase"),
+    (lambda: Targets(gain_margin_db="6"), "gain_margin_db"),
+    (lambda: Targets(u_noise_std=0.0), "u_noise_std"),
+    (lambda: tune(LinearPlant(GP2, TS), targets={"phase_margin_deg": 45}), "targets"),
+    (lambda: tune(LinearPlant(GP2, TS), sensor="encoder"), "sensor")])
+def test_bad_arguments_are_named(call, name):
     with pytest.raises(ValueError, match=name):
-        tune(LinearPlant(GP2, TS), **kwargs)
+        call()

@@ -86,7 +86,7 @@ def test_nominal_tunings_are_the_assistants_design_for_the_stated_targets():
     for name in ("two_mass", "dc_motor"):
         plant = registry.MODELS[name].make_plant()
         tuning = registry.default_tuning(name)
-        report = assistant.tune(plant, **registry.DESIGN_TARGETS, sensor=assistant.ENCODER)
+        report = assistant.tune(plant, targets=registry.DESIGN_TARGETS, sensor=assistant.ENCODER)
         assert (tuning.order, tuning.omega_cl, tuning.k_eso, tuning.b0) == (
             report.order, report.omega_cl, report.k_eso, report.b0)
         old = registry.BandwidthRule()(plant)

@@ -139,6 +139,14 @@ class TuningReport:
         """The gain margin in dB."""
         return 20.0 * math.log10(self.gain_margin) if self.gain_margin > 0 else -math.inf
 
+    def describe_targets(self) -> str:
+        """The targets, with units and the u-noise budget in effect (and why)."""
+        t = self.targets
+        targets = Targets(**{f.name: t[f.name] for f in dataclasses.fields(Targets)})
+        budget = t.get("u_noise_budget")
+        return targets.describe(budget, self.units[0]) + (
+            f" ({t['u_noise_budget_reason']})" if budget is not None else "")
+
     def format(self) -> str:
         """The report as text (what ``adrc-mj tune`` prints); every number with its unit."""
         t, (u, y) = self.targets, self.units
@@ -187,10 +195,16 @@ def units_of(plant: Any) -> tuple[str, str]:
     return "V", "rad/s" if str(getattr(plant, "output", "")).endswith("speed") else "rad"
 
 
+#: "Not given" for :func:`tune`'s target overrides (None there means: no target).
+_KEEP: Any = object()
+
+
 def tune(plant: Any, order: int | None = None, targets: Targets = DEFAULT_TARGETS, *,
          sensor: SensorModel | None = None, k_eso: float | None = None,
-         observer: str = "current",
-         progress: Callable[[int, int], None] | None = None) -> TuningReport:
+         observer: str = "current", progress: Callable[[int, int], None] | None = None,
+         phase_margin_deg: float = _KEEP, gain_margin_db: float = _KEEP,
+         delay_margin: float | None = _KEEP, u_noise_std: float | None = _KEEP,
+         ) -> TuningReport:
     """The highest-bandwidth ADRC tuning of ``plant`` that meets ``targets``.
 
     The search space: orders 1-4 (or ``order``), ``k_eso`` in [2, 10] (or ``k_eso``),
@@ -221,6 +235,8 @@ def tune(plant: Any, order: int | None = None, targets: Targets = DEFAULT_TARGET
         Discrete observer form.
     progress : callable, optional
         Called as ``progress(done, total)`` with the lattice candidates evaluated so far.
+    phase_margin_deg, gain_margin_db, delay_margin, u_noise_std : float or None, optional
+        Override the fields of ``targets`` (None: no target, for the last two).
 
     Returns
     -------
@@ -235,6 +251,10 @@ def tune(plant: Any, order: int | None = None, targets: Targets = DEFAULT_TARGET
     """
     if not isinstance(targets, Targets):
         raise ValueError(f"targets must be an adrc_mj.assistant.Targets, got {targets!r}")
+    overrides: dict[str, Any] = {name: value for name, value in (
+        ("phase_margin_deg", phase_margin_deg), ("gain_margin_db", gain_margin_db),
+        ("delay_margin", delay_margin), ("u_noise_std", u_noise_std)) if value is not _KEEP}
+    targets = dataclasses.replace(targets, **overrides)
     orders = ORDERS if order is None else (integer("order", order, ORDERS[0], ORDERS[-1]),)
     sensor = ENCODER if sensor is None else sensor
     if not isinstance(sensor, SensorModel):

@@ -249,7 +249,7 @@ def _print_setting(config: ResolvedCompare) -> None:
           f"b0 = {config.b0:.4g}, ts = {config.ts} s, seeds {config.seed}.."
           f"{config.seed + config.seeds - 1}")
     if config.report is not None:
-        print(f"tuning: the tuning assistant's design for {_targets_text(config.report)} "
+        print(f"tuning: the tuning assistant's design for {config.report.describe_targets()} "
               f"(limited by {config.report.binding_constraint})")
     for key, value in setting_rows(config):
         if key in ("reference", "load", "sensor", "duration"):
@@ -333,18 +333,6 @@ def _write_traces(result: Any, path: Path) -> None:
     write_traces(batch_frame(runs, {"run": kind}), path)
 
 
-def _targets_text(report: Any) -> str:
-    """The targets of an assistant's report, with units and the u-noise budget in effect."""
-    from adrc_mj import assistant
-
-    t = report.targets
-    targets = assistant.Targets(**{f: t[f] for f in ("phase_margin_deg", "gain_margin_db",
-                                                      "delay_margin", "u_noise_std")})
-    budget = t.get("u_noise_budget")
-    return targets.describe(budget, report.units[0]) + (
-        f" ({t['u_noise_budget_reason']})" if budget is not None else "")
-
-
 def _optional(text: str) -> float | None:
     """A float, or None for ``none``."""
     return None if text.strip().lower() == "none" else float(text)
@@ -414,7 +402,7 @@ def _tune(args: argparse.Namespace) -> int:
         report = tune_signed(plant, args.order, targets=targets, sensor=sensor,
                              progress=progress)
     print(f"plant {spec.name} ({plant.output if hasattr(plant, 'output') else 'y'}), targets: "
-          f"{_targets_text(report)}")
+          f"{report.describe_targets()}")
     if args.model is not None:
         print(chirp_line(plant))
     print(report.format())

@@ -42,18 +42,25 @@ _RESONANCE_DAMPING = 0.3  # pole or zero pairs below it get a finer grid around 
 _RESONANCE_POINTS = 50
 
 
-def high_frequency_gain(G: Any) -> float:
-    """``lim s^r G(s)`` of a continuous SISO transfer function of relative degree r: the ratio
-    of the leading coefficients of its numerator and denominator."""
-    num = np.trim_zeros(np.asarray(G.num[0][0], dtype=float), "f")
-    den = np.trim_zeros(np.asarray(G.den[0][0], dtype=float), "f")
-    return float(num[0] / den[0])
+def high_frequency_gain(G: Any, w_band: float = math.inf) -> float:
+    """``lim s^r G(s)`` of a continuous SISO transfer function of relative degree r, as seen
+    up to the frequency ``w_band`` (rad/s): the ratio of the leading coefficients of its
+    numerator and denominator, after dropping leading coefficients whose terms stay below
+    1e-6 of the next one's for ``|s| <= w_band`` (a numerical remainder, e.g. ``-6e-9 s^5``
+    beside ``57.8 s^4`` in a finite-difference model)."""
+    def leading(coefs: Any) -> float:
+        c = np.trim_zeros(np.asarray(coefs, dtype=float), "f")
+        while c.size > 1 and abs(c[0]) * w_band < 1e-6 * abs(c[1]):
+            c = c[1:]
+        return float(c[0])
+
+    return leading(G.num[0][0]) / leading(G.den[0][0])
 
 
 def rule_b0(G: Any, order: int, w_o: float) -> float:
     """The rule for b0: ``sign(K) |(j w_o)^n G(j w_o)|``, the plant's gain where the ESO's
     integrator chain must match it (``w_o = k_eso omega_cl``, the ESO bandwidth), with the sign
-    of the plant's high-frequency gain K (:func:`high_frequency_gain`).
+    of the plant's high-frequency gain K up to ``w_o`` (:func:`high_frequency_gain`).
 
     Parameters
     ----------
@@ -63,7 +70,7 @@ def rule_b0(G: Any, order: int, w_o: float) -> float:
     w_o : float
         ESO bandwidth (rad/s).
     """
-    sign = math.copysign(1.0, high_frequency_gain(G))
+    sign = math.copysign(1.0, high_frequency_gain(G, w_o))
     return sign * float(abs(G(1j * w_o) * (1j * w_o) ** order))
 
 
@@ -230,7 +237,7 @@ class Lattice:
 
         self.ts, self.observer = ts, observer
         G = control.tf(plant.linear_model())
-        self.gain = high_frequency_gain(G)
+        self.gain = high_frequency_gain(G, math.pi / ts)
         self.G = G / abs(self.gain)  # unit high-frequency gain magnitude
         self.tau = dead_time(plant, sensor, ts)
         self.w = self._grid(w_min, per_decade)

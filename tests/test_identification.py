@@ -233,12 +233,12 @@ def test_adrc_tuned_on_the_twin_meets_the_targets_on_the_hidden_rig(fits, rig, t
     twin = calibrate.calibrated_plant(fits[0], "angle")
     hidden = rig.plant("angle", tmp_path)
     assert twin.nominal_b0 == pytest.approx(hidden.nominal_b0, rel=0.01)
-    report = adrc_mj.tune(twin, phase_margin_deg=DESIGN_TARGETS["phase_margin_deg"],
-                          gain_margin_db=DESIGN_TARGETS["gain_margin_db"])
+    report = adrc_mj.tune(twin, phase_margin_deg=DESIGN_TARGETS.phase_margin_deg,
+                          gain_margin_db=DESIGN_TARGETS.gain_margin_db)
     margins = loop_analysis(hidden, report.controller("eADRC"))
     assert margins.stable
-    assert margins.phase_margin_deg >= DESIGN_TARGETS["phase_margin_deg"] - 0.5
-    assert 20 * math.log10(margins.gain_margin) >= DESIGN_TARGETS["gain_margin_db"] - 0.1
+    assert margins.phase_margin_deg >= DESIGN_TARGETS.phase_margin_deg - 0.5
+    assert 20 * math.log10(margins.gain_margin) >= DESIGN_TARGETS.gain_margin_db - 0.1
 
 
 # --- the commands ---------------------------------------------------------------------------

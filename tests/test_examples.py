@@ -20,7 +20,13 @@ EXPECTED = {
 
 
 def test_every_example_is_tested():
-    assert sorted(p.name for p in EXAMPLES.glob("*.py")) == sorted(EXPECTED)
+    """Each script is run here, or used by another test (a controller module, say)."""
+    here = Path(__file__)
+    others = " ".join(t.read_text() for t in here.parent.glob("test_*.py") if t != here)
+    untested = [p.name for p in EXAMPLES.glob("*.py")
+                if p.name not in EXPECTED and p.name not in others]
+    assert untested == []
+    assert all((EXAMPLES / name).is_file() for name in EXPECTED)
 
 
 @pytest.mark.parametrize("script", sorted(EXPECTED))

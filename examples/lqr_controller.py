@@ -38,3 +38,20 @@ class LQR:
 def make(info):
     """The factory: ``info`` is an :class:`adrc_mj.custom.PlantInfo`."""
     return LQR(info)
+
+
+if __name__ == "__main__":  # python examples/lqr_controller.py OUT: LQR next to eADRC
+    import sys
+
+    from adrc_mj import compare
+
+    config = compare.CompareConfig(structures=("eADRC",), seeds=1, duration=4.0,
+                                   step_times=(0.1,), step_levels=(1.0,), load_times=(3.0,),
+                                   loads=(0.05,),
+                                   controllers=(f"{__file__}:make:LQR",))
+    result = compare.run(config)
+    out = sys.argv[1] if len(sys.argv) > 1 else "."
+    compare.write_outputs(result, json_path=f"{out}.json", csv_path=f"{out}.csv")
+    print(compare.format_table(result.metrics))
+    e = result.trajectories["LQR"].e
+    print(f"LQR steady error below 1 % of the step: {bool(abs(e[-200:]).max() < 0.01)}")

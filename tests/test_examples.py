@@ -16,6 +16,7 @@ EXPECTED = {
     "robustness_question.py": "simulation agrees with the margin: True",
     "sweep_from_python.py": "statuses: {'ok': 12}",
     "design_to_recording.py": "2 runs read back",
+    "lqr_controller.py": "LQR steady error below 1 % of the step: True",
 }
 
 

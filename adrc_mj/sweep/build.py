@@ -138,14 +138,14 @@ class CustomController:
     make: Callable[[Any], Any] = dataclasses.field(compare=False, repr=False)
 
 
-_CUSTOM: dict[tuple[str, int], CustomController] = {}
+_CUSTOM: dict[tuple[str, str, str, float], CustomController] = {}
 
 
 def _custom(model: StudyModel, spec: str, order: int) -> CustomController:
     """The :class:`CustomController` of ``spec`` (imported and probed once per model)."""
     from adrc_mj.custom import build_controller, load_factory
 
-    key = (spec, id(model))
+    key = (spec, model.spec.name, model.output, model.ts)
     if key not in _CUSTOM:
         factory, label = load_factory(spec)
         probe = build_controller(factory, label, model.base)

@@ -293,6 +293,9 @@ def _compare(args: argparse.Namespace) -> int:
 
     paths = compare_paths(args)
     _check_outputs(paths)
+    if not args.quiet and None in (args.order, args.omega_cl, args.k_eso, args.b0) \
+            and MODELS[args.plant].is_mujoco:  # the assistant takes seconds: say so first
+        print(f"{args.plant}: the tuning assistant searches the design ...", flush=True)
     config = _compare_config(args)
     _print_setting(config)
     _check_margins(config, args.allow_unstable)

@@ -9,7 +9,8 @@
 - ``summary.md``: the same for a reader, with what was not identified and why;
 - ``fit.png``: measured and simulated outputs over the log (fitted and held-out parts) and
   the error;
-- ``fit.rrd``: the same signals as a rerun recording (timeline ``sim_time``);
+- ``fit.rrd``: the same signals as a rerun recording (timeline ``sim_time``; one view per
+  output with the measured and the simulated series);
 - ``optimizer.log``: MuJoCo's optimiser's iterations.
 """
 
@@ -23,6 +24,7 @@ from typing import TYPE_CHECKING, Any
 
 import numpy as np
 
+from adrc_mj.identification.calibrate import loop_delay
 from adrc_mj.identification.params import PARAMETERS
 
 if TYPE_CHECKING:
@@ -119,7 +121,8 @@ def _summary(result: Identification, twin: dict[str, Any]) -> str:
               "Re-tune and predict the loop on it:", "", "```python",
               "import adrc_mj", "from adrc_mj.plants import MujocoPlant",
               f"plant = MujocoPlant('calibrated.xml', output='{twin['output']}')",
-              f"plant.delay = {twin['delay']:.6g}  # the identified input delay (s)",
+              f"plant.delay = {loop_delay(twin['delay'], result.log.ts):.6g}  # the "
+              f"identified input delay {twin['delay']:.4g} s, up to whole samples",
               "report = adrc_mj.tune(plant)  # the assistant's targets",
               "print(report.format())", "```", ""]
     return "\n".join(lines)
@@ -164,9 +167,14 @@ def _figure(result: Identification, path: Path) -> None:
 
 def _recording(result: Identification, path: Path) -> None:
     import rerun as rr
+    import rerun.blueprint as rrb
 
     rec = rr.RecordingStream("adrc_mj_identify")
-    rec.save(path)
+    views = [rrb.TimeSeriesView(origin="/input", name="u (V)")]
+    views += [rrb.TimeSeriesView(origin=f"/outputs/{name}",
+                                 name=f"{name} (rad): measured and simulated")
+              for name in result.simulated]
+    rec.save(path, default_blueprint=rrb.Blueprint(rrb.Vertical(*views)))
     t = rr.TimeColumn("sim_time", duration=result.log.t - result.log.t[0])
     rec.send_columns("/input/u", indexes=[t], columns=rr.Scalars.columns(scalars=result.log.u))
     for name in result.simulated:

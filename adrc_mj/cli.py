@@ -314,8 +314,9 @@ def _compare(args: argparse.Namespace) -> int:
         compare.write_outputs(result, json_path=paths["--json"], csv_path=paths["--csv"])
         if "--traces" in paths:
             _write_traces(result, paths["--traces"])
-    print(f"metrics over {config.seeds} seeds: mean ± half-width of the 95 % confidence "
-          "interval of the mean (percentiles in the JSON and CSV)")
+    print(f"metrics over {config.seeds} seeds: mean +/- the distances to the ends of the "
+          "95 % BCa bootstrap interval of the mean (scipy.stats.bootstrap, 9999 resamples; "
+          "percentiles in the JSON and CSV)")
     print(compare.format_table(result.metrics))
     for label, why in result.failed.items():
         print(f"FAILED {label}: {why}")

@@ -5,7 +5,8 @@ Every structure runs on the identical scenario (reference, load steps, sensor) u
 seeds (a Monte Carlo over the sensor noise, on the batch engine :func:`adrc_mj.simulate_batch`)
 and once more on the noise-free twin of the scenario, from which the noise-induced standard
 deviation of u is measured. Each metric is reported over the seeds as its mean, the 95 %
-confidence interval of the mean (Student's t) and the 2.5-97.5 percentiles. The recording
+confidence interval of the mean (BCa bootstrap, for every metric) and the 2.5-97.5
+percentiles. The recording
 holds seed 0 of each structure and the min / max envelope of the other seeds; the metrics
 are written as JSON and CSV and the comparison drawn as a PNG.
 

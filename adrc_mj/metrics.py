@@ -19,7 +19,8 @@ import numpy as np
 from numpy.typing import ArrayLike
 
 __all__ = ["iae", "ise", "itae", "overshoot_pct", "settling_time", "u_peak",
-           "total_variation", "disturbance_peak", "recovery_time", "u_noise_std", "summary"]
+           "total_variation", "disturbance_peak", "recovery_time", "u_noise_std", "high_pass",
+           "summary", "U_NOISE_CORNER_HZ", "U_NOISE_DEFINITION"]
 
 _TIME_TOL = 1e-9  # relative tolerance when matching window edges to sample times
 
@@ -206,31 +207,74 @@ def recovery_time(traj: Run, t_d: float, window_end: float | None = None,
     return _settled_after(t, deviation, band * float(np.max(deviation)), t_d)
 
 
-def u_noise_std(traj: Run, twin: Run, window: Window = None) -> float:
-    """Noise-induced standard deviation of ``u``: std of ``u - twin.u`` over the window.
+#: Corner frequency (Hz) of the high-pass of :func:`u_noise_std`: differences slower than
+#: this (an offset between two rest points, the end of a slow recovery) are not noise.
+U_NOISE_CORNER_HZ = 1.0
+#: The definition of :func:`u_noise_std`, for the outputs that report it.
+U_NOISE_DEFINITION = (
+    f"population std, over the window, of d = u minus u of the noise-free twin run (u "
+    f"itself where no twin is run: the sweep's tail window) with its least-squares line "
+    f"over the window taken out, then high-passed by a second-order Butterworth filter at "
+    f"{U_NOISE_CORNER_HZ:g} Hz (scipy.signal.butter; lfilter forward from the window's "
+    f"first sample, the filter at rest on it): a constant or drifting offset between the "
+    f"runs contributes nothing, a step of the offset only its transient")
+
+
+def high_pass(ts: float, corner_hz: float = U_NOISE_CORNER_HZ) -> tuple[np.ndarray,
+                                                                        np.ndarray]:
+    """``(b, a)`` of the second-order Butterworth high-pass at ``corner_hz`` for sample
+    period ``ts`` (s); ValueError unless ``0 < corner_hz < 1 / (2 ts)``."""
+    from scipy import signal
+
+    if not (math.isfinite(ts) and ts > 0 and 0 < corner_hz < 0.5 / ts):
+        raise ValueError(f"corner_hz must lie in (0, {0.5 / ts:g}) Hz (below the Nyquist "
+                         f"frequency of ts = {ts:g} s), got {corner_hz!r}")
+    b, a = signal.butter(2, corner_hz, btype="highpass", fs=1.0 / ts)
+    return np.asarray(b, dtype=float), np.asarray(a, dtype=float)
+
+
+def u_noise_std(traj: Run, twin: Run | None = None, window: Window = None, *,
+                corner_hz: float = U_NOISE_CORNER_HZ) -> float:
+    """Noise-induced standard deviation of ``u`` (:data:`U_NOISE_DEFINITION`).
+
+    Over the window's samples, ``s = u - twin.u`` (``u`` without a twin),
+    ``d = s - (s[0] + alpha (t - t[0]))`` with ``alpha`` the slope of the least-squares line
+    through ``s``, ``h = lfilter(b, a, d)`` (:func:`high_pass`, zero initial state), and the
+    result is ``std(h)`` (ddof=0).
 
     Parameters
     ----------
     traj : Trajectory-like
         Run with measurement noise.
-    twin : Trajectory-like
-        Noise-free run of the same scenario, on the same time grid.
+    twin : Trajectory-like or None
+        Noise-free run of the same scenario, on the same time grid; None: the deterministic
+        part of u over the window is taken to be slow (a line and what the high-pass
+        removes).
     window : (float, float) or None
         Window in s (None: whole run).
+    corner_hz : float
+        High-pass corner (Hz), default :data:`U_NOISE_CORNER_HZ`.
 
     Returns
     -------
     float
-        Population standard deviation (ddof=0) of the control difference.
     """
-    t, t_twin = np.asarray(traj.t, dtype=float), np.asarray(twin.t, dtype=float)
-    if t.shape != t_twin.shape or not np.allclose(t, t_twin, rtol=0.0, atol=_time_tol(t)):
-        raise ValueError(f"twin must have the same time grid as traj, got {t_twin.size} "
-                         f"samples on [{t_twin[0]}, {t_twin[-1]}] s vs {t.size} samples on "
-                         f"[{t[0]}, {t[-1]}] s")
+    from scipy import signal
+
     w = _windowed(traj, window)
-    w_twin = _windowed(twin, window)
-    return float(np.std(w.u - w_twin.u))
+    s = w.u
+    if twin is not None:
+        t, t_twin = np.asarray(traj.t, dtype=float), np.asarray(twin.t, dtype=float)
+        if t.shape != t_twin.shape or not np.allclose(t, t_twin, rtol=0.0,
+                                                      atol=_time_tol(t)):
+            raise ValueError(f"twin must have the same time grid as traj, got {t_twin.size} "
+                             f"samples on [{t_twin[0]}, {t_twin[-1]}] s vs {t.size} samples "
+                             f"on [{t[0]}, {t[-1]}] s")
+        s = s - _windowed(twin, window).u
+    tau = w.t - w.t[0]
+    alpha = float(np.polyfit(tau, s, 1)[0])
+    b, a = high_pass(float(tau[-1]) / (tau.size - 1), corner_hz)
+    return float(np.std(signal.lfilter(b, a, s - s[0] - alpha * tau)))
 
 
 def summary(traj: Run, *, t_step_window: tuple[float, float], t_disturbance: float | None = None,

@@ -17,6 +17,7 @@ from typing import Any
 import numpy as np
 
 from adrc_mj import atomic
+from adrc_mj.metrics import U_NOISE_DEFINITION
 from adrc_mj.serialize import to_plain
 
 __all__ = ["seed_statistics", "METRIC_COLUMNS", "METRIC_DEFINITIONS", "STATISTICS_DEFINITIONS", "PALETTE",
@@ -41,14 +42,16 @@ METRIC_DEFINITIONS = {
     "disturbance_peak": "max |e - e before the load step| in the disturbance window",
     "disturbance_recovery_s": "time after the load step until |e - e before| stays within "
                               "10 % of that peak (null if never)",
-    "u_noise_std": "std of u minus u of the noise-free twin run, over the noisy window",
+    "u_noise_std": U_NOISE_DEFINITION + "; window: the noisy part of the run",
 }
 
 #: What the statistics over seeds mean.
 STATISTICS_DEFINITIONS = {
     "mean": "mean over the seeds (inf if a seed's value is inf, e.g. never settled)",
-    "ci95": "95 % confidence interval of the mean, mean -+ t(0.975, N-1) s / sqrt(N) (s the "
-            "sample std over the N seeds; null with one seed or a non-finite value)",
+    "ci95": "95 % confidence interval of the mean by the BCa bootstrap (scipy.stats."
+            "bootstrap, method BCa, 9999 resamples, seed 0), for every metric (several are "
+            "skewed over the seeds); [mean, mean] if every seed gives the same value; null "
+            "with one seed, a non-finite value, or where BCa is undefined",
     "p2_5_97_5": "2.5 and 97.5 percentiles over the seeds (linear interpolation; with a "
                  "non-finite value the nearest seed values)",
     "values": "the value of each seed, in seed order",
@@ -96,7 +99,8 @@ def u_limits_near(u: np.ndarray, limits: tuple[float, float]) -> list[float]:
 
 
 def _cell(value: Any) -> str:
-    """``mean±half-width`` of a statistics dict (or a plain number); None as ``-``."""
+    """``mean +up/-down`` of a statistics dict (the distances of its 95 % interval's ends
+    from the mean), or a plain number; None as ``-``."""
     mean, ci = (value.get("mean"), value.get("ci95")) if isinstance(value, dict) else (value,
                                                                                        None)
     if mean is None:
@@ -104,14 +108,16 @@ def _cell(value: Any) -> str:
     if math.isinf(mean):
         return "inf" if mean > 0 else "-inf"
     text = f"{mean:.4g}"
-    return text if not ci else f"{text}±{(ci[1] - ci[0]) / 2:.2g}"
+    if not ci or ci[0] == ci[1]:
+        return text
+    return f"{text}+{ci[1] - mean:.2g}/-{mean - ci[0]:.2g}"
 
 
 def format_table(table: dict[str, dict[str, Any]],
                  columns: dict[str, str] = METRIC_COLUMNS) -> str:
     """Plain-text table of ``{label: {metric: statistics or value}}``: each cell the mean over
-    the seeds with the half-width of its 95 % confidence interval (``0.183±0.0004``), None
-    printed as ``-``."""
+    the seeds with the distances of its 95 % BCa bootstrap interval's ends
+    (``0.183+0.0004/-0.0003``), None printed as ``-``."""
     header = ["structure", *columns.values()]
     rows = [[label, *(_cell(row[key]) for key in columns)] for label, row in table.items()]
     widths = [max(len(r[i]) for r in [header, *rows]) for i in range(len(header))]
@@ -279,22 +285,34 @@ def summary_markdown(config: Any) -> str:
     return "\n".join(lines) + "\n"
 
 
+#: The bootstrap of :func:`seed_statistics`: resamples and seed (the same numbers every run).
+BOOTSTRAP_RESAMPLES = 9999
+BOOTSTRAP_SEED = 0
+
+
 def seed_statistics(values: list[float | None]) -> dict[str, Any]:
     """Statistics of one metric over N seeds (:data:`STATISTICS_DEFINITIONS`): ``mean``,
-    ``ci95`` (the 95 % confidence interval of the mean from Student's t with N - 1 degrees of
-    freedom), ``p2_5_97_5`` and ``values``; None values (a metric that does not apply) give
-    None throughout."""
+    ``ci95`` (the 95 % BCa bootstrap interval of the mean, :func:`scipy.stats.bootstrap`
+    with :data:`BOOTSTRAP_RESAMPLES` resamples seeded by :data:`BOOTSTRAP_SEED`, for every
+    metric: several are skewed over the seeds; ``[mean, mean]`` when every seed gives the
+    same value; None with one seed, a non-finite value, or where BCa is undefined),
+    ``p2_5_97_5`` and ``values``; None values (a metric that does not apply) give None
+    throughout."""
     if any(v is None for v in values):
         return {"mean": None, "ci95": None, "p2_5_97_5": None, "values": values}
     x = np.asarray(values, dtype=float)
     finite = bool(np.all(np.isfinite(x)))
     mean = float(np.mean(x)) if finite else math.inf
     ci = None
-    if finite and x.size > 1:
+    if finite and x.size > 1 and np.ptp(x) == 0:
+        ci = [mean, mean]
+    elif finite and x.size > 1:
         from scipy import stats
 
-        half = float(stats.t.ppf(0.975, x.size - 1) * np.std(x, ddof=1) / math.sqrt(x.size))
-        ci = [mean - half, mean + half]
+        res = stats.bootstrap((x,), np.mean, n_resamples=BOOTSTRAP_RESAMPLES, method="BCa",
+                              confidence_level=0.95, rng=np.random.default_rng(BOOTSTRAP_SEED))
+        low, high = float(res.confidence_interval.low), float(res.confidence_interval.high)
+        ci = [low, high] if math.isfinite(low) and math.isfinite(high) else None
     method = "linear" if finite else "inverted_cdf"
     pct = [float(v) for v in np.percentile(x, [2.5, 97.5], method=method)]  # type: ignore[call-overload]
     return {"mean": mean, "ci95": ci, "p2_5_97_5": pct, "values": [float(v) for v in x]}

@@ -4,6 +4,7 @@ import contextlib
 import io
 import json
 import math
+import re
 import subprocess
 import sys
 from pathlib import Path
@@ -81,10 +82,11 @@ def test_compare_end_to_end_writes_everything(default_run, rerun_config):
         cells = next(line.split() for line in lines if line.split()[:1] == [label])
         printed = dict(zip(columns, cells[1:1 + len(columns)]))
         for key in ("iae", "disturbance_peak"):
-            m, half = printed[key].split("±")
+            m, up, down = re.fullmatch(r"(.+)\+(.+)/-(.+)", printed[key]).groups()
             assert float(m) == pytest.approx(row[key]["mean"], rel=1e-3)
             ci = row[key]["ci95"]
-            assert float(half) == pytest.approx((ci[1] - ci[0]) / 2, rel=0.05)
+            assert float(up) == pytest.approx(ci[1] - row[key]["mean"], rel=0.05)
+            assert float(down) == pytest.approx(row[key]["mean"] - ci[0], rel=0.05)
 
 
 def test_console_script_runs(tmp_path):
@@ -123,15 +125,37 @@ def test_envelope_bounds_the_other_seeds(rerun, rerun_config):
     np.testing.assert_array_equal(hi, np.maximum(others[0].u, others[1].u))
 
 
+def bca_interval(x: np.ndarray, resamples: int = 200_000, seed: int = 5) -> list[float]:
+    """The 95 % BCa interval of the mean written out from Efron and Tibshirani (1993,
+    ch. 14.3): bias correction z0 from the share of bootstrap means below the mean,
+    acceleration from the jackknife means' third moment."""
+    from scipy.stats import norm
+
+    rng = np.random.default_rng(seed)
+    boot = x[rng.integers(0, x.size, (resamples, x.size))].mean(axis=1)
+    z0 = norm.ppf(np.mean(boot < x.mean()))
+    jack = (x.sum() - x) / (x.size - 1)
+    d = jack.mean() - jack
+    a = np.sum(d ** 3) / (6 * np.sum(d ** 2) ** 1.5)
+    z = norm.ppf([0.025, 0.975])
+    levels = norm.cdf(z0 + (z0 + z) / (1 - a * (z0 + z)))
+    return [float(v) for v in np.quantile(boot, levels)]
+
+
 def test_seed_statistics_against_hand_values():
-    """Mean, the t-interval of the mean and linear percentiles of 1, 2, 3: Student's t with
-    2 degrees of freedom has the closed-form quantile (2p - 1) / sqrt(2 p (1 - p))."""
+    """Mean and linear percentiles of 1, 2, 3; the interval of a skewed sample (lognormal)
+    is the BCa interval written out here (to the bootstrap's Monte Carlo error) and reaches
+    further above the mean than below; a constant metric has the interval [v, v]."""
     s = compare.seed_statistics([1.0, 2.0, 3.0])
     assert s["mean"] == 2.0
-    p = 0.975
-    half = (2 * p - 1) / math.sqrt(2 * p * (1 - p)) * 1.0 / math.sqrt(3)
-    assert s["ci95"] == pytest.approx([2.0 - half, 2.0 + half], rel=1e-12)
     assert s["p2_5_97_5"] == pytest.approx([1.05, 2.95], rel=1e-12)
+    x = np.exp(np.random.default_rng(3).standard_normal(16))
+    s = compare.seed_statistics(list(x))
+    want = bca_interval(x)
+    width = want[1] - want[0]
+    assert s["ci95"] == pytest.approx(want, abs=0.03 * width)
+    assert s["ci95"][1] - s["mean"] > 1.2 * (s["mean"] - s["ci95"][0])
+    assert compare.seed_statistics([0.5] * 4)["ci95"] == [0.5, 0.5]
     never = compare.seed_statistics([1.0, math.inf, 3.0])
     assert never["mean"] == math.inf and never["ci95"] is None
     assert never["p2_5_97_5"] == [1.0, math.inf]

@@ -206,15 +206,48 @@ def test_disturbance_time_must_lie_inside_run(t_d):
 # --- noise ---------------------------------------------------------------------------------
 
 
+def noise_std_by_definition(s: np.ndarray, ts: float) -> float:
+    """The documented definition by other routines: scipy's linear detrend, the
+    second-order Butterworth high-pass at 1 Hz as second-order sections, at rest on the
+    first detrended sample."""
+    import scipy.signal
+
+    d = scipy.signal.detrend(s)
+    sos = scipy.signal.butter(2, 1.0, btype="highpass", fs=1.0 / ts, output="sos")
+    return float(np.std(scipy.signal.sosfilt(sos, d - d[0])))
+
+
 def test_u_noise_std_of_alternating_noise():
+    """Noise at the Nyquist frequency passes the 1 Hz high-pass: about its amplitude (the
+    step of the first sample's offset decays within 0.3 s of the 10 s window)."""
     t = grid(9.999)  # 10000 samples: the alternating sequence has zero mean
     u_twin = np.sin(t) + 3.0
     noise = 0.07 * (-1.0) ** np.arange(t.size)
     twin = make_traj(t, 1.0, np.ones_like(t), u=u_twin)
     traj = make_traj(t, 1.0, np.ones_like(t), u=u_twin + noise)
-    assert metrics.u_noise_std(traj, twin) == pytest.approx(0.07, rel=1e-12)
-    assert metrics.u_noise_std(traj, twin, (2.0, 2.999)) == pytest.approx(0.07, rel=1e-12)
+    got = metrics.u_noise_std(traj, twin)
+    assert got == pytest.approx(noise_std_by_definition(noise, DT), rel=1e-9)
+    assert got == pytest.approx(0.07, rel=0.01)
+    inside = (t >= 2.0 - 1e-9) & (t <= 2.999 + 1e-9)
+    assert metrics.u_noise_std(traj, twin, (2.0, 2.999)) == pytest.approx(
+        noise_std_by_definition(noise[inside], DT), rel=1e-9)
     assert metrics.u_noise_std(twin, twin) == 0.0
+
+
+def test_u_noise_std_does_not_count_a_slow_offset():
+    """An offset with a drift between the runs gives 0 (the least-squares line is taken
+    out); an offset that steps once by delta = 0.01 mid-window counts only its high-pass
+    transient: the step response of s^2 / (s^2 + sqrt(2) w s + w^2) is the impulse response
+    of s / (s^2 + sqrt(2) w s + w^2), whose energy is 1 / (2 sqrt(2) w), so its std over
+    the T = 10 s window is delta sqrt(1 / (2 sqrt(2) w T)) (w = 2 pi 1 Hz), 15 % of the raw
+    offset's std 0.005."""
+    t = grid(9.999)
+    twin = make_traj(t, 1.0, np.ones_like(t), u=np.sin(t))
+    drift = make_traj(t, 1.0, np.ones_like(t), u=np.sin(t) + 0.02 + 0.001 * t)
+    assert metrics.u_noise_std(drift, twin) < 1e-12
+    step = make_traj(t, 1.0, np.ones_like(t), u=np.sin(t) + 0.01 * (t > 5.0))
+    want = 0.01 * math.sqrt(1.0 / (2 * math.sqrt(2) * 2 * math.pi * 10.0))
+    assert metrics.u_noise_std(step, twin) == pytest.approx(want, rel=0.02)
 
 
 def test_u_noise_std_needs_same_grid():
@@ -274,7 +307,7 @@ def test_summary_of_composite_run_against_analytic_values():
     assert out["u_peak"] == pytest.approx(1.0)
     assert out["disturbance_peak"] == pytest.approx(1.0 / math.e, rel=1e-6)
     assert out["disturbance_recovery_s"] == pytest.approx(bump_recovery(0.5, 0.02), abs=DT)
-    assert out["u_noise_std"] == pytest.approx(0.05, rel=1e-12)
+    assert out["u_noise_std"] == pytest.approx(0.05, rel=0.02)
 
 
 def test_summary_leaves_missing_parts_none():

@@ -17,6 +17,7 @@ import numpy as np
 import pandas as pd
 import pytest
 import scipy.linalg
+import scipy.signal
 
 from adrc_mj.robustness import cli
 from adrc_mj.robustness import studies as S
@@ -256,10 +257,11 @@ def test_rule_and_tail_metrics_on_synthetic_signals() -> None:
     assert list(status) == ["unstable", "unstable", "diverged", "ok"]
     got = acc.result(["ok"] * 4)
     tail = (t >= 2.25 - 1e-9)
-    for i in range(4):
-        fit = np.polyval(np.polyfit(t[tail], u[i, tail], 1), t[tail])
-        assert got["u_noise_std"][i] == pytest.approx(np.std(u[i, tail] - fit), rel=1e-7,
-                                                      abs=1e-12)
+    for i in range(4):  # the definition by other routines (linear detrend, sosfilt)
+        d = scipy.signal.detrend(u[i, tail])
+        sos = scipy.signal.butter(2, 1.0, btype="highpass", fs=1 / TS, output="sos")
+        want = np.std(scipy.signal.sosfilt(sos, d - d[0]))
+        assert got["u_noise_std"][i] == pytest.approx(want, rel=1e-7, abs=1e-12)
     mid = 2.625
     first, second = tail & (t < mid), t >= mid
     want = np.abs(e[1, second]).max() / np.abs(e[1, first]).max()

@@ -9,6 +9,7 @@ import math
 import pathlib
 import re
 import tomllib
+from types import SimpleNamespace
 from typing import Any
 
 import numpy as np
@@ -66,10 +67,10 @@ def test_streaming_metrics_equal_the_metrics_of_the_kept_trajectories(block: int
     lane; blocks of 7 samples put many block edges inside every window."""
     cases = [  # (step level, load, noise, windows, b0)
         (1.0, 1.0, 0.0, Windows((0.0, 10.0), 10.0, 20.0), 1.0),
-        (1.0, 0.5, 0.01, Windows((0.0, 10.0), 10.0, 15.0), 1.0),
+        (1.0, 0.5, 0.01, Windows((0.0, 10.0), 10.0, 15.0, (15.0, 20.0)), 1.0),
         (-2.0, 0.0, 0.0, Windows((0.0, 10.0), 10.0, 20.0), 0.5),
         (0.0, 1.0, 0.0, Windows((0.0, 10.0), 10.0, 20.0), 1.0),
-        (1.0, 1.0, 0.0, Windows((0.035, 9.995), 10.0, 19.99), 2.0),
+        (1.0, 1.0, 0.0, Windows((0.035, 9.995), 10.0, 19.99, (12.3455, 19.99)), 2.0),
         (1.0, 1.0, 0.0, Windows((0.0, 10.0), 10.0, 20.0), 0.004),  # diverges
     ]
     scenarios = [S.Scenario(S.FilteredSteps((0.0,), (level,), tau=0.2, filter_order=2), 20.0,
@@ -98,6 +99,10 @@ def test_streaming_metrics_equal_the_metrics_of_the_kept_trajectories(block: int
             expected = math.nan if want[key] is None else want[key]
             assert got[key][i] == expected or (math.isnan(got[key][i]) and
                                                math.isnan(expected)), (i, key)
+    for i in (1, 4):  # the tail's u noise std: adrc_mj.metrics' without a twin
+        w = cases[i][3].tail
+        want_std = metrics.u_noise_std(traj.lane(i), None, w)
+        assert got["u_noise_std"][i] == pytest.approx(want_std, rel=1e-9), i
     assert all(math.isnan(v[5]) for v in got.values())
     # no reference step: no overshoot; no load: only the step's residual transient after 10 s
     assert math.isnan(got["overshoot_pct"][3]) and 0.0 < got["disturbance_peak"][2] < 1e-6
@@ -375,6 +380,17 @@ def test_pid_gains_are_frequency_scaled_by_omega_cl() -> None:
         check_spec(spec_from_dict(bad))
 
 
+def noise_std_by_definition(s: np.ndarray, ts: float = 0.001) -> float:
+    """The documented u noise std of samples ``s`` (no twin) by other routines: scipy's
+    linear detrend, the second-order Butterworth high-pass at 1 Hz as second-order sections,
+    at rest on the first detrended sample."""
+    import scipy.signal
+
+    d = scipy.signal.detrend(s)
+    sos = scipy.signal.butter(2, 1.0, btype="highpass", fs=1.0 / ts, output="sos")
+    return float(np.std(scipy.signal.sosfilt(sos, d - d[0])))
+
+
 def test_event_times_tail_metrics_and_unstable_status_on_kept_runs() -> None:
     """GP2 for 3 s with the load moved to 1.5 s and the noise from 2.25 s: the kept signals
     show the events there; u_noise_std, tail_growth are numpy's on the kept u and e; the
@@ -391,8 +407,10 @@ def test_event_times_tail_metrics_and_unstable_status_on_kept_runs() -> None:
         assert t[np.flatnonzero(z["d"])[0]] == pytest.approx(1.5)
         assert np.all(z["y_meas"][t < 2.25 - 1e-9] == z["y"][t < 2.25 - 1e-9])
         tail = t >= 2.25 - 1e-9
-        fit = np.polyval(np.polyfit(t[tail], u[tail], 1), t[tail])
-        assert row["u_noise_std"] == pytest.approx(np.std(u[tail] - fit), rel=1e-6)
+        assert row["u_noise_std"] == pytest.approx(noise_std_by_definition(u[tail]), rel=1e-9)
+        run_like = SimpleNamespace(t=t, r=z["r"], y=z["y"], u=u)
+        assert row["u_noise_std"] == pytest.approx(
+            metrics.u_noise_std(run_like, None, (2.25, 3.0)), rel=1e-9)
         halves = np.abs(e[tail & (t < 2.625 - 1e-9)]).max(), np.abs(e[t >= 2.625 - 1e-9]).max()
         assert row["tail_growth"] == pytest.approx(halves[1] / halves[0], rel=1e-12)
     plant = LTIPlant(*GP2, ts=0.001)

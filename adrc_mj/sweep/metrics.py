@@ -23,10 +23,10 @@ value (settling: ``|y - r_final| <= band |step|``) and the peak deviation after 
 The tail window runs from the scenario's last event (reference or load step, noise start) to
 the end. Over it:
 
-* ``u_noise_std``: the population std of u about its least-squares line (what is left of u
-  once a slow trend, e.g. the end of a load recovery, is taken out: the noise-driven part,
-  and any oscillation). Unlike :func:`adrc_mj.metrics.u_noise_std` it needs no noise-free
-  twin run.
+* ``u_noise_std``: :func:`adrc_mj.metrics.u_noise_std` without a twin run (the definition
+  :data:`adrc_mj.metrics.U_NOISE_DEFINITION`): the std of u, its least-squares line taken
+  out, high-passed at :data:`adrc_mj.metrics.U_NOISE_CORNER_HZ` (run block by block with
+  the filter's state carried: the same recursion as one pass).
 * ``tail_growth``: ``max |e|`` over the second half of the tail over ``max |e|`` over its
   first half (e = r - y, the true output).
 * ``tail_excess``: ``max |e|`` over the second half of the tail over ``max |e|`` before the
@@ -324,24 +324,33 @@ class _LoadMetrics:
 
 class _TailMetrics:
     """Over each lane's tail window: the peak |e| of its two halves, the samples with the
-    plant input at each limit, and the sums of the least-squares line through u."""
+    plant input at each limit, and the sums that give :func:`adrc_mj.metrics.u_noise_std`
+    without a twin. With ``v = u - u0`` and ``tau = t - t0`` (u0, t0 at the tail's first
+    sample) the high-pass is linear, so ``h = HP(v - alpha tau) = g - alpha r`` with
+    ``g = HP(v)``, ``r = HP(tau)`` filtered as the blocks come (state carried, the filter at
+    rest before the tail: zeros keep it there exactly) and ``alpha`` the least-squares slope
+    known at the end; ``std(h)`` follows from the sums of g, g^2, g r, r, r^2."""
 
-    def __init__(self, span: _Span, mid: np.ndarray, lo: np.ndarray, hi: np.ndarray) -> None:
+    def __init__(self, span: _Span, mid: np.ndarray, lo: np.ndarray, hi: np.ndarray,
+                 ts: float) -> None:
         n = mid.size
         self.span, self.mid, self.lo, self.hi = span, mid, lo, hi
         self.peaks = np.zeros((3, n))  # before the tail, its first half, its second half
         self.saturated = np.zeros((2, n))  # samples at the lower, the upper limit
-        self.u0 = np.full(n, math.nan)
-        self.sums = np.zeros((5, n))  # tau, tau^2, v, tau v, v^2 with v = u - u0
+        self.u0, self.t0 = np.full(n, math.nan), np.full(n, math.nan)
+        self.b, self.a = scalar.high_pass(ts)
+        self.state = np.zeros((2, n, self.a.size - 1))  # of g and r
+        self.sums = np.zeros((9, n))  # tau, tau^2, v, tau v; g, g^2, g r, r, r^2
 
     def update(self, k0: int, t: np.ndarray, e: np.ndarray, u: np.ndarray) -> None:
+        from scipy import signal
+
         started = self.span.first >= 0
         inside, _, _ = self.span.enter(k0, t)
         newly = ~started & (self.span.first >= 0)
         if newly.any():
-            self.u0[newly] = u[newly, np.argmax(inside[newly], axis=1)]
-        tau = np.where(inside, t[None, :] - self.mid[:, None], 0.0)
-        v = np.where(inside, u - self.u0[:, None], 0.0)
+            first = np.argmax(inside[newly], axis=1)
+            self.u0[newly], self.t0[newly] = u[newly, first], t[first]
         e_abs = np.where(inside, np.abs(e), 0.0)
         second = t[None, :] >= self.mid[:, None]
         before = np.where(t[None, :] < self.span.lo[:, None], np.abs(e), 0.0)
@@ -352,16 +361,24 @@ class _TailMetrics:
             self.saturated[0] += np.sum(inside & (u <= self.lo[:, None]), axis=1)
             self.saturated[1] += np.sum(inside & (u >= self.hi[:, None]), axis=1)
         with np.errstate(over="ignore", invalid="ignore"):  # a growing lane may overflow
+            v = np.where(inside, u - self.u0[:, None], 0.0)
+            tau = np.where(inside, t[None, :] - self.t0[:, None], 0.0)
+            g, self.state[0] = signal.lfilter(self.b, self.a, v, axis=1, zi=self.state[0])
+            r, self.state[1] = signal.lfilter(self.b, self.a, tau, axis=1, zi=self.state[1])
+            g, r = np.where(inside, g, 0.0), np.where(inside, r, 0.0)
             self.sums += np.stack([tau.sum(1), (tau * tau).sum(1), v.sum(1),
-                                   (tau * v).sum(1), (v * v).sum(1)])
+                                   (tau * v).sum(1), g.sum(1), (g * g).sum(1),
+                                   (g * r).sum(1), r.sum(1), (r * r).sum(1)])
 
     def result(self, ok: np.ndarray) -> dict[str, np.ndarray]:
         n = self.span.count.astype(float)
         valid = ok & (n >= 3)
         with np.errstate(invalid="ignore", divide="ignore", over="ignore"):
-            s_t, s_tt, s_v, s_tv, s_vv = self.sums
-            slope2 = (s_tv - s_t * s_v / n) ** 2 / (s_tt - s_t * s_t / n)
-            var = np.maximum(0.0, s_vv - s_v * s_v / n - slope2) / n
+            s_t, s_tt, s_v, s_tv, s_g, s_gg, s_gr, s_r, s_rr = self.sums
+            alpha = (s_tv - s_t * s_v / n) / (s_tt - s_t * s_t / n)
+            mean = (s_g - alpha * s_r) / n
+            var = np.maximum(0.0, (s_gg - 2 * alpha * s_gr + alpha * alpha * s_rr) / n
+                             - mean * mean)
             growth, excess = (np.where(a > 0, self.peaks[2] / a,
                                        np.where(self.peaks[2] > 0, math.inf, 1.0))
                               for a in (self.peaks[1], self.peaks[0]))
@@ -409,7 +426,7 @@ class StreamingMetrics:
         self._load = _LoadMetrics(_Span(t_d - tol, d_end + tol), t_d, tol, ts)
         self._tail = _TailMetrics(_Span(tail[:, 0] - tol, tail[:, 1] + tol), tail.mean(axis=1),
                                   np.broadcast_to(np.asarray(lo, dtype=float), n),
-                                  np.broadcast_to(np.asarray(hi, dtype=float), n))
+                                  np.broadcast_to(np.asarray(hi, dtype=float), n), ts)
 
     @staticmethod
     def window_end(w: Windows, ts: float, n_samples: int) -> int:

@@ -13,6 +13,7 @@ import dataclasses
 
 import numpy as np
 
+from adrc_mj.metrics import U_NOISE_DEFINITION
 from adrc_mj.plants.lti import PAPER_PLANTS
 from adrc_mj.registry import PAPER_SCENARIO, PAPER_TUNINGS
 from adrc_mj.signals import FilteredStep, Scenario, SensorModel, Sine, StepDisturbance
@@ -138,8 +139,8 @@ METRIC_DEFINITIONS = (
      "10-15 s"),
     ("disturbance_recovery_s", "time after 10 s from which |e - e(10 s^-)| stays within 2 % of "
      "the disturbance peak (\"inf\": not recovered by 15 s)", "10-15 s"),
-    ("u_noise_std", "std of u minus u of the noise-free twin run (same seed, no noise)",
-     "15-20 s"),
+    ("u_noise_std", U_NOISE_DEFINITION + " (adrc_mj.metrics.u_noise_std; twin: same seed, no "
+     "noise)", "15-20 s"),
     ("error_amplitude", "amplitude of a least-squares fit a sin t + b cos t + c to e = r - y",
      "last 3 periods of r = sin t (t >= 30 - 6 pi s)"),
     ("error_amplitude_g_er", "|G_ER(j 1)| of the discrete loop (adrc_mj.analysis.g_er): the "

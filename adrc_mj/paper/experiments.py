@@ -111,7 +111,7 @@ def run_step_test(plant: str, label: str, omega_cl: float, k_eso: float,
 
     Metrics: step window 0-10 s (iae, overshoot_pct, settling_time_s in a 2 % band, u_peak),
     disturbance window 10-15 s (disturbance_peak, disturbance_recovery_s), noise window 15-20 s
-    (u_noise_std: std of u minus u of the noise-free twin run). ``runs`` from
+    (u_noise_std: :func:`adrc_mj.metrics.u_noise_std` against the noise-free twin). ``runs`` from
     :func:`step_test_runs` (computed here if None).
     """
     m = margins(plant, label, omega_cl, k_eso)

@@ -3,7 +3,9 @@
 One ``_add_X(sub)`` / ``_X(args)`` pair per command; nothing heavy is imported before a
 command runs (``adrc-mj --help`` stays quick). Every command checks its arguments and output
 paths before it computes anything and writes nothing when it refuses; outputs appear whole
-or not at all (:mod:`adrc_mj.atomic`).
+or not at all (:mod:`adrc_mj.atomic`). A failure is one line on stderr: exit status 2 for a
+refused argument or path, 1 for a diverged simulation or a dead worker process, 130 for
+Ctrl-C, 143 for SIGTERM.
 """
 
 from __future__ import annotations
@@ -22,7 +24,7 @@ from typing import TYPE_CHECKING, Any
 from adrc_mj import export_cli
 from adrc_mj.cliformat import HelpFormatter, VersionAction, add_quiet, as_typed
 from adrc_mj.identification import cli as identify_cli
-from adrc_mj.errors import DivergenceError
+from adrc_mj.errors import DivergenceError, Terminated, WorkerError
 from adrc_mj.robustness import cli as robustness_cli
 from adrc_mj.sweep import cli as sweep_cli
 from adrc_mj.registry import DESIGN_TARGETS, MODELS
@@ -509,7 +511,7 @@ def viewer_command(path: str | os.PathLike[str], *, display: bool, web: bool = F
     cmd = [rerun_executable(), "--bind", host, "--port", str(grpc_port)]
     if not display or web:
         cmd += ["--web-viewer", "--web-viewer-port", str(web_port)]
-    return [*cmd, str(path)]
+    return [*cmd, os.path.abspath(path)]  # absolute: a name such as --bind=0.0.0.0 is no option
 
 
 def _replay(args: argparse.Namespace) -> int:
@@ -525,7 +527,43 @@ def _replay(args: argparse.Namespace) -> int:
     print(f"{args.file}: {len(runs)} runs ({', '.join(r.label for r in runs)})")
     if web:
         print(f"open {viewer_url(web_port, grpc_port)} (Ctrl-C to stop)", flush=True)
-    return subprocess.call(cmd)
+    return run_viewer(cmd)
+
+
+def run_viewer(cmd: list[str]) -> int:
+    """Run the viewer ``cmd`` in its own process group until it exits; on SIGTERM (raised
+    as :class:`adrc_mj.errors.Terminated`) or Ctrl-C the whole group is stopped (the viewer
+    binary serves on after its parent if not), then the exception goes on."""
+    import signal
+
+    def terminated(signum: int, frame: Any) -> None:
+        raise Terminated("terminated (SIGTERM)")
+
+    proc = subprocess.Popen(cmd, start_new_session=True)
+    previous = signal.signal(signal.SIGTERM, terminated)
+    try:
+        return proc.wait()
+    except BaseException:
+        _stop_group(proc)
+        raise
+    finally:
+        signal.signal(signal.SIGTERM, previous)
+
+
+def _stop_group(proc: subprocess.Popen[bytes]) -> None:
+    """SIGTERM to the process group of ``proc``, SIGKILL if it is not gone within 5 s."""
+    import signal
+
+    for sig in (signal.SIGTERM, signal.SIGKILL):
+        try:
+            os.killpg(proc.pid, sig)
+        except ProcessLookupError:
+            break
+        try:
+            proc.wait(5.0)
+            break
+        except subprocess.TimeoutExpired:
+            continue
 
 
 def _add_paper(sub: argparse._SubParsersAction[argparse.ArgumentParser]) -> None:
@@ -579,6 +617,10 @@ def main(argv: list[str] | None = None) -> int:
         return args.func(args)
     except KeyboardInterrupt as err:
         return _fail(args, "interrupted (Ctrl-C)", err, 130)
+    except Terminated as err:
+        return _fail(args, "terminated (SIGTERM)", err, 143)
+    except WorkerError as err:
+        return _fail(args, f"error: {err}", err, 1)
     except DivergenceError as err:
         at = "" if err.t is None else f" at t = {err.t:.6g} s"
         return _fail(args, f"error: the simulation diverged{at}: {err}", err, 1)

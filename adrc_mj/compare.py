@@ -29,6 +29,7 @@ from typing import TYPE_CHECKING, Any
 import numpy as np
 
 from adrc_mj.custom import CustomRun, c_runs, python_runs
+from adrc_mj.limits import MAX_SEEDS
 from adrc_mj.registry import MODELS, ModelSpec, ScenarioSpec
 from adrc_mj.report import (METRIC_COLUMNS, METRIC_DEFINITIONS, STATISTICS_DEFINITIONS,
                             format_table, plot, seed_statistics, summary_markdown, units,
@@ -338,7 +339,7 @@ def resolve(config: CompareConfig | None = None) -> ResolvedCompare:
     if len(set(structures)) != len(structures):
         raise ValueError(f"structures must differ from each other, got {list(structures)}")
     seed = integer("seed", config.seed, 0)
-    seeds = integer("seeds", config.seeds, 1)
+    seeds = integer("seeds", config.seeds, 1, MAX_SEEDS)  # adrc_mj.limits.MAX_SEEDS
     ts = real("ts", config.ts, positive=True)
     rate_limit = check_rate_limit(_given(config.rate_limit, math.inf), ts)
     form = _given(config.form, "positional")

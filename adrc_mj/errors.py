@@ -4,7 +4,7 @@ from __future__ import annotations
 
 from typing import Any
 
-__all__ = ["DivergenceError"]
+__all__ = ["DivergenceError", "WorkerError", "Terminated"]
 
 
 class DivergenceError(RuntimeError):
@@ -38,3 +38,14 @@ class DivergenceError(RuntimeError):
         self.t = t
         self.cause = cause
         self.partial_trajectory: Any = None
+
+
+class WorkerError(RuntimeError):
+    """A worker process of a study died (killed by a signal or the out-of-memory killer):
+    the chunks completed before are stored; the same command started again resumes."""
+
+
+class Terminated(BaseException):
+    """The process received SIGTERM (raised by the handler a study installs while its worker
+    processes run, so that they are stopped before it exits; a ``BaseException``, as
+    ``KeyboardInterrupt``, so that no ``except Exception`` swallows it)."""

@@ -30,20 +30,32 @@ from typing import Any, NoReturn
 import numpy as np
 
 from adrc_mj import codegen
-from adrc_mj.atomic import PathArg, atomic_file
+from adrc_mj.atomic import PathArg, atomic_files, check_writable
 from adrc_mj.controllers import raise_bad_input
 from adrc_mj.design import ADRCDesign
 from adrc_mj.errors import DivergenceError
+from adrc_mj.validation import integer
 
-__all__ = ["PRECISIONS", "to_c", "c_sources", "c_literal", "Float32Twin"]
+__all__ = ["PRECISIONS", "MAX_NAME_LENGTH", "MAX_ORDER", "STANDARD_HEADERS", "to_c", "c_sources", "c_literal", "Float32Twin"]
 
 #: C type of each precision.
 PRECISIONS = {"double": "double", "float": "float"}
-_IDENTIFIER = re.compile(r"^[A-Za-z_][A-Za-z0-9_]*$")
+_IDENTIFIER = re.compile(r"[A-Za-z][A-Za-z0-9_]*")
 _KEYWORDS = frozenset(
     "auto break case char const continue default do double else enum extern float for goto "
     "if inline int long register restrict return short signed sizeof static struct switch "
-    "typedef union unsigned void volatile while _Bool _Complex _Imaginary".split())
+    "typedef union unsigned void volatile while".split())
+#: The C standard library's headers: NAME.h must not shadow one (nor take its guard).
+STANDARD_HEADERS = frozenset(
+    "assert complex ctype errno fenv float inttypes iso646 limits locale math setjmp signal "
+    "stdalign stdarg stdatomic stdbool stddef stdint stdio stdlib stdnoreturn string tgmath "
+    "threads time uchar wchar wctype".split())
+#: Longest name: ``NAME.<pid>.partial.h`` (pid up to 10 digits) within 255 bytes, the file
+#: name limit of Linux, macOS and Windows file systems.
+MAX_NAME_LENGTH = 255 - len(".4294967295.partial.h")
+#: Highest order exported (a stated bound, well above the orders 1-4 the tuning assistant
+#: designs: the step has about (n+1)^2 multiply-adds per sample).
+MAX_ORDER = 10
 
 
 def c_literal(value: float, precision: str = "double") -> str:
@@ -69,9 +81,18 @@ def _design_of(controller: Any) -> ADRCDesign:
 
 
 def _check_name(name: Any) -> str:
-    if not (isinstance(name, str) and _IDENTIFIER.match(name) and name not in _KEYWORDS):
-        raise ValueError(f"name must be a C identifier (letters, digits, _; not a keyword), "
+    """``name`` if it makes a safe C prefix and file name, else ValueError saying why."""
+    if not (isinstance(name, str) and _IDENTIFIER.fullmatch(name)):
+        raise ValueError(f"name must be a C identifier of letters, digits and _ that starts "
+                         f"with a letter (a leading _ is reserved to the C implementation), "
                          f"got {name!r}")
+    if name in _KEYWORDS or name.lower() in STANDARD_HEADERS:
+        raise ValueError(f"name must be a C identifier that is not a keyword nor the name of a "
+                         f"standard header (NAME.h would shadow <{name.lower()}.h>), got "
+                         f"{name!r}")
+    if len(name) > MAX_NAME_LENGTH:
+        raise ValueError(f"name must have at most {MAX_NAME_LENGTH} characters (its temporary "
+                         f"file NAME.<pid>.partial.h must fit 255 bytes), got {len(name)}")
     return name
 
 
@@ -149,6 +170,7 @@ def _source(d: ADRCDesign, name: str, t: str, p: codegen.Program, precision: str
 def c_sources(controller: Any, name: str, *, precision: str = "double") -> dict[str, str]:
     """``{"NAME.h": text, "NAME.c": text}`` of the controller (see :func:`to_c`)."""
     d, name = _design_of(controller), _check_name(name)
+    integer("order", d.order, 1, MAX_ORDER)
     if precision not in PRECISIONS:
         raise ValueError(f"precision must be one of {tuple(PRECISIONS)}, got {precision!r}")
     t = PRECISIONS[precision]
@@ -169,7 +191,9 @@ def to_c(controller: Any, name: str, out_dir: PathArg, *,
     name : str
         C identifier: the files' name and the prefix of the type, functions and macros.
     out_dir : str or path-like
-        Folder (created if missing); each file is written atomically.
+        Folder (created if missing). The two files are written as one output
+        (:func:`adrc_mj.atomic.atomic_files`): both new, or, if writing either fails, both
+        as they were.
     precision : {"double", "float"}
 
     Returns
@@ -179,11 +203,12 @@ def to_c(controller: Any, name: str, out_dir: PathArg, *,
     """
     sources = c_sources(controller, name, precision=precision)
     out = Path(out_dir)
-    paths = []
-    for filename, text in sources.items():
-        with atomic_file(out / filename) as tmp:
+    if out.exists() and not out.is_dir():
+        raise ValueError(f"out_dir must be a folder, but {str(out)!r} is a file")
+    paths = [check_writable(out / filename, "out_dir") for filename in sources]
+    with atomic_files(paths) as tmps:
+        for tmp, text in zip(tmps, sources.values()):
             tmp.write_text(text)
-        paths.append(out / filename)
     return paths[0], paths[1]
 
 

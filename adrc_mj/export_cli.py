@@ -55,8 +55,12 @@ def add_parser(sub: Any) -> None:
 def run(args: argparse.Namespace) -> int:
     """Export the controller of ``args``; print the files written."""
     from adrc_mj.design import ADRCDesign
-    from adrc_mj.export import to_c
+    from adrc_mj.export import MAX_ORDER, to_c
+    from adrc_mj.validation import integer
 
+    integer("--order", args.order, 1, MAX_ORDER)  # before the design, which blames the gains
+    if args.out.exists() and not args.out.is_dir():
+        raise ValueError(f"--out must be a folder, but {str(args.out)!r} is a file")
     design = ADRCDesign.from_label(args.structure, args.order, args.b0, args.omega_cl,
                                    args.k_eso, args.ts, observer=args.observer,
                                    u_min=args.u_min, u_max=args.u_max,

@@ -68,6 +68,7 @@ class ControllerPolicy:
             raise ValueError(f"env.action_space must have shape (1,), got {space.shape}")
         self.controller = controller.with_limits(float(space.low[0]), float(space.high[0]))
         self.label = self.controller.label
+        self.duration = float(env.get_wrapper_attr("duration"))  # of the env's episodes (s)
         self._i_y = names.index(env.get_wrapper_attr("output"))
         self._m = m
 
@@ -148,9 +149,22 @@ class SwitchingPolicy:
             raise ValueError(f"switch times must increase, got {times}")
         if any(p.controller.ts != first.controller.ts for _, p in rest):
             raise ValueError("every switched policy's controller must have the same ts")
+        last = first.duration - first.controller.ts  # the time of an episode's last step
+        late = [t for t in times if t > last + 1e-12]
+        if late:
+            raise ValueError(f"switch times must lie before the episode's last step at "
+                             f"{last:g} s (episodes of {first.duration:g} s): at {late} s the "
+                             f"controller switched to would never run")
         self._first, self._switches = first, [(t, p) for t, (_, p) in zip(times, rest)]
         self.label = "->".join([first.label, *(p.label for _, p in self._switches)])
         self.reset_count()
+
+    @property
+    def episode_label(self) -> str:
+        """The labels of the policies that ran since the last reset, in order (``"PID"``
+        if the episode ended before the first switch)."""
+        return "->".join(p.label for p in [self._first, *(p for _, p in self._switches)]
+                         [:self._next + 1])
 
     def reset_count(self) -> None:
         """Back to the first policy, at sample 0."""
@@ -213,7 +227,6 @@ def run_episode(env: gym.Env[Any, Any], policy: Any, seed: int | None = None) ->
         as ``partial_trajectory``, as from :func:`adrc_mj.simulate`.
     """
     obs, _ = env.reset(seed=seed, options={"record": True})
-    label = getattr(policy, "label", type(policy).__name__)
     config = policy.config() if hasattr(policy, "config") else repr(policy)
     states: list[Any] | None = [] if hasattr(policy, "state") else None
     try:
@@ -228,9 +241,16 @@ def run_episode(env: gym.Env[Any, Any], policy: Any, seed: int | None = None) ->
             done = terminated or truncated
     except Exception as err:
         err.partial_trajectory = _episode(  # type: ignore[attr-defined]
-            env, policy, label, config, states)
+            env, policy, _label(policy), config, states)
         raise
-    return _episode(env, policy, label, config, states)
+    return _episode(env, policy, _label(policy), config, states)
+
+
+def _label(policy: Any) -> str:
+    """The run's label: the policies that ran (a :class:`SwitchingPolicy`'s
+    ``episode_label``), else the policy's label or class name."""
+    return str(getattr(policy, "episode_label", None) or
+               getattr(policy, "label", type(policy).__name__))
 
 
 def _episode(env: gym.Env[Any, Any], policy: Any, label: str, config: Any,

@@ -22,6 +22,7 @@ from typing import ClassVar
 
 import numpy as np
 
+from adrc_mj.limits import MAX_DELAY_SAMPLES
 from adrc_mj.validation import TIME_TOL, integer, real
 
 __all__ = ["SensorModel", "Sensor", "FaultStream", "fault_seed", "event_probability"]
@@ -66,7 +67,7 @@ class SensorModel:
     resolution : float
         Quantization step (units of y), >= 0; 0 turns quantization off.
     delay : int
-        Measurement delay in samples, >= 0.
+        Measurement delay in samples, 0 .. :data:`adrc_mj.limits.MAX_DELAY_SAMPLES`.
     outlier_rate : float
         Rate (1/s) of the Poisson process of outlier samples, >= 0 (0: none).
     outlier_std : float
@@ -95,7 +96,7 @@ class SensorModel:
                                "dropout_rate", "dropout_length")}
         for name, value in (*values.items(), ("noise_start", real("noise_start",
                                                                   self.noise_start)),
-                            ("delay", integer("delay", self.delay, 0))):
+                            ("delay", integer("delay", self.delay, 0, MAX_DELAY_SAMPLES))):
             object.__setattr__(self, name, value)
 
     @property

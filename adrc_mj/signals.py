@@ -27,6 +27,7 @@ from numpy.typing import ArrayLike
 
 from adrc_mj.disturbances import (Disturbance, NoDisturbance, PlantChange, StepDisturbance,
                                   check_changes)
+from adrc_mj.limits import MAX_SAMPLES
 from adrc_mj.sensors import Sensor, SensorModel
 from adrc_mj.serialize import to_plain
 from adrc_mj.validation import (TIME_TOL, finite_floats, integer, real, reached, set_fields,
@@ -391,14 +392,20 @@ class Scenario:
         set_fields(self, duration=real("duration", self.duration, positive=True),
                    seed=integer("seed", self.seed, 0), changes=check_changes(self.changes))
 
-    def times(self, ts: float) -> np.ndarray:
-        """Sample times ``t = k ts``, k = 0..N, ``N = duration / ts`` >= 1 (s), shape (N+1,)."""
+    def n_samples(self, ts: float) -> int:
+        """Number of samples ``N + 1`` of a run at period ``ts`` (s), ``N = duration / ts``
+        >= 1, at most :data:`adrc_mj.limits.MAX_SAMPLES` (counted, nothing allocated)."""
         ts = real("ts", ts, positive=True)
-        n = whole_periods("duration", self.duration, ts)
+        n = whole_periods("duration", self.duration, ts, maximum=MAX_SAMPLES - 1)
         if n < 1:
             raise ValueError(f"duration must be at least one sample period ts, got "
                              f"duration={self.duration!r}, ts={ts!r}")
-        return np.arange(n + 1) * ts
+        return n + 1
+
+    def times(self, ts: float) -> np.ndarray:
+        """Sample times ``t = k ts``, k = 0..N, ``N = duration / ts`` >= 1 (s), shape (N+1,)
+        (at most :data:`adrc_mj.limits.MAX_SAMPLES`)."""
+        return np.arange(self.n_samples(ts)) * real("ts", ts, positive=True)
 
     def rng(self) -> np.random.Generator:
         """A fresh ``numpy.random.Generator`` seeded with ``seed``."""

@@ -223,7 +223,7 @@ class ClosedLoop:
             raise ValueError(f"record must be True or False, got {record!r}")
         self.plant, self.scenario, self.m = plant, scenario, ref_derivatives
         self.controller, self.record = controller, record
-        self.n_samples = len(scenario.times(plant.ts))
+        self.n_samples = scenario.n_samples(plant.ts)
         rng = scenario.rng() if rng is None else rng
         self._measure = scenario.sensor.make(plant.ts, rng).measure
         self._disturbance = scenario.run_disturbance(plant.ts)
@@ -460,7 +460,7 @@ def simulate(controller: Controller, plant: Plant, scenario: Scenario, *,
         samples run until then as ``partial_trajectory`` (a :class:`Trajectory`), so a
         caller can still log them.
     """
-    n_samples = len(scenario.times(plant.ts))
+    n_samples = scenario.n_samples(plant.ts)
     switches = _switch_samples(switch, controller, plant, n_samples)
     segments = [(0, controller), *switches]
     m = max(c.ref_derivatives for _, c in segments)

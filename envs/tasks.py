@@ -16,6 +16,7 @@ from typing import Any
 
 import numpy as np
 
+from adrc_mj.limits import MAX_DELAY_SAMPLES
 from adrc_mj.signals import (Disturbance, FilteredStep, Reference, SensorModel,
                              StepDisturbance)
 from adrc_mj.validation import integer, real
@@ -98,7 +99,7 @@ class TrackingTask:
     encoder_counts : int
         Encoder counts per revolution for quantisation, 0 = off.
     sensor_delay : int
-        Measurement delay in samples, >= 0.
+        Measurement delay in samples, 0 .. :data:`adrc_mj.limits.MAX_DELAY_SAMPLES`.
     reward_weight : float
         Weight w of the voltage in the reward ``-(e**2 + w u**2) dt`` (rad^2/V^2), >= 0.
     """
@@ -150,7 +151,8 @@ class TrackingTask:
         counts = integer("encoder_counts", self.encoder_counts, 0)
         return SensorModel(noise_std=self.noise_std,
                            resolution=2.0 * math.pi / counts if counts else 0.0,
-                           delay=integer("sensor_delay", self.sensor_delay, 0))
+                           delay=integer("sensor_delay", self.sensor_delay, 0,
+                                         MAX_DELAY_SAMPLES))
 
     def episode_load(self, rng: np.random.Generator) -> Disturbance:
         """The load schedule of one episode (random steps drawn from ``rng``)."""

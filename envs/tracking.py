@@ -53,6 +53,7 @@ noise) and any random load steps are drawn from ``self.np_random``.
 
 from __future__ import annotations
 
+import copy
 import dataclasses
 import math
 import os
@@ -194,7 +195,7 @@ class TrackingEnv(gym.Env[np.ndarray, np.ndarray]):
         self.safe_range = dict(self.task.safe_range)
         probe = Scenario(self.reference, self.task.duration)
         self.duration = probe.duration
-        self._n_steps = len(probe.times(self.control_dt)) - 1
+        self._n_steps = probe.n_samples(self.control_dt) - 1
         if render_mode not in (None, *self.metadata["render_modes"]):
             raise ValueError(f"render_mode must be None or one of "
                              f"{self.metadata['render_modes']}, got {render_mode!r}")
@@ -299,7 +300,8 @@ class TrackingEnv(gym.Env[np.ndarray, np.ndarray]):
             breach = self.task.breach(info["outputs"])
         except DivergenceError as err:  # the plant kept the state of the last observation
             assert self._last is not None  # reset() observed
-            obs, info = self._last[0].copy(), {**self._last[1], "divergence": err}
+            obs, info = self._last[0].copy(), {**copy.deepcopy(self._last[1]),
+                                               "divergence": err}  # no object shared
             breach = str(err)
         reward = self.task.reward(info["r"] - info["y"], u, self.control_dt)
         terminated = breach is not None

@@ -72,15 +72,15 @@ def test_check_writable_refuses_a_folder_that_access_calls_writable():
 
 def test_dir_output_replaces_an_earlier_one_whole(tmp_path):
     out = tmp_path / "paper"
-    with atomic.atomic_dir(out) as tmp:
+    with atomic.atomic_dir(out, kind="paper") as tmp:
         (tmp / "a.txt").write_text("1")
     assert listing(out) == [atomic.MARKER, "a.txt"] and listing(tmp_path) == ["paper"]
     with pytest.raises(RuntimeError):
-        with atomic.atomic_dir(out) as tmp:
+        with atomic.atomic_dir(out, kind="paper") as tmp:
             (tmp / "b.txt").write_text("2")
             raise RuntimeError("figure failed")
     assert listing(out) == [atomic.MARKER, "a.txt"] and listing(tmp_path) == ["paper"]
-    with atomic.atomic_dir(out) as tmp:
+    with atomic.atomic_dir(out, kind="paper") as tmp:
         (tmp / "b.txt").write_text("2")
     assert listing(out) == [atomic.MARKER, "b.txt"] and listing(tmp_path) == ["paper"]
 
@@ -90,11 +90,11 @@ def test_dir_output_refuses_a_folder_of_other_files(tmp_path):
     mine.mkdir()
     (mine / "notes.txt").write_text("keep me")
     with pytest.raises(ValueError, match="mine.*did not write"):
-        with atomic.atomic_dir(mine):
+        with atomic.atomic_dir(mine, kind="paper"):
             pytest.fail("entered")
     assert (mine / "notes.txt").read_text() == "keep me" and listing(tmp_path) == ["mine"]
     (tmp_path / "empty").mkdir()
-    with atomic.atomic_dir(tmp_path / "empty") as tmp:
+    with atomic.atomic_dir(tmp_path / "empty", kind="paper") as tmp:
         (tmp / "x").write_text("1")
     assert listing(tmp_path / "empty") == [atomic.MARKER, "x"]
 
@@ -107,7 +107,7 @@ def test_racing_processes_leave_one_complete_output(tmp_path):
         from adrc_mj import atomic
         me = sys.argv[1]
         with atomic.atomic_file({str(tmp_path / "f.txt")!r}) as tmp, \\
-                atomic.atomic_dir({str(tmp_path / "d")!r}) as folder:
+                atomic.atomic_dir({str(tmp_path / "d")!r}, kind="paper") as folder:
             for i in range(50):
                 (folder / f"part{{i}}").write_text(me)
                 with open(tmp, "a") as fh:

@@ -216,7 +216,7 @@ def small_recording(tmp_path_factory):
 
 @pytest.fixture
 def no_viewer(monkeypatch):
-    monkeypatch.setattr(cli.subprocess, "call", lambda *a, **k: pytest.fail("viewer started"))
+    monkeypatch.setattr(cli, "run_viewer", lambda *a, **k: pytest.fail("viewer started"))
 
 
 def test_viewer_url_opens_the_recordings_data_server():
@@ -257,12 +257,12 @@ def test_replay_refuses_a_truncated_recording_unless_partial(small_recording, tm
     cut = tmp_path / "cut.rrd"
     data = small_recording.read_bytes()
     cut.write_bytes(data[:-200])  # only rerun's footer is cut: every sample is there
-    monkeypatch.setattr(cli.subprocess, "call", lambda *a, **k: pytest.fail("viewer started"))
+    monkeypatch.setattr(cli, "run_viewer", lambda *a, **k: pytest.fail("viewer started"))
     assert cli.main(["replay", str(cut), "--web"]) == 2
     err = one_line(capsys.readouterr().err)
     assert err.startswith("adrc-mj replay: error: recording") and "cut.rrd" in err
     started = []
-    monkeypatch.setattr(cli.subprocess, "call", lambda cmd: started.append(cmd) or 0)
+    monkeypatch.setattr(cli, "run_viewer", lambda cmd: started.append(cmd) or 0)
     with pytest.warns(UserWarning, match="cut.rrd"):
         assert cli.main(["replay", str(cut), "--web", "--partial"]) == 0
     out = capsys.readouterr().out

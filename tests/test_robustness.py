@@ -326,7 +326,7 @@ def test_sensitivities_rank_censored_draws_worst_and_drop_none(quick: pathlib.Pa
 def test_bad_options_are_refused_before_any_run(tmp_path: pathlib.Path) -> None:
     from adrc_mj.robustness.run import run_robustness
 
-    with pytest.raises(ValueError, match=r"draws must be an integer >= 1, got 0"):
+    with pytest.raises(ValueError, match=r"draws must be an integer in 1..10000000, got 0"):
         run_robustness(tmp_path / "a", draws=0)
     foreign = tmp_path / "foreign"
     foreign.mkdir()

@@ -35,3 +35,20 @@ def test_bad_switches_are_refused(env_and_tuning):
                 [pid, (-1.0, adrc)]):
         with pytest.raises(ValueError):
             SwitchingPolicy(bad)
+
+
+def test_switch_times_at_or_after_the_episode_end_are_refused(env_and_tuning):
+    """Issue 19 item 6: a switch at or after the end was accepted and the run labelled
+    "PID->eADRC" though the eADRC never ran. The episode of 7 s has its last step at
+    6.999 s: a switch there runs the eADRC for one step, one at 7 s or later is refused."""
+    env, tuning = env_and_tuning
+    pid, adrc = PIDPolicy(tuning.pid(), env), ADRCPolicy(tuning.adrc("eADRC"), env)
+    for t in (7.0, 8.0):
+        with pytest.raises(ValueError, match=r"before the episode's last step at 6.999 s "
+                                             r"\(episodes of 7 s\)"):
+            SwitchingPolicy([pid, (t, adrc)])
+    policy = SwitchingPolicy([pid, (6.999, adrc)])
+    traj = run_episode(env, policy, seed=0)
+    assert traj.label == "PID->eADRC" and policy.active is adrc and traj.t.size == 7000
+    policy.reset_count()
+    assert policy.episode_label == "PID"

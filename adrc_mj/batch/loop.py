@@ -6,14 +6,15 @@ controller computes u[k] from r[k], y_meas[k], rd[k] (reset at the first measure
 the plant advances one period with u[k] and d[k] held. A lane that diverges (its controller
 or plant flags it, or a non-finite y or u) is frozen and marked; the others go on.
 
-Memory: ``keep="all"`` keeps every signal, ``(N, T)`` floats each; ``keep="none"`` keeps
-none, and ``on_block`` hooks see every block of samples as the run goes (see
+Memory: ``keep="all"`` keeps every signal, ``(N, T)`` floats each (refused before any
+run above :func:`adrc_mj.limits.memory_budget`); ``keep="none"`` keeps none, and ``on_block`` hooks see every block of samples as the run goes (see
 :func:`simulate_batch`), so a sweep can compute its metrics without the ``(N, T)`` arrays.
 """
 
 from __future__ import annotations
 
 import dataclasses
+import math
 from collections.abc import Callable, Mapping, Sequence
 from numbers import Integral
 from typing import Any, Protocol, cast, runtime_checkable
@@ -22,6 +23,7 @@ import numpy as np
 
 from adrc_mj.disturbances import Disturbance
 from adrc_mj.batch.sensors import BatchSensors as _Sensors
+from adrc_mj.limits import check_kept_bytes
 from adrc_mj.signals import Scenario
 from adrc_mj.simulate import ClosedLoop, Trajectory, check_same_ts, describe, estimate_f
 
@@ -350,7 +352,7 @@ def _lanes(scenarios: Scenario | Sequence[Scenario], n: int, ts: float) -> list[
     if len(lanes) != n or not all(isinstance(s, Scenario) for s in lanes):
         raise ValueError(f"scenarios must be a Scenario or a sequence of {n} Scenario (one "
                          f"per lane), got {len(lanes)} items")
-    sizes = {len(s.times(ts)) for s in {id(s): s for s in lanes}.values()}
+    sizes = {s.n_samples(ts) for s in {id(s): s for s in lanes}.values()}
     if len(sizes) != 1:
         raise ValueError(f"scenarios must share one duration (one time grid), got "
                          f"durations {sorted({s.duration for s in lanes})} s")
@@ -378,7 +380,7 @@ class _BatchLoop:
         self.c, self.p, self.lanes, self.keep = controller, plant, lanes, keep
         self.record = keep or hooked
         self.ts, n = float(plant.ts), controller.n_lanes
-        self.n_samples = len(lanes[0].times(self.ts))
+        self.n_samples = lanes[0].n_samples(self.ts)
         self.m = np.asarray(controller.ref_derivatives, dtype=int).reshape(n)
         self.sensors, self.run = _Sensors(lanes, self.ts), _Run(n)
         self.disturbances = _run_disturbances(lanes, self.ts)
@@ -393,6 +395,8 @@ class _BatchLoop:
             shapes.update({f"out:{k}": (n,) for k in plant.outputs()})
             if state is not None:
                 shapes["x_hat"] = (n, np.shape(state)[1])
+        if keep:  # before any allocation: refused above the memory budget
+            check_kept_bytes(n, self.n_samples, sum(math.prod(s) // n for s in shapes.values()))
         self.arrays = {name: np.zeros((rows, *shape)) for name, shape in shapes.items()}
 
     def _views(self, k0: int, k1: int) -> dict[str, np.ndarray]:

@@ -84,7 +84,7 @@ def main(out_dir: str | Path, *, grid: str = "full",
     """
     if grid not in GRIDS:
         raise ValueError(f"grid must be one of {sorted(GRIDS)}, got {grid!r}")
-    with atomic.atomic_dir(out_dir) as tmp, threadpool_limits(1), _pool() as pool:
+    with atomic.atomic_dir(out_dir, kind="paper") as tmp, threadpool_limits(1), _pool() as pool:
         data = _reproduce(tmp, grid, progress, pool)  # small matrices: one BLAS thread
     if progress:
         progress(f"done in {data['runtime_s']['total']:.1f} s: {out_dir}")

@@ -36,6 +36,7 @@ from adrc_mj.errors import DivergenceError
 from adrc_mj.plants import parameters
 from adrc_mj.plants import rig
 from adrc_mj.plants.linearize import FDModel, linearize
+from adrc_mj.plants.mjcf_check import check_mjcf_file, check_timestep
 from adrc_mj.validation import flag, real, whole_periods
 
 __all__ = ["MujocoPlant", "BUNDLED_MODELS"]
@@ -102,6 +103,7 @@ def _load(model: Any) -> tuple[Any, str, _Layout | None]:
     except TypeError:
         raise ValueError(f"model must be a bundled model name {sorted(BUNDLED_MODELS)} or a "
                          f"path to an MJCF file, got {model!r}") from None
+    check_mjcf_file(path)  # no FIFO, no huge height field: MuJoCo would hang or crash
     try:
         return mujoco.MjModel.from_xml_path(path), path, None
     except ValueError as err:
@@ -280,7 +282,7 @@ class MujocoPlant:
         self.ts = real("control_dt", control_dt, positive=True)
         if physics_dt is not None:
             self.model.opt.timestep = real("physics_dt", physics_dt, positive=True)
-        self.physics_dt = float(self.model.opt.timestep)
+        self.physics_dt = check_timestep(float(self.model.opt.timestep), source)
         self.n_substeps = _substeps(self.ts, self.physics_dt)
         self.delay = 0.0
         self.data = mujoco.MjData(self.model)

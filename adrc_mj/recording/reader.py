@@ -2,8 +2,12 @@
 
 from __future__ import annotations
 
+import contextlib
 import json
+import os
 import re
+import sys
+import tempfile
 import warnings
 from collections.abc import Iterator
 from pathlib import Path
@@ -29,8 +33,9 @@ def _rrd_chunks(path: str | Path) -> tuple[list[Any], str | None]:
     warned about truncation (None if nothing; other warnings pass through)."""
     path = Path(path)
     if not path.is_file():
-        raise FileNotFoundError(f"no recording at {str(path)!r}")
-    with warnings.catch_warnings(record=True) as caught:
+        raise (IsADirectoryError(f"{str(path)!r} is a directory, not a recording (.rrd)")
+               if path.is_dir() else FileNotFoundError(f"no recording at {str(path)!r}"))
+    with warnings.catch_warnings(record=True) as caught, _native_stderr() as native:
         warnings.simplefilter("always")
         try:
             chunks = list(rr.chunk.RrdReader(path).stream())
@@ -44,7 +49,31 @@ def _rrd_chunks(path: str | Path) -> tuple[list[Any], str | None]:
         else:
             warnings.warn_explicit(warning.message, warning.category, warning.filename,
                                    warning.lineno)
+    for line in native:  # rerun's own log lines (its Rust logger writes to fd 2)
+        if _TRUNCATION_WARNING.search(line):
+            truncated = truncated or "it is truncated (rerun: its last message is incomplete)"
+        else:
+            sys.stderr.write(line)
     return chunks, truncated
+
+
+@contextlib.contextmanager
+def _native_stderr() -> Iterator[list[str]]:
+    """Capture what native code writes to file descriptor 2 meanwhile; the lines are in the
+    yielded list afterwards (so that a refusal stays one line, not rerun's WARN first)."""
+    lines: list[str] = []
+    sys.stderr.flush()
+    saved = os.dup(2)
+    with tempfile.TemporaryFile(mode="w+b") as capture:
+        os.dup2(capture.fileno(), 2)
+        try:
+            yield lines
+        finally:
+            os.dup2(saved, 2)
+            os.close(saved)
+            capture.seek(0)
+            text = capture.read().decode(errors="replace")
+            lines.extend(re.sub(r"\x1b\[[0-9;]*m", "", text).splitlines(keepends=True))
 
 
 def _documents(batch: Any) -> Iterator[dict[str, Any]]:

@@ -20,6 +20,7 @@ import dataclasses
 import math
 import os
 import pathlib
+import shutil
 from collections.abc import Sequence
 from typing import Any
 
@@ -32,7 +33,11 @@ from adrc_mj.robustness.boundary import LinearLoop, margin_interval
 from adrc_mj.robustness.tables import OMEGA, STRUCTURE, stable_run
 from adrc_mj.simulate import Trajectory
 from adrc_mj.sweep import run_studies
+from adrc_mj.sweep.execute import executor
 from adrc_mj.sweep.runner import simulate_runs
+
+#: The kind of output (:data:`adrc_mj.atomic.KINDS`) of the folder.
+KIND = "robustness"
 
 __all__ = ["Outcome", "run_robustness", "linear_columns", "draw_columns", "worst_runs",
            "record_worst"]
@@ -158,13 +163,20 @@ def run_robustness(out: str | os.PathLike[str], *, draws: int = S.DEFAULT_DRAWS,
     """
     from adrc_mj.robustness import figures, report
 
-    out = atomic.check_dir_replaceable(out, "--out")
+    out = atomic.check_dir_replaceable(out, "--out", kind=KIND)
     items = S.studies(draws, quick)
-    out.mkdir(parents=True, exist_ok=True)
-    (out / atomic.MARKER).touch()
     pairs: list[tuple[Any, Any]] = [(s.spec, out / "sweeps" / s.folder) for s in items]
-    tables = run_studies(pairs, workers=workers, scheduler=scheduler, progress=progress,
-                         desc="robustness")
+    with executor(workers, scheduler) as pool:  # refused before the folder is created
+        created = not out.exists()
+        out.mkdir(parents=True, exist_ok=True)
+        if atomic.marker_kind(out) != KIND:
+            atomic.write_marker(out, KIND)
+        try:
+            tables = run_studies(pairs, pool=pool, progress=progress, desc="robustness")
+        except ValueError:
+            if created:  # a run refused: the folder this call created is void
+                shutil.rmtree(out, ignore_errors=True)
+            raise
     table = _combine(items, tables)
     paths = {"results": out / "results.parquet", "worst": out / "worst.rrd",
              "summary": out / "summary.md"}

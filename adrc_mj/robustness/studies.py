@@ -24,6 +24,7 @@ from typing import Any
 
 import numpy as np
 
+from adrc_mj.limits import MAX_RUNS
 from adrc_mj.registry import DefaultTuning
 from adrc_mj.robustness.boundary import nominal_omega_limit
 from adrc_mj.sweep import SweepSpec, spec_from_dict
@@ -179,7 +180,7 @@ def _mc_study(plant: str, structure: str, draws: int) -> Study:
 def studies(draws: int = DEFAULT_DRAWS, quick: bool = False) -> list[Study]:
     """Every study: b0 mismatch on :data:`PLANTS`, then the Monte Carlo on
     :data:`MUJOCO_PLANTS` (``draws`` per structure; quick: at most 6)."""
-    draws = integer("draws", draws, 1)
+    draws = integer("draws", draws, 1, MAX_RUNS)
     if quick:
         draws = min(draws, 6)
     out = [_b0_study(p, s, quick) for p in PLANTS for s in STRUCTURES]

@@ -5,6 +5,12 @@ and the chunk's index alone, so its rows are bitwise the same whichever executor
 chunk size computed them; the client stores every finished chunk at once
 (:class:`adrc_mj.sweep.store.StudyStore`), so a killed study started again continues from
 the completed chunks.
+
+Local worker processes (at most :func:`adrc_mj.limits.max_workers`) end with their parent:
+each asks the kernel for SIGKILL when its parent dies (``PR_SET_PDEATHSIG``, Linux), and
+while they run the parent turns SIGTERM into :class:`adrc_mj.errors.Terminated`, which stops
+them before it exits. A worker that dies (the out-of-memory killer) is reported as
+:class:`adrc_mj.errors.WorkerError`, the completed chunks kept.
 """
 
 from __future__ import annotations
@@ -13,20 +19,25 @@ import concurrent.futures
 import contextlib
 import multiprocessing
 import os
+import signal
 import sys
+import threading
 from collections.abc import Iterator, Sequence
+from concurrent.futures.process import BrokenProcessPool
+from types import FrameType
 from typing import TYPE_CHECKING, Any
 
+from adrc_mj.errors import Terminated, WorkerError
+from adrc_mj.limits import WORKERS_PER_CPU, max_workers
 from adrc_mj.sweep.spec import SweepSpec, load_spec
 from adrc_mj.sweep.store import StudyStore
-from adrc_mj.validation import integer
 
 if TYPE_CHECKING:
     import pandas as pd
 
     from adrc_mj.sweep.runner import ChunkResult
 
-__all__ = ["run_study", "run_studies", "executor", "CONNECT_TIMEOUT"]
+__all__ = ["run_study", "run_studies", "executor", "check_workers", "CONNECT_TIMEOUT"]
 
 #: Seconds to wait for a Dask scheduler before giving up.
 CONNECT_TIMEOUT = 10.0
@@ -51,12 +62,62 @@ def executor(workers: int | None = None, scheduler: str | None = None, *,
         with _dask_client(scheduler, CONNECT_TIMEOUT if timeout is None else timeout) as client:
             yield client.get_executor()
         return
-    if workers is None or integer("workers", workers, 1) == 1:
+    if workers is None or check_workers(workers) == 1:
         yield None
         return
-    with concurrent.futures.ProcessPoolExecutor(
-            max_workers=workers, mp_context=multiprocessing.get_context("spawn")) as pool:
+    with _process_pool(workers) as pool:
         yield pool
+
+
+def check_workers(workers: Any) -> int:
+    """``workers`` as int, ValueError unless in 1 .. :func:`adrc_mj.limits.max_workers`."""
+    cap = max_workers()
+    if isinstance(workers, bool) or not isinstance(workers, int) or not 1 <= workers <= cap:
+        raise ValueError(f"workers must be an integer in 1..{cap} ({WORKERS_PER_CPU} per CPU, "
+                         f"{os.cpu_count()} CPUs here), got {workers!r}")
+    return workers
+
+
+@contextlib.contextmanager
+def _process_pool(workers: int) -> Iterator[concurrent.futures.ProcessPoolExecutor]:
+    """Spawned worker processes that end with this one (module docstring): on leaving by
+    an exception (a SIGTERM, Ctrl-C, an error) they are terminated, not waited for."""
+    pool = concurrent.futures.ProcessPoolExecutor(
+        max_workers=workers, mp_context=multiprocessing.get_context("spawn"),
+        initializer=_worker_init, initargs=(os.getpid(),))
+    main = threading.current_thread() is threading.main_thread()
+    previous = signal.signal(signal.SIGTERM, _terminated) if main else None
+    try:
+        yield pool
+    except BaseException:
+        processes = list((getattr(pool, "_processes", None) or {}).values())
+        pool.shutdown(wait=False, cancel_futures=True)
+        for process in processes:
+            process.terminate()
+        for process in processes:
+            process.join(5.0)
+        raise
+    else:
+        pool.shutdown(wait=True)
+    finally:
+        if main:
+            signal.signal(signal.SIGTERM, previous)
+
+
+def _terminated(signum: int, frame: FrameType | None) -> None:
+    raise Terminated("terminated (SIGTERM)")
+
+
+def _worker_init(parent: int) -> None:
+    """In each worker: SIGKILL when the parent dies (Linux ``prctl(PR_SET_PDEATHSIG)``);
+    exit at once if it died before this ran."""
+    if sys.platform.startswith("linux"):
+        import ctypes
+
+        pr_set_pdeathsig = 1
+        ctypes.CDLL(None, use_errno=True).prctl(pr_set_pdeathsig, int(signal.SIGKILL))
+    if os.getppid() != parent:
+        os._exit(1)
 
 
 @contextlib.contextmanager
@@ -138,9 +199,10 @@ def run_studies(studies: Sequence[tuple[SweepSpec, str | os.PathLike[str]]], *,
 
     specs = [spec for spec, _ in studies]
     stores = [StudyStore(out, spec) for spec, out in studies]
+    fresh = []
     for spec, store in zip(specs, stores):
         check_spec(spec)
-        store.check()
+        fresh.append(store.check())
     show = sys.stderr.isatty() if progress is None else bool(progress)
     with contextlib.ExitStack() as stack:
         if pool is None:
@@ -148,15 +210,32 @@ def run_studies(studies: Sequence[tuple[SweepSpec, str | os.PathLike[str]]], *,
         todo = []
         for k, (spec, store) in enumerate(zip(specs, stores)):
             store.open()
+            for note in store.notes:
+                print(note, file=sys.stderr)
             done = set(store.completed())
             todo += [(k, i) for i in range(spec.n_chunks) if i not in done]
         total = sum(spec.n_runs for spec in specs)
         bar = stack.enter_context(tqdm(
             total=total, initial=total - sum(len(specs[k].chunk(i)) for k, i in todo),
             unit="run", desc=desc, disable=not show, smoothing=0.1))
-        for k, result in _results(pool, specs, todo):
-            stores[k].write_chunk(result.index, result.table, result.trajectories)
-            bar.update(len(result.table))
+        try:
+            for k, result in _results(pool, specs, todo):
+                stores[k].write_chunk(result.index, result.table, result.trajectories)
+                bar.update(len(result.table))
+        except ValueError:  # a run refused: the study folders this call created are void
+            for store, new in zip(stores, fresh):
+                if new:
+                    store.discard()
+            raise
+        except BrokenProcessPool:
+            stored = sum(len(store.completed()) for store in stores)
+            chunks = sum(spec.n_chunks for spec in specs)
+            folders = ", ".join(str(store.path) for store in stores[:2])
+            raise WorkerError(
+                f"a worker process died (killed by a signal or the out-of-memory killer); "
+                f"{stored} of {chunks} chunks are stored in {folders}"
+                f"{' ...' if len(stores) > 2 else ''}: start the same command again to "
+                f"resume") from None
     tables = []
     for spec, store in zip(specs, stores):
         table = store.read_chunks(range(spec.n_chunks))

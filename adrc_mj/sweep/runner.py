@@ -16,7 +16,7 @@ import dataclasses
 import itertools
 import json
 import math
-from collections.abc import Iterable, Mapping, Sequence
+from collections.abc import Iterable, Iterator, Mapping, Sequence
 from typing import TYPE_CHECKING, Any
 
 import numpy as np
@@ -28,8 +28,9 @@ from adrc_mj.serialize import to_plain
 from adrc_mj.simulate import ClosedLoop, Trajectory
 from adrc_mj.sweep import build, linear
 from adrc_mj.sweep.metrics import METRICS, StreamingMetrics, reference_at
-from adrc_mj.sweep.spec import SweepSpec, check_name, spec_from_dict
-from adrc_mj.validation import integer, real
+from adrc_mj.limits import MAX_RUNS, MAX_SAMPLES
+from adrc_mj.sweep.spec import SweepSpec, check_name, check_size, spec_from_dict
+from adrc_mj.validation import integer, real, whole_periods
 
 if TYPE_CHECKING:
     import pandas as pd
@@ -71,7 +72,8 @@ def columns(spec: SweepSpec) -> list[str]:
 # --- checks ---------------------------------------------------------------------------------
 
 
-def _probes(spec: SweepSpec, group: str, nominal: Mapping[str, float]) -> list[dict[str, Any]]:
+def _probes(spec: SweepSpec, group: str, nominal: Mapping[str, float]
+            ) -> Iterator[dict[str, Any]]:
     """Every distinct combination of the values ``group.*`` parameters take (fixed, grid
     values, the ends of random ranges)."""
     options: dict[str, Sequence[Any]] = {}
@@ -86,8 +88,10 @@ def _probes(spec: SweepSpec, group: str, nominal: Mapping[str, float]) -> list[d
             dist = spec.random[name]
             scale = nominal.get(name, 1.0) if dist.scale == "nominal" else 1
             options[name] = [x * scale if scale != 1 else x for x in dist.extremes()]
-    probes = [dict(zip(options, combo)) for combo in itertools.product(*options.values())]
-    return [p for i, p in enumerate(probes) if p not in probes[:i]]
+    # distinct values per parameter: their combinations are distinct (linear, no search)
+    axes = [list({(type(v), repr(v)): v for v in values}.values())
+            for values in options.values()]
+    return (dict(zip(options, combo)) for combo in itertools.product(*axes))
 
 
 def _refuse(values: Mapping[str, Any], err: Exception) -> ValueError:
@@ -103,7 +107,15 @@ def _check_study(spec: SweepSpec) -> None:
     real("study.ts", spec.ts, positive=True)
     integer("study.seed", spec.seed, 0)
     integer("study.chunk_size", spec.chunk_size, 1)
-    integer("random.samples", spec.samples, 1)
+    integer("random.samples", spec.samples, 1, MAX_RUNS)
+    for name, axis in spec.grid.items():
+        integer(f"grid {name!r} size", len(axis), 0, MAX_RUNS)
+    check_size(spec)
+    if not spec.duration / spec.ts < MAX_SAMPLES:
+        raise ValueError(f"study.duration / study.ts must give fewer than {MAX_SAMPLES} "
+                         f"samples per run (adrc_mj.limits.MAX_SAMPLES), got duration="
+                         f"{spec.duration!r}, ts={spec.ts!r} ({spec.duration / spec.ts:.3g})")
+    whole_periods("study.duration", spec.duration, spec.ts, period_name="study.ts")
     for name, axis in spec.grid.items():
         if len(axis) == 0:
             raise ValueError(f"grid {name!r} is empty: give at least one value")
@@ -173,7 +185,7 @@ def check_spec(spec: SweepSpec) -> None:
             values = {"scenario.seed": 0, **probe}
             setting = build.setting_of(model, values, spec.duration)
             setting.scenario(1, integer("scenario.seed", values["scenario.seed"], 0)
-                             ).times(spec.ts)
+                             ).n_samples(spec.ts)
         except ValueError as err:
             raise _refuse(probe, err) from None
 

@@ -105,11 +105,12 @@ from typing import Any
 
 import numpy as np
 
+from adrc_mj.limits import MAX_RUNS
 from adrc_mj.serialize import to_plain
 from adrc_mj.validation import integer, is_real, real
 
 __all__ = ["Distribution", "SweepSpec", "load_spec", "spec_from_dict", "GROUPS", "PID_GAINS",
-           "check_name"]
+           "check_name", "check_size"]
 
 #: The PID gains a run can set (``controller.<name>``, structure ``PID`` only).
 PID_GAINS = ("kp", "ki", "kd", "derivative_filter_tau")
@@ -192,7 +193,8 @@ def _distribution(name: str, raw: Any) -> Distribution:
     if kind == "choice":
         if not isinstance(value, list) or not value:
             raise ValueError(f"{name}.choice must be a non-empty list, got {value!r}")
-        return Distribution("choice", choices=_uniform_numbers(value), scale=scale)
+        return Distribution("choice", choices=_uniform_numbers(_values(name, value)),
+                            scale=scale)
     if not (isinstance(value, list) and len(value) == 2):
         raise ValueError(f"{name}.{kind} must be [low, high], got {value!r}")
     low, high = (real(f"{name}.{kind}[{i}]", v) for i, v in enumerate(value))
@@ -201,6 +203,16 @@ def _distribution(name: str, raw: Any) -> Distribution:
                          (" and low > 0" if kind == "loguniform" else "") +
                          f", got {value!r}")
     return Distribution(kind, low, high, integer=is_int, scale=scale)
+
+
+def _values(name: str, values: Sequence[Any]) -> Sequence[Any]:
+    """``values`` if each is a number, true / false or a string (what a parameter takes),
+    else ValueError naming ``name``."""
+    for value in values:
+        if not (is_real(value) or isinstance(value, (bool, str))):
+            raise ValueError(f"{name}: {value!r} is a {type(value).__name__}; a parameter "
+                             f"value is a number, true / false or a string")
+    return values
 
 
 def _uniform_numbers(values: Sequence[Any]) -> tuple[Any, ...]:
@@ -220,7 +232,7 @@ def _axis(name: str, raw: Any) -> tuple[Any, ...]:
         if not (isinstance(spec, list) and len(spec) == 3):
             raise ValueError(f"grid {name!r}: {kind} must be [start, stop, count], got {spec!r}")
         start, stop = real(f"{name}.{kind}[0]", spec[0]), real(f"{name}.{kind}[1]", spec[1])
-        count = integer(f"{name}.{kind}[2]", spec[2], 1)
+        count = integer(f"{name}.{kind}[2]", spec[2], 1, MAX_RUNS)
         if kind == "log" and not (start > 0 and stop > 0):
             raise ValueError(f"grid {name!r}: log needs start, stop > 0, got {spec!r}")
         values = (np.geomspace(start, stop, count) if kind == "log"
@@ -230,7 +242,7 @@ def _axis(name: str, raw: Any) -> tuple[Any, ...]:
                          f"stop, count]}}, got {raw!r}")
     if not values:
         raise ValueError(f"grid {name!r} is empty: give at least one value")
-    return _uniform_numbers(values)
+    return _uniform_numbers(_values(name, values))
 
 
 def check_name(name: str, plant_parameters: Sequence[str] | None = None) -> None:
@@ -418,7 +430,10 @@ def _study(doc: Mapping[str, Any]) -> dict[str, Any]:
     output = study.get("output")
     if output is not None and not isinstance(output, str):
         raise ValueError(f"study.output must be an output name, got {output!r}")
-    return dict(name=str(study["name"]), plant=str(study["plant"]),
+    for key in ("name", "plant"):
+        if not (isinstance(study[key], str) and study[key]):
+            raise ValueError(f"study.{key} must be a non-empty string, got {study[key]!r}")
+    return dict(name=study["name"], plant=study["plant"],
                 duration=real("study.duration", study["duration"], positive=True),
                 ts=real("study.ts", study.get("ts", 1e-3), positive=True),
                 seed=integer("study.seed", study.get("seed", 0), 0),
@@ -448,15 +463,23 @@ def spec_from_dict(doc: Mapping[str, Any]) -> SweepSpec:
     if unknown:
         raise ValueError(f"unknown section(s) {sorted(unknown)}: a spec has [study], [fixed], "
                          f"[grid] and [random]")
+    for section in ("study", "fixed", "grid", "random"):
+        if not isinstance(doc.get(section, {}), Mapping):
+            raise ValueError(f"[{section}] must be a table, got {doc[section]!r}")
     fixed = dict(doc.get("fixed", {}))
+    for name, value in fixed.items():
+        _values(name, [value])
     study = dict(doc.get("study", {}))
     if "controller" in study:  # [study] controller = "module:factory": every run's
         fixed.setdefault("controller.structure", str(study.pop("controller")))
         doc = {**doc, "study": study}
     grid = {name: _axis(name, raw) for name, raw in dict(doc.get("grid", {})).items()}
     random_doc = dict(doc.get("random", {}))
-    samples = integer("random.samples", random_doc.pop("samples", 1), 1)
+    samples = integer("random.samples", random_doc.pop("samples", 1), 1, MAX_RUNS)
     random = {name: _distribution(name, raw) for name, raw in random_doc.items()}
+    if samples > 1 and not random:
+        raise ValueError(f"random.samples = {samples} needs at least one random parameter "
+                         f"in [random] (without one every draw would be the same run)")
     names = [*fixed, *grid, *random]
     for name in names:
         check_name(name)
@@ -464,8 +487,20 @@ def spec_from_dict(doc: Mapping[str, Any]) -> SweepSpec:
     if twice:
         raise ValueError(f"parameter(s) {twice} given in more than one of [fixed], [grid], "
                          f"[random]")
-    return SweepSpec(**_study(doc), fixed=fixed, grid=grid, random=random,
+    spec = SweepSpec(**_study(doc), fixed=fixed, grid=grid, random=random,
                      samples=samples if random else 1)
+    check_size(spec)
+    return spec
+
+
+def check_size(spec: SweepSpec) -> None:
+    """ValueError unless the study has at most :data:`adrc_mj.limits.MAX_RUNS` runs."""
+    sizes = [len(v) for v in spec.grid.values()]
+    if spec.n_runs > MAX_RUNS:
+        shape = " x ".join(map(str, [*sizes, spec.samples]))
+        raise ValueError(f"the study has {spec.n_runs} runs (grid x samples = {shape}), more "
+                         f"than the limit of {MAX_RUNS} runs per study (adrc_mj.limits."
+                         f"MAX_RUNS): split it into several studies")
 
 
 def load_spec(path: str | os.PathLike[str]) -> SweepSpec:

@@ -11,10 +11,15 @@ Layout of ``DIR``::
 
 Every file is written through :func:`adrc_mj.atomic.atomic_file` (a ``*.partial.*``
 temporary moved into place when complete), and a chunk's trajectories before its table,
-so a chunk file exists only when the chunk is complete: on resume the chunk files present
-(with the right number of rows) are read back and only the missing chunks are computed;
-temporaries a killed run left behind are never read. A folder holding another study (other
-digest) or files adrc-mj did not write is refused.
+so a chunk file exists only when the chunk is complete. On resume a chunk file counts as
+complete only if it reads back whole (pages checked against their CRC checksums), its
+``run`` column is exactly that chunk's runs, its columns are the study's and the spec digest
+in its metadata is the study's, and every kept trajectory of its runs is there; any other
+chunk file is recomputed, with one line naming it (:attr:`StudyStore.notes`). Temporaries a
+killed run left behind are never read. A folder holding another study (other digest),
+another command's output or files adrc-mj did not write is refused
+(:func:`adrc_mj.atomic.check_kind`); one a killed first start left (the marker and
+temporaries of a dead process only) is started again.
 """
 
 from __future__ import annotations
@@ -22,6 +27,8 @@ from __future__ import annotations
 import json
 import os
 import pathlib
+import re
+import zipfile
 from collections.abc import Iterable, Mapping
 from typing import TYPE_CHECKING, Any
 
@@ -37,6 +44,11 @@ __all__ = ["StudyStore", "read_results", "SPEC_METADATA_KEY"]
 
 #: Key of the spec (JSON) in the Parquet schema metadata of ``results.parquet``.
 SPEC_METADATA_KEY = b"adrc_mj.sweep.spec"
+#: Key of the spec digest in the Parquet schema metadata of every chunk file.
+DIGEST_METADATA_KEY = b"adrc_mj.sweep.digest"
+#: The kind of output (:data:`adrc_mj.atomic.KINDS`) of a study folder.
+KIND = "sweep"
+_CHUNK = re.compile(r"chunk-(\d{6,})\.parquet")
 
 
 class StudyStore:
@@ -54,6 +66,8 @@ class StudyStore:
         self.spec = spec
         self.digest = spec.digest()
         self._done: set[int] = set()
+        #: One line per chunk file found incomplete or foreign by :meth:`open` (recomputed).
+        self.notes: list[str] = []
 
     @property
     def chunk_dir(self) -> pathlib.Path:
@@ -68,26 +82,26 @@ class StudyStore:
         """The signals file of run ``run``."""
         return self.path / "trajectories" / f"run-{run:06d}.npz"
 
-    def check(self) -> None:
-        """ValueError unless the folder is missing, empty, or holds this very study (or
-        only the marker a killed first start left); writes nothing."""
+    def check(self) -> bool:
+        """ValueError unless the folder is missing, empty, holds this very study, or only
+        what a killed first start left (the marker and dead processes' temporaries); writes
+        nothing. Returns whether the folder holds no study yet (this run would create it)."""
         if not self.path.exists():
             atomic.check_writable(self.path / "study.json", "--out")
-            return
+            return True
         if not self.path.is_dir():
             raise ValueError(f"--out must be a folder, but {str(self.path)!r} is a file")
-        entries = {p.name for p in self.path.iterdir()}
-        if not entries:
-            return
-        if atomic.MARKER not in entries:
-            raise ValueError(f"--out {str(self.path)!r} holds files adrc-mj did not write "
-                             f"(no {atomic.MARKER}); choose a new or empty folder")
+        atomic.check_kind(self.path, KIND, "--out")
         study = self.path / "study.json"
         if not study.is_file():
-            if entries != {atomic.MARKER}:
-                raise ValueError(f"--out {str(self.path)!r} holds another adrc-mj output (no "
-                                 f"study.json); choose a new or empty folder")
-            return
+            left = {p.name for p in self.path.iterdir()} - {atomic.MARKER}
+            left -= {p.name for p in atomic.stale_partials(self.path)}
+            if left:
+                raise ValueError(f"--out {str(self.path)!r} holds an unfinished start of a "
+                                 f"study (no study.json) with {sorted(left)[:3]}, still being "
+                                 f"written or not adrc-mj's: choose another folder or remove "
+                                 f"that one")
+            return True
         try:
             old = json.loads(study.read_text()).get("digest")
         except (OSError, ValueError, AttributeError):
@@ -96,10 +110,11 @@ class StudyStore:
             raise ValueError(f"--out {str(self.path)!r} holds another study (digest "
                              f"{str(old)[:12]}, this one {self.digest[:12]}); choose another "
                              f"folder or remove it")
+        return False
 
     def open(self) -> None:
         """Create the folder, or check that an existing one holds this very study; find the
-        completed chunks.
+        completed chunks (:meth:`verify`; :attr:`notes` names every chunk file that is not).
 
         Raises
         ------
@@ -108,27 +123,76 @@ class StudyStore:
         """
         self.check()
         self.path.mkdir(parents=True, exist_ok=True)
-        (self.path / atomic.MARKER).touch()  # first: a folder with it is ours
+        if atomic.marker_kind(self.path) != KIND:
+            atomic.write_marker(self.path, KIND)  # first: a folder with it is ours
         study = self.path / "study.json"
         if not study.is_file():
+            for stale in atomic.stale_partials(self.path):
+                stale.unlink()
             with atomic.atomic_file(study) as tmp:
                 tmp.write_text(json.dumps({"digest": self.digest, "spec": self.spec.to_dict()},
                                           indent=1) + "\n")
         self.chunk_dir.mkdir(exist_ok=True)
-        self._done = {i for i in range(self.spec.n_chunks) if self._complete(i)}
+        self.notes = []
+        self._done = set()
+        for index, path in self._chunk_files():
+            problem = self.verify(index)
+            if problem is None:
+                self._done.add(index)
+            else:
+                self.notes.append(f"{path}: {problem}; recomputing it")
 
-    def _complete(self, index: int) -> bool:
-        """Whether chunk ``index``'s file is there with its number of rows."""
+    def discard(self) -> None:
+        """Remove the folder (a study refused midway, whose folder this run created)."""
+        import shutil
+
+        if atomic.marker_kind(self.path) == KIND:
+            shutil.rmtree(self.path, ignore_errors=True)
+
+    def _chunk_files(self) -> list[tuple[int, pathlib.Path]]:
+        """The chunk files present (index, path), in index order: one listing of the folder,
+        linear in the files there, whatever the number of chunks."""
+        found = []
+        with os.scandir(self.chunk_dir) as entries:
+            for entry in entries:
+                match = _CHUNK.fullmatch(entry.name)
+                if match and int(match.group(1)) < self.spec.n_chunks:
+                    found.append((int(match.group(1)), pathlib.Path(entry.path)))
+        return sorted(found)
+
+    def verify(self, index: int) -> str | None:
+        """Why chunk ``index``'s file is not this study's complete chunk, or None if it is:
+        it must read back whole (page checksums), its ``run`` column be exactly the chunk's
+        runs, its columns the study's, its digest (metadata) the study's, and the
+        trajectories of its kept runs be there and readable."""
         import pyarrow.parquet as pq
 
-        path = self.chunk_path(index)
-        if not path.is_file():
-            return False
+        from adrc_mj.sweep.runner import columns
+
         try:
-            rows = pq.read_metadata(path).num_rows
-        except (OSError, ValueError):
-            return False
-        return bool(rows == len(self.spec.chunk(index)))
+            arrow = pq.read_table(self.chunk_path(index), page_checksum_verification=True)
+        except (OSError, ValueError) as err:
+            return f"unreadable ({' '.join(str(err).split())[:120]})"
+        digest = (arrow.schema.metadata or {}).get(DIGEST_METADATA_KEY, b"").decode()
+        if digest != self.digest:
+            return (f"of another study (digest {digest[:12] or 'none'}, this one "
+                    f"{self.digest[:12]})")
+        if arrow.schema.names != columns(self.spec):
+            return f"columns {arrow.schema.names[:4]}... are not the study's"
+        runs = self.spec.chunk(index)
+        if arrow.column("run").to_pylist() != list(runs):
+            got = arrow.column("run").to_pylist()
+            return (f"holds runs {got[:1]}..{got[-1:]} ({len(got)} rows), chunk {index} is runs "
+                    f"{runs.start}..{runs.stop - 1}")
+        for run in sorted(set(self.spec.keep) & set(runs)):
+            path = self.trajectory_path(run)
+            try:
+                with zipfile.ZipFile(path) as archive:
+                    if archive.testzip() is not None:
+                        raise zipfile.BadZipFile("a member fails its CRC")
+            except (OSError, zipfile.BadZipFile) as err:
+                return f"the kept trajectory {path.name} of run {run} is missing or bad ({err})"
+        return None
 
     def completed(self) -> list[int]:
         """Indices of the completed chunks."""
@@ -146,7 +210,7 @@ class StudyStore:
             with atomic.atomic_file(self.trajectory_path(run)) as tmp, open(tmp, "wb") as f:
                 np.savez(f, allow_pickle=False, **arrays)
         with atomic.atomic_file(self.chunk_path(index)) as tmp:
-            table.to_parquet(tmp, index=False)
+            _write_parquet(table, tmp, {DIGEST_METADATA_KEY: self.digest.encode()})
         self._done.add(index)
         self._write_manifest()
 
@@ -161,22 +225,29 @@ class StudyStore:
         """The stored chunks, concatenated in run order."""
         import pandas as pd
 
-        tables = [pd.read_parquet(self.chunk_path(i)) for i in sorted(indices)]
+        tables = [pd.read_parquet(self.chunk_path(i), page_checksum_verification=True)
+                  for i in sorted(indices)]
         return pd.concat(tables, ignore_index=True) if tables else pd.DataFrame()
 
     def write_results(self, table: pd.DataFrame) -> pathlib.Path:
         """``results.parquet`` (atomically) with the spec in its schema metadata."""
-        import pyarrow as pa
-        import pyarrow.parquet as pq
-
-        arrow = pa.Table.from_pandas(table, preserve_index=False)
-        meta = dict(arrow.schema.metadata or {})
-        meta[SPEC_METADATA_KEY] = json.dumps(self.spec.to_dict()).encode()
-        arrow = arrow.replace_schema_metadata(meta)
         path = self.path / "results.parquet"
         with atomic.atomic_file(path) as tmp:
-            pq.write_table(arrow, tmp)
+            _write_parquet(table, tmp,
+                           {SPEC_METADATA_KEY: json.dumps(self.spec.to_dict()).encode()})
         return path
+
+
+def _write_parquet(table: pd.DataFrame, path: pathlib.Path, metadata: dict[bytes, bytes]
+                   ) -> None:
+    """``table`` as Parquet with ``metadata`` added to its schema's and CRC checksums on
+    every page (a corrupt page is then detected on reading)."""
+    import pyarrow as pa
+    import pyarrow.parquet as pq
+
+    arrow = pa.Table.from_pandas(table, preserve_index=False)
+    arrow = arrow.replace_schema_metadata({**(arrow.schema.metadata or {}), **metadata})
+    pq.write_table(arrow, path, write_page_checksum=True)
 
 
 def read_results(path: str | os.PathLike[str]) -> tuple[pd.DataFrame, SweepSpec]:
@@ -193,7 +264,7 @@ def read_results(path: str | os.PathLike[str]) -> tuple[pd.DataFrame, SweepSpec]
     if os.path.isdir(path):
         path = os.path.join(path, "results.parquet")
     try:
-        arrow = pq.read_table(path)
+        arrow = pq.read_table(path, page_checksum_verification=True)
     except (OSError, ValueError) as err:
         raise ValueError(f"cannot read the results {str(path)!r}: {err}") from None
     raw = (arrow.schema.metadata or {}).get(SPEC_METADATA_KEY)

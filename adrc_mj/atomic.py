@@ -38,7 +38,7 @@ PathArg = str | os.PathLike[str]
 #: Marker file that :func:`atomic_dir` writes into every directory output.
 MARKER = ".adrc_mj_output"
 #: The kinds of folder output, each the command that writes it.
-KINDS = ("sweep", "robustness", "paper")
+KINDS = ("sweep", "robustness", "paper", "identify")
 #: A temporary output's name: ``NAME.<pid>.partial`` or ``NAME.<pid>.partial.EXT``.
 _PARTIAL = re.compile(r".*\.(\d+)\.partial(\..*)?")
 

@@ -24,6 +24,7 @@ from typing import TYPE_CHECKING, Any
 from adrc_mj import export_cli
 from adrc_mj.cliformat import HelpFormatter, VersionAction, add_quiet, as_typed
 from adrc_mj.identification import cli as identify_cli
+from adrc_mj.children import run_in_group as run_viewer
 from adrc_mj.errors import DivergenceError, Terminated, WorkerError
 from adrc_mj.robustness import cli as robustness_cli
 from adrc_mj.sweep import cli as sweep_cli
@@ -519,6 +520,9 @@ def _replay(args: argparse.Namespace) -> int:
 
     # refuses a missing, corrupt or (unless --partial) incomplete file before any viewer
     runs = recording.load(args.file, allow_partial=args.partial)
+    if args.file.suffix != ".rrd":
+        raise ValueError(f"the recording must be named *.rrd (the viewer opens files by their "
+                         f"extension), got {str(args.file)!r}")
     display = bool(os.environ.get("DISPLAY") or os.environ.get("WAYLAND_DISPLAY"))
     web = args.web or not display
     web_port, grpc_port = viewer_ports(args.port if web else None, args.grpc_port)
@@ -528,42 +532,6 @@ def _replay(args: argparse.Namespace) -> int:
     if web:
         print(f"open {viewer_url(web_port, grpc_port)} (Ctrl-C to stop)", flush=True)
     return run_viewer(cmd)
-
-
-def run_viewer(cmd: list[str]) -> int:
-    """Run the viewer ``cmd`` in its own process group until it exits; on SIGTERM (raised
-    as :class:`adrc_mj.errors.Terminated`) or Ctrl-C the whole group is stopped (the viewer
-    binary serves on after its parent if not), then the exception goes on."""
-    import signal
-
-    def terminated(signum: int, frame: Any) -> None:
-        raise Terminated("terminated (SIGTERM)")
-
-    proc = subprocess.Popen(cmd, start_new_session=True)
-    previous = signal.signal(signal.SIGTERM, terminated)
-    try:
-        return proc.wait()
-    except BaseException:
-        _stop_group(proc)
-        raise
-    finally:
-        signal.signal(signal.SIGTERM, previous)
-
-
-def _stop_group(proc: subprocess.Popen[bytes]) -> None:
-    """SIGTERM to the process group of ``proc``, SIGKILL if it is not gone within 5 s."""
-    import signal
-
-    for sig in (signal.SIGTERM, signal.SIGKILL):
-        try:
-            os.killpg(proc.pid, sig)
-        except ProcessLookupError:
-            break
-        try:
-            proc.wait(5.0)
-            break
-        except subprocess.TimeoutExpired:
-            continue
 
 
 def _add_paper(sub: argparse._SubParsersAction[argparse.ArgumentParser]) -> None:

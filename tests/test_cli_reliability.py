@@ -60,6 +60,13 @@ def descendants(pid: int) -> set[int]:
     return out
 
 
+def cmdline(pid: int) -> list[bytes]:
+    try:
+        return pathlib.Path(f"/proc/{pid}/cmdline").read_bytes().split(b"\0")
+    except OSError:
+        return []
+
+
 def alive(pid: int) -> bool:
     try:
         state = pathlib.Path(f"/proc/{pid}/stat").read_text().rpartition(")")[2].split()[0]
@@ -72,8 +79,9 @@ def alive(pid: int) -> bool:
 def test_sigterm_to_replay_stops_the_viewer_it_spawned(
         small_recording: pathlib.Path, tmp_path: pathlib.Path) -> None:
     """SIGTERM to ``replay`` left the rerun viewer serving. The recording is named
-    ``--bind=0.0.0.0`` (item 21): rerun gets it as an absolute path, never as an option."""
-    odd = tmp_path / "--bind=0.0.0.0"
+    ``--bind=0.0.0.0.rrd`` (item 21): rerun gets it as an absolute path, never as an option
+    (a name without .rrd is refused: the viewer opens files by their extension)."""
+    odd = tmp_path / "--bind=0.0.0.0.rrd"
     odd.write_bytes(small_recording.read_bytes())
     proc = subprocess.Popen([ADRC_MJ, "replay", "--web", "--", odd.name], cwd=tmp_path,
                             stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True,
@@ -86,13 +94,10 @@ def test_sigterm_to_replay_stops_the_viewer_it_spawned(
             line = proc.stdout.readline()
             assert line or proc.poll() is None, proc.communicate()
         deadline = time.monotonic() + 60
-        while not viewers:
-            assert time.monotonic() < deadline, "no viewer process"
+        while not any(cmdline(p)[-2:] == [str(odd).encode(), b""] for p in viewers):
+            assert time.monotonic() < deadline, "no viewer given the absolute path"
             viewers = descendants(proc.pid)
             time.sleep(0.1)
-        cmdlines = [pathlib.Path(f"/proc/{p}/cmdline").read_bytes().split(b"\0")
-                    for p in viewers]
-        assert [str(odd).encode(), b""] in [c[-2:] for c in cmdlines]
         os.kill(proc.pid, signal.SIGTERM)  # to replay only, not to its group
         _, err = proc.communicate(timeout=30)
         assert proc.returncode == 143 and err.endswith("adrc-mj replay: terminated (SIGTERM)\n")
@@ -118,6 +123,12 @@ def test_replay_of_a_folder_or_a_truncated_file_is_one_line(
     assert cli.main(["replay", str(tmp_path)]) == 2
     assert capfd.readouterr().err == (f"adrc-mj replay: error: {str(tmp_path)!r} is a "
                                       f"directory, not a recording (.rrd)\n")
+    bare = tmp_path / "--bind=0.0.0.0"
+    bare.write_bytes(small_recording.read_bytes())
+    assert cli.main(["replay", "--", str(bare)]) == 2
+    assert capfd.readouterr().err == (f"adrc-mj replay: error: the recording must be named "
+                                      f"*.rrd (the viewer opens files by their extension), "
+                                      f"got {str(bare)!r}\n")
     cut = tmp_path / "cut.rrd"
     cut.write_bytes(small_recording.read_bytes()[:2500])  # cut inside a message
     assert cli.main(["replay", str(cut)]) == 2

@@ -189,3 +189,14 @@ def test_small_spec_mistakes_are_named(tmp_path: pathlib.Path, text: str, match:
     err = capsys.readouterr().err
     assert err.count("\n") == 1 and re.search(match, err), err
     assert not (tmp_path / "S").exists()
+
+
+def test_robustness_draws_beyond_the_run_limit_are_refused(
+        tmp_path: pathlib.Path, capsys: pytest.CaptureFixture[str]) -> None:
+    """``robustness --draws 1e12`` hung checking 3.9e9 chunk paths."""
+    assert cli.main(["robustness", "--out", str(tmp_path / "R"), "--draws",
+                     str(10**12)]) == 2
+    err = capsys.readouterr().err
+    assert err == ("adrc-mj robustness: error: draws must be an integer in 1..10000000, got "
+                   "1000000000000\n")
+    assert list(tmp_path.iterdir()) == []

@@ -34,9 +34,9 @@ chunk_size = 2
 [grid]
 "plant.gain_ratio" = { log = [0.5, 2.0, 32] }
 """
-#: 2 chunks of 24 runs of 10 s: each takes several seconds in a worker.
-SLOW = (SPEC.replace("duration = 2.0", "duration = 10.0")
-        .replace("chunk_size = 2", "chunk_size = 24").replace("32]", "48]"))
+#: 2 chunks of 8 runs of 300 s: each about 13 s of CPU in a worker (2.7 s at 60 s, measured).
+SLOW = (SPEC.replace("duration = 2.0", "duration = 300.0")
+        .replace("chunk_size = 2", "chunk_size = 8").replace("32]", "16]"))
 ADRC_MJ = str(pathlib.Path(sys.executable).with_name("adrc-mj"))
 
 
@@ -74,6 +74,12 @@ def workers_of(pid: int) -> set[int]:
         if b"spawn_main" in cmd:
             out.add(child)
     return out
+
+
+def cpu_seconds(pid: int) -> float:
+    """User + system CPU time of ``pid`` (s), from /proc."""
+    fields = pathlib.Path(f"/proc/{pid}/stat").read_text().rpartition(")")[2].split()
+    return (int(fields[11]) + int(fields[12])) / os.sysconf("SC_CLK_TCK")
 
 
 def wait_for(condition, timeout: float, what: str) -> None:  # type: ignore[no-untyped-def]
@@ -120,8 +126,8 @@ def test_workers_die_with_a_killed_parent(tmp_path: pathlib.Path) -> None:
     """SIGKILL to the parent left 250 MB workers computing with PPID 1. Each worker has a
     chunk of several seconds queued: without PR_SET_PDEATHSIG they would run on."""
     proc = start(tmp_path, SLOW)
-    with running(proc) as pool:
-        time.sleep(1.0)
+    with running(proc) as pool:  # computing: past the imports and the pool's initializer
+        wait_for(lambda: min(cpu_seconds(p) for p in pool) > 3.0, 120, "the workers to compute")
         os.kill(proc.pid, signal.SIGKILL)
         proc.wait(timeout=30)
         wait_for(lambda: not any(alive(p) for p in pool), 2.0, "the workers to end")

@@ -89,7 +89,7 @@ def _identify(args: argparse.Namespace) -> int:
     from adrc_mj.identification.logs import load_log
     from adrc_mj.identification.report import write_report
 
-    check_dir_replaceable(args.out, "--out")
+    check_dir_replaceable(args.out, "--out", kind="identify")
     log = load_log(args.log, run=args.run)
     params = [p.strip() for p in args.params.split(",") if p.strip()]
     result = identify(log, model=args.model, params=params, fit_fraction=args.fit_fraction,

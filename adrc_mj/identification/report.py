@@ -208,7 +208,7 @@ def write_report(result: Identification, out: str | os.PathLike[str], *,
     from adrc_mj.identification.calibrate import calibrated_xml
 
     output = output or _default_output(result)
-    with atomic_dir(out) as tmp:
+    with atomic_dir(out, kind="identify") as tmp:
         (tmp / "calibrated.xml").write_text(calibrated_xml(result))
         twin = calibrated_summary(result, tmp / "calibrated.xml", output)
         (tmp / "result.json").write_text(json.dumps(_json(result, twin), indent=2) + "\n")

@@ -45,7 +45,9 @@ than 1e-3 /s, column linear_growth in 1/s; or the error envelope grows beyond th
 responses or u oscillates between its limits at the end: adrc_mj.sweep.metrics). Outputs in
 DIR: results.parquet (one row per run: parameters, metrics, status; the spec in metadata),
 chunks/ and manifest.json (a
-killed study started again with the same DIR continues from its completed chunks).
+killed study started again with the same DIR continues from its completed chunks; a chunk
+file that is not this study's chunk, whole, is recomputed and named on stderr). Limits
+(adrc_mj.limits): 10^7 runs per study, 10^7 samples per run.
 
 examples: scripts/sweeps/b0_gp2.toml, scripts/sweeps/two_mass_mc.toml
 """
@@ -76,7 +78,8 @@ def add_executor_options(p: argparse.ArgumentParser) -> None:
     ``--no-progress``): no progress bar."""
     where = p.add_mutually_exclusive_group()
     where.add_argument("--workers", type=int, default=None, metavar="N",
-                       help="local worker processes (default: in-process)")
+                       help="local worker processes, at most 4 per CPU; they end with this "
+                       "process (default: in-process)")
     where.add_argument("--scheduler", default=None, metavar="ADDR",
                        help="address of a Dask scheduler, e.g. tcp://127.0.0.1:8786 (default: "
                        "none)")

@@ -19,15 +19,13 @@ import concurrent.futures
 import contextlib
 import multiprocessing
 import os
-import signal
 import sys
-import threading
 from collections.abc import Iterator, Sequence
 from concurrent.futures.process import BrokenProcessPool
-from types import FrameType
 from typing import TYPE_CHECKING, Any
 
-from adrc_mj.errors import Terminated, WorkerError
+from adrc_mj.children import die_with_parent, sigterm_raises
+from adrc_mj.errors import WorkerError
 from adrc_mj.limits import WORKERS_PER_CPU, max_workers
 from adrc_mj.sweep.spec import SweepSpec, load_spec
 from adrc_mj.sweep.store import StudyStore
@@ -84,40 +82,19 @@ def _process_pool(workers: int) -> Iterator[concurrent.futures.ProcessPoolExecut
     an exception (a SIGTERM, Ctrl-C, an error) they are terminated, not waited for."""
     pool = concurrent.futures.ProcessPoolExecutor(
         max_workers=workers, mp_context=multiprocessing.get_context("spawn"),
-        initializer=_worker_init, initargs=(os.getpid(),))
-    main = threading.current_thread() is threading.main_thread()
-    previous = signal.signal(signal.SIGTERM, _terminated) if main else None
-    try:
-        yield pool
-    except BaseException:
-        processes = list((getattr(pool, "_processes", None) or {}).values())
-        pool.shutdown(wait=False, cancel_futures=True)
-        for process in processes:
-            process.terminate()
-        for process in processes:
-            process.join(5.0)
-        raise
-    else:
+        initializer=die_with_parent, initargs=(os.getpid(),))
+    with sigterm_raises():
+        try:
+            yield pool
+        except BaseException:
+            processes = list((getattr(pool, "_processes", None) or {}).values())
+            pool.shutdown(wait=False, cancel_futures=True)
+            for process in processes:
+                process.terminate()
+            for process in processes:
+                process.join(5.0)
+            raise
         pool.shutdown(wait=True)
-    finally:
-        if main:
-            signal.signal(signal.SIGTERM, previous)
-
-
-def _terminated(signum: int, frame: FrameType | None) -> None:
-    raise Terminated("terminated (SIGTERM)")
-
-
-def _worker_init(parent: int) -> None:
-    """In each worker: SIGKILL when the parent dies (Linux ``prctl(PR_SET_PDEATHSIG)``);
-    exit at once if it died before this ran."""
-    if sys.platform.startswith("linux"):
-        import ctypes
-
-        pr_set_pdeathsig = 1
-        ctypes.CDLL(None, use_errno=True).prctl(pr_set_pdeathsig, int(signal.SIGKILL))
-    if os.getppid() != parent:
-        os._exit(1)
 
 
 @contextlib.contextmanager

@@ -197,6 +197,6 @@ def test_robustness_draws_beyond_the_run_limit_are_refused(
     assert cli.main(["robustness", "--out", str(tmp_path / "R"), "--draws",
                      str(10**12)]) == 2
     err = capsys.readouterr().err
-    assert err == ("adrc-mj robustness: error: draws must be an integer in 1..10000000, got "
+    assert err == ("adrc-mj robustness: error: --draws must be an integer in 1..10000000, got "
                    "1000000000000\n")
     assert list(tmp_path.iterdir()) == []

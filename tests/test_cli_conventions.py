@@ -173,13 +173,13 @@ def test_quiet_is_accepted_wherever_there_is_progress(argv):
 
 @pytest.mark.parametrize("argv, expected", [
     (["export", "--order", "0", "--b0", "1", "--omega-cl", "3", "--k-eso", "8"],
-     "adrc-mj export: error: --order must be an integer >= 1, got 0"),
+     "adrc-mj export: error: --order must be an integer in 1..10, got 0"),
     (["export", "--order", "2", "--b0", "1", "--omega-cl", "3", "--k-eso", "8",
       "--rate-limit", "-1"], "adrc-mj export: error: --rate-limit must be a number > 0"),
     (["tune", "--plant", "GP2", "--pm", "-5", "--ts", "1e-3"],
      "adrc-mj tune: error: --pm must be a finite number > 0, got -5.0"),
     (["robustness", "--draws", "0"],
-     "adrc-mj robustness: error: --draws must be an integer >= 1, got 0"),
+     "adrc-mj robustness: error: --draws must be an integer in 1..10000000, got 0"),
 ])
 def test_other_commands_name_the_option_as_typed(argv, expected, tmp_path, capsys):
     out = [] if argv[0] == "tune" else ["--out", str(tmp_path / "o")]  # tune writes nothing

@@ -139,6 +139,18 @@ class TuningReport:
         """The gain margin in dB."""
         return 20.0 * math.log10(self.gain_margin) if self.gain_margin > 0 else -math.inf
 
+    def _edge(self) -> str:
+        """Why a ``search_range`` limit: k_eso at an end of its range, or omega_cl at the top."""
+        if self.binding_constraint != "search_range":
+            return ""
+        here = [i for i in self.islands if i.order == self.order and i.k_eso == self.k_eso
+                and i.omega_lo <= self.omega_cl <= i.omega_hi * (1 + 1e-9)]
+        above = here[0].above if here else "search_range"
+        if above == "search_range":
+            return " (omega_cl at the top of its range, k_eso omega_cl ts = 2)"
+        return (f" (k_eso = {self.k_eso:g}, an end of its range {list(K_ESO_RANGE)}; a higher "
+                f"omega_cl there fails {above})")
+
     def describe_targets(self) -> str:
         """The targets, with units and the u-noise budget in effect (and why)."""
         t = self.targets
@@ -168,7 +180,7 @@ class TuningReport:
                  f"  u noise std   {self.u_noise_std:8.3g} {u}  (sensor noise std "
                  f"{t.get('noise_std', 0):g} {y}, resolution {t.get('resolution', 0):.3g} {y})"
                  + noise_target,
-                 f"  binding constraint: {self.binding_constraint}"]
+                 f"  binding constraint: {self.binding_constraint}" + self._edge()]
         if len(self.orders) > 1:
             reach = ", ".join(f"{n}: " + ("none" if w is None else f"{w:.4g} rad/s")
                               for n, w in self.orders.items())
@@ -189,7 +201,9 @@ def _power(n: int) -> str:
 
 def units_of(plant: Any) -> tuple[str, str]:
     """``(unit of u, unit of y)`` of a plant: V and rad (rad/s for a speed output) for a
-    MuJoCo rig, ``units of u`` and ``units of y`` otherwise."""
+    MuJoCo rig, a :class:`LinearPlant`'s own, ``units of u`` and ``units of y`` otherwise."""
+    if isinstance(plant, LinearPlant):
+        return plant.units
     if type(plant).__name__ != "MujocoPlant":
         return "units of u", "units of y"
     return "V", "rad/s" if str(getattr(plant, "output", "")).endswith("speed") else "rad"
@@ -271,7 +285,7 @@ def tune(plant: Any, order: int | None = None, targets: Targets = DEFAULT_TARGET
     found = search(plant, sensor, ts, observer, targets, budget, orders, k_fixed, progress)
     best = _confirmed(found, targets, budget)
     if best is None:
-        raise ValueError(found.refusal(targets, budget, reason))
+        raise ValueError(found.refusal(targets, budget, reason, units_of(plant)[0]))
     design, margins, noise, binding = best
     return TuningReport(
         order=design.order, omega_cl=design.omega_cl, k_eso=design.k_eso, b0=design.b0,

@@ -124,6 +124,8 @@ class LinearPlant:
         Input dead time (s), a whole number of periods.
     u_min, u_max : float
         Actuator limits.
+    units : (str, str)
+        Units of u and y, as reports print them.
     """
 
     model: Any
@@ -131,6 +133,7 @@ class LinearPlant:
     delay: float = 0.0
     u_min: float = -math.inf
     u_max: float = math.inf
+    units: tuple[str, str] = ("units of u", "units of y")
 
     def linear_model(self) -> Any:
         """The model."""

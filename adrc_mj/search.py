@@ -166,6 +166,9 @@ class Island:
     binding : str
         What fails just above ``omega_hi`` (:data:`CONSTRAINTS`), ``search_range`` at the top
         of the omega_cl range or at an end of the k_eso range.
+    above : str
+        What fails just above ``omega_hi`` at this k_eso (``search_range`` at the top of the
+        omega_cl range).
     """
 
     order: int
@@ -173,6 +176,11 @@ class Island:
     omega_lo: float
     omega_hi: float
     binding: str
+    above: str = ""
+
+    def __post_init__(self) -> None:
+        if not self.above:
+            object.__setattr__(self, "above", self.binding)
 
 
 @dataclasses.dataclass
@@ -218,7 +226,8 @@ class Found:
         return {n: max((i.omega_hi for i in self.islands if i.order == n), default=None)
                 for n in self.orders}
 
-    def refusal(self, targets: Targets, budget: float | None, reason: str) -> str:
+    def refusal(self, targets: Targets, budget: float | None, reason: str,
+                unit: str = "units of u") -> str:
         """The message of a search in which no tuning met the targets."""
         which = (f"order {self.orders[0]}" if len(self.orders) == 1
                  else f"orders {self.orders[0]}-{self.orders[-1]}")
@@ -227,8 +236,9 @@ class Found:
                     f"loop on this plant's linear model: binding constraint stability (no "
                     f"stable tuning was found)")
         _, binding, text = self.closest
-        return (f"no tuning of {which} meets the targets ({targets.describe(budget)}; u noise "
-                f"budget: {reason}): binding constraint {binding}; best tuning found: {text}")
+        return (f"no tuning of {which} meets the targets ({targets.describe(budget, unit)}; u "
+                f"noise budget: {reason}): binding constraint {binding}; best tuning found: "
+                f"{text} {unit}")
 
 
 def search(plant: Any, sensor: SensorModel, ts: float, observer: str, targets: Targets,

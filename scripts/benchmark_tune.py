@@ -5,7 +5,9 @@ local refinement), run side by side in this process, interleaved.
 The baseline's sources are read with ``git show f357aec:adrc_mj/assistant.py`` (and its
 ``loopscreen.py``) and imported as a private package that uses the installed adrc_mj for
 everything else. Writes ``scripts/benchmark_tune_results.json`` and prints the times (best
-and median of the repeats, s) and the ratio; also the tuning each returns.
+and median of the repeats, wall and process CPU time, s; both searches use one BLAS thread, so
+the CPU time is what a quiet machine's wall time would be) and the ratio; also the tuning each
+returns.
 
 Run with ``make bench`` or ``python scripts/benchmark_tune.py [--repeat N]``.
 """
@@ -64,10 +66,11 @@ def main(argv: list[str] | None = None) -> int:
     plant = MODELS["two_mass"].make_plant()
     t = assistant.DEFAULT_TARGETS
     runs: dict[str, list[float]] = {"new": [], "baseline": []}
+    cpu: dict[str, list[float]] = {"new": [], "baseline": []}
     found: dict[str, Any] = {}
     for _ in range(args.repeat):
         for key in runs:
-            start = time.perf_counter()
+            start, start_cpu = time.perf_counter(), time.process_time()
             if key == "new":
                 r = assistant.tune(plant)
             else:
@@ -76,9 +79,11 @@ def main(argv: list[str] | None = None) -> int:
                                  gain_margin_db=t.gain_margin_db, u_noise_std=t.u_noise_std,
                                  sensor=assistant.ENCODER)
             runs[key].append(time.perf_counter() - start)
+            cpu[key].append(time.process_time() - start_cpu)
             found[key] = {"order": r.order, "omega_cl": r.omega_cl, "k_eso": r.k_eso,
                           "binding": r.binding_constraint}
-    summary = {key: {"best_s": min(v), "median_s": statistics.median(v), "runs_s": v}
+    summary = {key: {"best_s": min(v), "median_s": statistics.median(v), "runs_s": v,
+                     "cpu_best_s": min(cpu[key]), "cpu_median_s": statistics.median(cpu[key])}
                for key, v in runs.items()}
     ratio = summary["baseline"]["median_s"] / summary["new"]["median_s"]
     load = os.getloadavg()
@@ -91,11 +96,13 @@ def main(argv: list[str] | None = None) -> int:
     args.out.write_text(json.dumps(doc, indent=2) + "\n")
     print(f"tune, two-mass load angle, default targets; {args.repeat} interleaved runs each, "
           f"load average {load[0]:.2f} on {os.cpu_count()} CPUs")
-    print("| search | best (s) | median (s) | order | omega_cl (rad/s) | k_eso | binding |")
-    print("|---|---|---|---|---|---|---|")
+    print("| search | best (s) | median (s) | CPU, median (s) | order | omega_cl (rad/s) | k_eso "
+          "| binding |")
+    print("|---|---|---|---|---|---|---|---|")
     for key in ("baseline", "new"):
         s, f = summary[key], found[key]
-        print(f"| {key} | {s['best_s']:.3f} | {s['median_s']:.3f} | {f['order']} | "
+        print(f"| {key} | {s['best_s']:.3f} | {s['median_s']:.3f} | {s['cpu_median_s']:.3f} | "
+              f"{f['order']} | "
               f"{f['omega_cl']:.4g} | {f['k_eso']:.3g} | {f['binding']} |")
     print(f"speed-up (median): {ratio:.2f}x; wrote {args.out}")
     return 0

@@ -19,7 +19,7 @@ import numpy as np
 from numpy.typing import ArrayLike
 
 __all__ = ["iae", "ise", "itae", "overshoot_pct", "settling_time", "u_peak",
-           "total_variation", "disturbance_peak", "recovery_time", "u_noise_std", "high_pass",
+           "total_variation", "rise_time", "disturbance_peak", "recovery_time", "u_noise_std", "high_pass",
            "summary", "U_NOISE_CORNER_HZ", "U_NOISE_DEFINITION"]
 
 _TIME_TOL = 1e-9  # relative tolerance when matching window edges to sample times
@@ -158,6 +158,22 @@ def settling_time(traj: Run, window: Window = None, band: float = 0.02) -> float
     w = _windowed(traj, window)
     step = _reference_step(w, window)
     return _settled_after(w.t, np.abs(w.y - w.r[-1]), band * abs(step), w.t0)
+
+
+def rise_time(traj: Run, window: Window = None, low: float = 0.1, high: float = 0.9) -> float:
+    """Rise time (s): from the first sample at which ``y`` has covered ``low`` of the
+    reference step (from ``r`` at the window start to ``r`` at its end, as
+    :func:`overshoot_pct`) to the first at which it has covered ``high``; inf if it never
+    does. ValueError if ``r`` has no step or unless ``0 <= low < high <= 1``."""
+    if not (0.0 <= low < high <= 1.0):
+        raise ValueError(f"low, high must satisfy 0 <= low < high <= 1, got {low}, {high}")
+    w = _windowed(traj, window)
+    step = _reference_step(w, window)
+    covered = (w.y - w.r[0]) / step
+    reached = [np.flatnonzero(covered >= level) for level in (low, high)]
+    if reached[1].size == 0:
+        return math.inf
+    return float(w.t[reached[1][0]] - w.t[reached[0][0]])
 
 
 def u_peak(traj: Run, window: Window = None) -> float:

@@ -203,6 +203,20 @@ def test_disturbance_time_must_lie_inside_run(t_d):
         metrics.disturbance_peak(disturbed_traj(), t_d)
 
 
+def test_rise_time_of_a_first_order_lag():
+    """10-90 % of 1 - exp(-t / T): T ln 9, to one sample; a run that never reaches 90 % gives
+    inf; a step down is measured the same way."""
+    t = grid(10.0)
+    r, y = first_order(t, 1.0)
+    traj = make_traj(t, r, y)
+    assert metrics.rise_time(traj, (0.5, 10.0)) == pytest.approx(T_LAG * math.log(9), abs=DT)
+    assert metrics.rise_time(make_traj(t, r, 0.8 * y), (0.5, 10.0)) == math.inf
+    assert metrics.rise_time(make_traj(t, -r, -y), (0.5, 10.0)) == pytest.approx(
+        T_LAG * math.log(9), abs=DT)
+    with pytest.raises(ValueError, match="low, high"):
+        metrics.rise_time(traj, (0.5, 10.0), low=0.9, high=0.1)
+
+
 # --- noise ---------------------------------------------------------------------------------
 
 

@@ -308,7 +308,14 @@ def test_cli_paper_reduced_grid_smoke(tmp_path, capsys):
     summary = (tmp_path / "summary.md").read_text()
     for claim in data["claims"]:
         assert claim["id"] in summary
-        assert claim["verdict"] in (paper.HOLDS, paper.PARTLY, paper.FAILS)
+        assert claim["verdict"] in (paper.HOLDS, paper.PARTLY, paper.FAILS,
+                                    paper.BY_CONSTRUCTION)
+    verdicts = [c["verdict"] for c in data["claims"]]
+    line = next(x for x in summary.splitlines() if x.startswith("## Verdicts ("))
+    assert line.startswith(f"## Verdicts ({verdicts.count(paper.HOLDS)} hold, "
+                           f"{verdicts.count(paper.PARTLY)} partly, "
+                           f"{verdicts.count(paper.FAILS)} do not hold, "
+                           f"{verdicts.count(paper.BY_CONSTRUCTION)} by construction")
     # margins of the paper's tunings
     for plant, labels in (("GP1", paper.CASES), ("GP2", paper.CASES), ("GP3", paper.GP3_CASES)):
         for label in labels:
@@ -443,3 +450,27 @@ def test_overshoot_counts_keep_never_settling_runs_apart():
     a, b = counts["oADRC-A"], counts["oADRC-B"]
     assert (a.never_settled, a.compared, a.lower, a.higher) == (1, 1, 1, 0)
     assert (b.never_settled, b.compared, b.lower, b.higher) == (0, 2, 1, 1)
+
+
+def test_one_code_path_claims_are_by_construction_and_cite_the_independent_evidence():
+    """A holding claim of the one-path list becomes 'by construction' and quotes the literal
+    eADRC's and the continuous runs' numbers; a failing one keeps its verdict; others stay."""
+    from types import SimpleNamespace
+
+    from adrc_mj.paper import results
+    from adrc_mj.paper.verdicts import BY_CONSTRUCTION, FAILS, HOLDS, by_construction
+
+    run = SimpleNamespace(u_max_rel_difference=3e-13)
+    x = SimpleNamespace(
+        literal_eadrc=SimpleNamespace(g_fb_continuous={"n1": 2.5e-13}, g_fb_discrete={"n1": 7e-12},
+                                      runs={"fig8": run}),
+        continuous={"fig8": SimpleNamespace(disturbance_y_spread=4e-14, disturbance_u_spread=0.0),
+                    "fig11": SimpleNamespace(disturbance_y_spread=1.0, disturbance_u_spread=1.0)})
+    claims = [results.Claim("3.1-b", "3.1", "c", HOLDS, "e."),
+              results.Claim("3.2-b", "3.2", "c", HOLDS, "e."),
+              results.Claim("3.2-a", "3.2", "c", FAILS, "e."),
+              results.Claim("3.2-d", "3.2", "c", HOLDS, "e.")]
+    out = by_construction(claims, x)  # type: ignore[arg-type]
+    assert [c.verdict for c in out] == [BY_CONSTRUCTION, BY_CONSTRUCTION, FAILS, HOLDS]
+    assert "2.5e-13 (continuous) / 7e-12 (discrete)" in out[0].evidence
+    assert "to 4e-14 of the peak" in out[1].evidence  # the continuous runs, fig11 apart

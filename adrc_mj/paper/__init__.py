@@ -36,7 +36,7 @@ from typing import Any
 from threadpoolctl import threadpool_limits  # type: ignore[import-untyped]
 
 from adrc_mj import atomic
-from adrc_mj.paper.claims import FAILS, HOLDS, PARTLY, claims, decision_tree
+from adrc_mj.paper.claims import BY_CONSTRUCTION, FAILS, HOLDS, PARTLY, claims, decision_tree
 from adrc_mj.paper.constants import (ASSUMPTIONS, B0, CASES, GP3_CASES, GRIDS,
                                      INCONSISTENCIES, METRIC_DEFINITIONS, OBSERVER, OMEGA_STEP,
                                      PAPER, PAPER_TUNING, PM_MIN_DEG, SWEEP_METRICS, TS, Grid,
@@ -51,7 +51,7 @@ from adrc_mj.paper.summary import summary_markdown
 from adrc_mj.serialize import to_plain
 
 __all__ = ["TS", "B0", "OBSERVER", "PM_MIN_DEG", "OMEGA_STEP", "CASES", "GP3_CASES",
-           "PAPER_TUNING", "SWEEP_METRICS", "GRIDS", "Grid", "HOLDS", "PARTLY", "FAILS", "main",
+           "PAPER_TUNING", "SWEEP_METRICS", "GRIDS", "Grid", "HOLDS", "PARTLY", "FAILS", "BY_CONSTRUCTION", "main",
            "margins", "make_controller", "plant_order", "sweep_scenario", "step_test_scenario",
            "sine_scenario", "error_amplitude", "run_sweep_point", "step_test_runs",
            "run_step_test", "run_sine", "superposition", "map_point", "stability_map",

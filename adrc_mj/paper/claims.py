@@ -15,12 +15,13 @@ from adrc_mj.decision import choose_structure
 from adrc_mj.paper.constants import CASES, DB_SAME, DB_SIGNIFICANT, GP3_CASES, TS
 from adrc_mj.paper.results import (Branch, Claim, Experiments, Fig4Panel, Margins,
                                    StepTestEntry, SweepPoint, measured, sweep_entries)
-from adrc_mj.paper.verdicts import (FAILS, HOLDS, PARTLY, Point, claims_dead_time,
+from adrc_mj.paper.verdicts import (BY_CONSTRUCTION, FAILS, HOLDS, PARTLY, Point,
+                                    by_construction, claims_dead_time,
                                     claims_equivalence_evidence, claims_order, claims_overshoot,
                                     comparison_points, fmt, overshoot_counts)
 from adrc_mj.paper.verdicts import tuning_text as _tuning_text
 
-__all__ = ["HOLDS", "PARTLY", "FAILS", "Point", "claims", "decision_tree", "fmt",
+__all__ = ["HOLDS", "PARTLY", "FAILS", "BY_CONSTRUCTION", "Point", "claims", "decision_tree", "fmt",
            "overshoot_counts", "comparison_points"]
 
 
@@ -191,23 +192,33 @@ def _claims_transient(x: Experiments) -> list[Claim]:
     def iae(p: Point, label: str) -> float:
         return measured(p[label].iae)
 
-    faster_b = sum(iae(p, "oADRC-B") < iae(p, "oADRC-A") for _, _, p in points)
-    faster_e = sum(iae(p, "eADRC") < iae(p, "oADRC-A") for _, _, p in points)
-    slower = [f"{_tuning_text(p['eADRC'].config)} [{fig}]: IAE A {iae(p, 'oADRC-A'):.3g}, B "
-              f"{iae(p, 'oADRC-B'):.3g}, eADRC {iae(p, 'eADRC'):.3g}"
+    def rise(p: Point, label: str) -> float:
+        return measured(p[label].rise_time_s)
+
+    faster_b = sum(rise(p, "oADRC-B") < rise(p, "oADRC-A") for _, _, p in points)
+    faster_e = sum(rise(p, "eADRC") < rise(p, "oADRC-A") for _, _, p in points)
+    iae_b = sum(iae(p, "oADRC-B") < iae(p, "oADRC-A") for _, _, p in points)
+    iae_e = sum(iae(p, "eADRC") < iae(p, "oADRC-A") for _, _, p in points)
+    slower = [f"{_tuning_text(p['eADRC'].config)} [{fig}]: 10-90 % rise A "
+              f"{rise(p, 'oADRC-A'):.3g} s, B {rise(p, 'oADRC-B'):.3g} s, eADRC "
+              f"{rise(p, 'eADRC'):.3g} s (IAE {iae(p, 'oADRC-A'):.3g}, {iae(p, 'oADRC-B'):.3g}, "
+              f"{iae(p, 'eADRC'):.3g})"
               for fig, _, p in points
-              if max(iae(p, "oADRC-B"), iae(p, "eADRC")) >= iae(p, "oADRC-A")]
+              if max(rise(p, "oADRC-B"), rise(p, "eADRC")) >= rise(p, "oADRC-A")]
     v_fast = HOLDS if faster_b == faster_e == n else PARTLY if max(faster_b, faster_e) else FAILS
     return [
         *claims_overshoot(x),
         Claim("3.2-h", "3.2 (Figs. 5-6)", "oADRC case B and eADRC respond faster than oADRC "
               "case A (they use the reference derivatives, eADRC implicitly).", v_fast,
-              f"IAE over the step window lower than case A's: case B at {faster_b} of {n}, "
-              f"eADRC at {faster_e} of {n} configurations. Exceptions: "
-              + ("; ".join(slower) or "none") + ". Rule: holds if at all configurations, "
-              "partly if at some.",
-              "" if v_fast == HOLDS else f"IAE below case A's: B at {faster_b} of {n}, eADRC "
-              f"at {faster_e} of {n} configurations; exceptions: " + "; ".join(slower)),
+              f"Speed as the 10-90 % rise time of the step (adrc_mj.metrics.rise_time, step "
+              f"window): shorter than case A's for case B at {faster_b} of {n}, eADRC at "
+              f"{faster_e} of {n} configurations. Beside it the IAE (which also counts the "
+              f"overshoot): lower than case A's for case B at {iae_b}, eADRC at {iae_e} of "
+              f"{n}. Exceptions (rise time): " + ("; ".join(slower) or "none") + ". Rule: "
+              "holds if the rise time is shorter at all configurations, partly if at some.",
+              "" if v_fast == HOLDS else f"10-90 % rise shorter than case A's: B at "
+              f"{faster_b} of {n}, eADRC at {faster_e} of {n} configurations; exceptions: "
+              + "; ".join(slower)),
         *_claims_trends(x),
         *_claims_control(steps),
     ]
@@ -349,8 +360,8 @@ def claims(x: Experiments) -> tuple[Claim, ...]:
              *_claims_steady_state(x), *_claims_fig4(x), *_claims_transient(x),
              *claims_order(x))
     verdicts = {c.id: c.verdict for c in first}
-    return (*first, *claims_dead_time(x, verdicts), *_claims_realizability(x),
-            *_claims_appendix(x))
+    return tuple(by_construction((*first, *claims_dead_time(x, verdicts),
+                                  *_claims_realizability(x), *_claims_appendix(x)), x))
 
 
 def decision_tree() -> tuple[Branch, ...]:

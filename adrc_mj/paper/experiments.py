@@ -78,7 +78,8 @@ def _sweep_points(plant: str, tunings: Sequence[tuple[str, float, float]]) -> li
             cfg, m, m.stable, overshoot_pct=metrics.overshoot_pct(traj, window),
             settling_time_s=metrics.settling_time(traj, window), iae=metrics.iae(traj, window),
             u_peak=metrics.u_peak(traj, window), control_energy=control_energy(traj, window),
-            curve=Curve(*(_decimated(traj, "sweep", s) for s in ("t", "y", "u")))))
+            curve=Curve(*(_decimated(traj, "sweep", s) for s in ("t", "y", "u"))),
+            rise_time_s=metrics.rise_time(traj, window)))
     return points
 
 
@@ -126,7 +127,8 @@ def run_step_test(plant: str, label: str, omega_cl: float, k_eso: float,
     curve = TrackingCurve(*(_decimated(runs["full"], "step_test", s) for s in "tyur"))
     return StepTestEntry(cfg, m, m.stable, **{k: summary[k] for k in STEP_TEST_METRICS},
                          control_energy=control_energy(runs["twin"], (0.0, T_DISTURBANCE)),
-                         curve=curve)
+                         curve=curve,
+                         rise_time_s=metrics.rise_time(runs["full"], (0.0, T_DISTURBANCE)))
 
 
 def run_sine(plant: str, label: str, omega_cl: float, k_eso: float) -> SineEntry:

@@ -150,6 +150,7 @@ class SweepPoint(Entry):
     u_peak: float | None = None
     control_energy: float | None = None
     curve: Curve | None = None
+    rise_time_s: float | None = None  # 10-90 % (adrc_mj.metrics.rise_time)
 
 
 @dataclasses.dataclass(frozen=True)
@@ -165,6 +166,7 @@ class StepTestEntry(Entry):
     u_noise_std: float | None = None
     control_energy: float | None = None
     curve: TrackingCurve | None = None
+    rise_time_s: float | None = None  # 10-90 % over the step window
 
 
 @dataclasses.dataclass(frozen=True)

@@ -4,7 +4,8 @@ from __future__ import annotations
 
 from collections.abc import Iterable, Sequence
 
-from adrc_mj.paper.claims import FAILS, HOLDS, PARTLY, comparison_points, fmt, overshoot_counts
+from adrc_mj.paper.claims import (BY_CONSTRUCTION, FAILS, HOLDS, PARTLY, comparison_points, fmt,
+                                  overshoot_counts)
 from adrc_mj.paper.constants import (ASSUMPTIONS, B0, INCONSISTENCIES, METRIC_DEFINITIONS,
                                      OBSERVER, OMEGA_STEP, PM_MIN_DEG, SEED, STEP_TEST_METRICS,
                                      THRESHOLDS, TS)
@@ -219,7 +220,7 @@ def _contradictions(rep: Reproduction) -> list[str]:
         lines.append(f"- 3.2-g (lower overshoot than eADRC): {b.verdict} for case B, "
                      f"{a.verdict} for case A.")
     for c in rep.claims:
-        if c.verdict != HOLDS:
+        if c.verdict not in (HOLDS, BY_CONSTRUCTION):
             lines.append(f"- {c.id} ({c.verdict}): {c.claim}"
                          + (f" **Numbers:** {c.key_numbers}." if c.key_numbers else ""))
     return lines
@@ -227,7 +228,8 @@ def _contradictions(rep: Reproduction) -> list[str]:
 
 def summary_markdown(rep: Reproduction) -> str:
     """The text of ``summary.md``."""
-    counts = {v: sum(c.verdict == v for c in rep.claims) for v in (HOLDS, PARTLY, FAILS)}
+    counts = {v: sum(c.verdict == v for c in rep.claims)
+              for v in (HOLDS, PARTLY, FAILS, BY_CONSTRUCTION)}
     verdict_rows = [[c.id, c.section, c.claim, f"**{c.verdict}**"] for c in rep.claims]
     evidence = [f"### {c.id} ({c.section}): {c.verdict}\n\n*{c.claim}*\n\n{c.evidence}\n"
                 for c in rep.claims]
@@ -254,7 +256,10 @@ def summary_markdown(rep: Reproduction) -> str:
         "",
         _summary_stability(rep.experiments),
         "",
-        f"## Verdicts ({counts[HOLDS]} hold, {counts[PARTLY]} partly, {counts[FAILS]} do not hold)",
+        f"## Verdicts ({counts[HOLDS]} hold, {counts[PARTLY]} partly, {counts[FAILS]} do not "
+        f"hold, {counts[BY_CONSTRUCTION]} by construction: checked through one code path on "
+        f"both sides, not counted as holding; each names the independent evidence that tests "
+        f"it)",
         "",
         _md_table(["id", "section", "claim", "verdict"], verdict_rows),
         "",

@@ -18,11 +18,19 @@ from adrc_mj.paper.constants import (CASES, OMEGA_STEP, ORDER_TEST_FILTER, ORDER
                                      SUPERPOSITION_KEYS)
 from adrc_mj.paper.results import Claim, Config, Experiments, StepTestEntry, SweepPoint, measured
 
-__all__ = ["HOLDS", "PARTLY", "FAILS", "Point", "SWEEP_FIGURES", "fmt", "tuning_text",
+__all__ = ["HOLDS", "PARTLY", "FAILS", "BY_CONSTRUCTION", "ONE_PATH_CLAIMS", "by_construction",
+           "Point", "SWEEP_FIGURES", "fmt", "tuning_text",
            "comparison_points", "OvershootCount", "overshoot_counts", "claims_overshoot",
            "claims_dead_time", "claims_order", "claims_equivalence_evidence"]
 
 HOLDS, PARTLY, FAILS = "holds", "partly", "does not hold"
+#: A claim whose check compares two quantities computed through one code path (the
+#: difference is exactly 0 whatever the paper says): not counted among the claims that hold;
+#: its evidence names the independent evidence that does test it (:func:`by_construction`).
+BY_CONSTRUCTION = "by construction"
+#: The claims whose rule rests on one code path on both sides (the library's G_FB of every
+#: case, :mod:`adrc_mj.transfer`, and the transfer functions and margins built on it).
+ONE_PATH_CLAIMS = ("3.1-a", "3.1-b", "3.2-a", "3.2-b", "3.2-c", "3.3-c", "3.3-d")
 
 #: One configuration compared across cases: ``{case: entry}`` (a sweep point or a step test).
 Point = Mapping[str, SweepPoint | StepTestEntry]
@@ -109,18 +117,32 @@ def _continuous_overshoot(x: Experiments) -> str:
 
 def claims_overshoot(x: Experiments) -> list[Claim]:
     """3.2-g split by case: each oADRC case against eADRC."""
-    points = comparison_points(x)
+    every = comparison_points(x)
+    groups = (("", "the paper's own settings (Figs. 5-8 as stated; GP1's unstable tunings "
+               "are not simulated)", [p for p in every if "variant" not in p[0]]),
+              ("-variants", "the added stable GP1 variants the paper never ran",
+               [p for p in every if "variant" in p[0]]))
+    out = []
+    for suffix, scope, points in groups:
+        out += _overshoot_group(x, suffix, scope, points)
+    return out
+
+
+def _overshoot_group(x: Experiments, suffix: str, scope: str,
+                     points: list[tuple[str, str, Point]]) -> list[Claim]:
+    """3.2-gA, 3.2-gB (``suffix`` "") or their ``-variants`` over ``points``."""
     counts = overshoot_counts(points)
     out = []
+    figures = sorted({fig for fig, _, _ in points})
     for label, case in (("oADRC-A", "A"), ("oADRC-B", "B")):
         c = counts[label]
         verdict = HOLDS if c.higher == 0 and c.compared else FAILS
         out.append(Claim(
-            f"3.2-g{case}", "3.2 (Figs. 5-8)", f"In all simulated scenarios oADRC case {case} "
-            f"gives lower overshoot than eADRC (\"both oADRC structures\", checked per case).",
+            f"3.2-g{case}{suffix}", "3.2 (Figs. 5-8)", f"In all simulated scenarios oADRC case "
+            f"{case} gives lower overshoot than eADRC (\"both oADRC structures\", checked per "
+            f"case), on {scope}.",
             verdict,
-            f"{len(points)} stable configurations (every stable sweep point of Figs. 5-6 and "
-            f"their stable variants, and the step tests {', '.join(x.step_tests())}); "
+            f"{len(points)} stable configurations of {', '.join(figures)}; "
             f"{c.never_settled} of them counted apart because case {case} or eADRC never "
             f"settles within 2 % inside the window (their overshoot, often 0 %, says nothing). "
             f"Of the {c.compared} compared: case {case} lower at {c.lower}, equal (within "
@@ -247,3 +269,48 @@ def claims_equivalence_evidence(x: Experiments) -> list[Claim]:
         "of steps) the responses to the disturbance alone agree across the cases to "
         + ", ".join(f"{fig} {max(dy, du):.2g}" for fig, dy, du in cont)
         + ". Rule: holds if every difference is <= 1e-9.")]
+
+
+def _independent(x: Experiments) -> dict[str, str]:
+    """Per claim of :data:`ONE_PATH_CLAIMS` the independent evidence that tests it, with its
+    number."""
+    lit = x.literal_eadrc
+    g_c, g_d = max(lit.g_fb_continuous.values()), max(lit.g_fb_discrete.values())
+    runs = max(r.u_max_rel_difference for r in lit.runs.values())
+    cont = max(max(r.disturbance_y_spread, r.disturbance_u_spread)
+               for fig, r in x.continuous.items() if fig != "fig11")
+    literal = (f"the literal error-form eADRC (3.1-c: its own gains, ZOH and observer gain) has "
+               f"the library's oADRC G_FB of every case to {g_c:.2g} (continuous) / "
+               f"{g_d:.2g} (discrete) relative")
+    continuous = (f"the continuous-time runs (literal state equations, no sampling, no "
+                  f"transfer functions) give every case the same response to the disturbance "
+                  f"alone to {cont:.2g} of the peak")
+    return {
+        "3.1-a": literal.replace(" / " + f"{g_d:.2g} (discrete)", ""),
+        "3.1-b": literal,
+        "3.2-a": literal + " (the same G_FB gives the same G_OL and margins)",
+        "3.2-b": continuous + "; " + literal,
+        "3.2-c": literal + f" (hence the same G_UN), and its closed-loop u with noise is the "
+                 f"library eADRC's to {runs:.2g} of the peak",
+        "3.3-c": "none: G_FF and G~PF are built only by adrc_mj.transfer (a degree count of "
+                 "its polynomials)",
+        "3.3-d": literal + " (so the literal law has G_FB's integrator); G~PF and G_FF: none "
+                 "beyond adrc_mj.transfer",
+    }
+
+
+def by_construction(claims: tuple[Claim, ...] | list[Claim], x: Experiments) -> list[Claim]:
+    """``claims`` with every claim of :data:`ONE_PATH_CLAIMS` that its rule lets hold marked
+    :data:`BY_CONSTRUCTION`, its evidence naming the independent evidence (a failing check
+    keeps its verdict: one code path that disagrees with itself is a real fault)."""
+    evidence = _independent(x)
+    out = []
+    for c in claims:
+        if c.id in evidence and c.verdict == HOLDS:
+            c = dataclasses.replace(c, verdict=BY_CONSTRUCTION, evidence=(
+                f"{c.evidence} By construction: the cases' quantities compared here run "
+                f"through one code path (the library's G_FB, adrc_mj.transfer), so this check "
+                f"cannot fail and is not counted among the claims that hold. Independent "
+                f"evidence: {evidence[c.id]}."))
+        out.append(c)
+    return out

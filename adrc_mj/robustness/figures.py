@@ -1,6 +1,6 @@
 """Figures of the robustness study (matplotlib, Agg), each written atomically.
 
-* ``maps_PLANT.png``: per structure, the simulated stability (top) and the IAE of the stable
+* ``maps_PLANT.png``: per structure, the stability verdict (top) and the IAE of the stable
   runs (bottom) over b / b0 and omega_cl, with the margin boundary of the linear loop.
 * ``box_PLANT.png``: the Monte Carlo's stable draws, per metric and structure.
 * ``tornado_PLANT.png``: Spearman rank correlations of each drawn parameter with each
@@ -24,7 +24,7 @@ __all__ = ["write_figures", "LABELS"]
 #: Axis labels of the metrics.
 LABELS = {"iae": "IAE of the step (rad s or s)", "overshoot_pct": "overshoot (%)",
           "disturbance_peak": "load-step peak deviation", "disturbance_recovery_s":
-          "recovery time (s)", "u_noise_std": "std of u in the tail", "unstable": "unstable"}
+          "recovery time (s)", "u_noise_std": "std of u from noise, tail (1 Hz high-pass)", "unstable": "unstable"}
 _STATUS = {"ok": 0, "unstable": 1, "diverged": 2}
 _STATUS_COLORS = ("#4daf4a", "#ff7f00", "#e41a1c")
 _STRUCTURE_COLORS = {"oADRC-A": "#1b9e77", "oADRC-B": "#d95f02", "eADRC": "#7570b3",
@@ -115,7 +115,7 @@ def _maps(table: pd.DataFrame, plant: str, path: pathlib.Path) -> pathlib.Path:
     _map_panels(fig, axes, b0, structures)
     handles = [Patch(color=c, label=s) for s, c in zip(_STATUS, _STATUS_COLORS)]
     fig.legend(handles=handles, loc="upper right", ncol=3, fontsize=8,
-               title="simulated status (top row)")
+               title="verdict: linear loop and simulation (top row)")
     fig.suptitle(f"{plant}: stability and IAE against b / b0 and omega_cl", x=0.3)
     return _save(fig, path)
 

@@ -51,6 +51,7 @@ __all__ = ["TuningReport", "tune", "Targets", "DEFAULT_TARGETS", "Island", "Line
 DEFAULT_TARGETS = Targets()
 _BACKOFF = 0.998  # omega_cl factor per step when the exact check refuses a screened tuning
 _BACKOFFS = 10
+_ISLANDS_CHECKED = 20  # the highest islands tried by the exact check
 
 
 @dataclasses.dataclass(frozen=True)
@@ -304,7 +305,7 @@ def _confirmed(found: Any, targets: Targets,
     (:meth:`adrc_mj.search.Found.check`), stepping omega_cl down by :data:`_BACKOFF` (at most
     :data:`_BACKOFFS` times, not below the island) while they miss a target, as
     ``(design, LoopMargins, u noise, binding)``."""
-    for island in sorted(found.islands, key=lambda i: -i.omega_hi):
+    for island in sorted(found.islands, key=lambda i: -i.omega_hi)[:_ISLANDS_CHECKED]:
         omega = island.omega_hi
         for _ in range(_BACKOFFS):
             design, m, noise = found.check(island.order, omega, island.k_eso)

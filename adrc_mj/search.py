@@ -6,13 +6,16 @@ Search space: orders :data:`ORDERS`, ``k_eso`` in :data:`K_ESO_RANGE`, ``omega_c
 at most ``2 / ts``), ``b0`` by :func:`adrc_mj.loopscreen.rule_b0`. Per order:
 
 1. the lattice: ``k_eso`` in steps of :data:`K_STEP` times ``omega_cl`` log-spaced with
-   :data:`OMEGA_PER_DECADE` points per decade (a ratio of 1.024 between neighbours), all
-   evaluated as one array (:class:`adrc_mj.loopscreen.Lattice`);
+   :data:`OMEGA_PER_DECADE` points per decade (a ratio of 1.024 between neighbours), evaluated
+   as one array (:class:`adrc_mj.loopscreen.Lattice`; gain margin and stability only where the
+   phase margin and noise pass), first on every :data:`COARSE`-th ``omega_cl`` of every order,
+   then on all of them above the best edge found (less one coarse step): a narrower island
+   can only matter above it;
 2. islands: the runs of feasible ``omega_cl`` at each ``k_eso``; the upper edge of every one
    refined by :data:`BISECTIONS` bisections (log scale) towards the infeasible neighbour, all
    islands at once;
-3. around the best island, ``k_eso`` in steps of ``K_STEP / 4`` (``omega_cl`` from 2/3 of the
-   best up), then step 2 again.
+3. around each order's best island, ``k_eso`` in steps of ``K_STEP / 4`` (``omega_cl`` from
+   2/3 of the best up), then step 2 again.
 
 A candidate the lattice's grid does not resolve (:mod:`adrc_mj.nyquist`) but that meets every
 target there is decided by :func:`adrc_mj.analysis.loop_analysis`.
@@ -263,7 +266,7 @@ def _search(plant: Any, sensor: SensorModel, ts: float, observer: str, targets: 
     lattice = Lattice(plant, sensor, ts, observer, w_min)
     linear = LinearPlant(lattice.G, ts, tau)  # the exact check's plant: the normalised model
     found = Found(lattice, linear, sensor, observer, orders)
-    stage = _Stage(found, targets, budget, progress,
+    stage = _Stage(found, targets, budget, progress,  # total: an estimate (half the lattice)
                    len(orders) * ks.size * _omega_axis(ts, 2.0).size // 2)
     # 1: every COARSE-th omega_cl of the lattice; 2: the whole lattice above the best of 1
     islands = [i for n in orders for i in stage.run(n, ks, None, COARSE)]
@@ -340,8 +343,9 @@ class _Stage:
             ok[s:s + step], why[s:s + step] = self._decide(order, omega[s:s + step],
                                                            k[s:s + step], ev)
             self.done += min(step, omega.size - s)
+            self.total = max(self.total, self.done)  # the estimate may run short
             if self.progress is not None:
-                self.progress(min(self.done, self.total), self.total)
+                self.progress(self.done, self.total)
         return ok, why
 
     def _decide(self, order: int, omega: np.ndarray, k: np.ndarray,

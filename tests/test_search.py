@@ -129,7 +129,9 @@ class BruteLoop:
 
 def brute_force(loop, omega_from):
     """Highest feasible omega_cl over k_eso in [2, 10] (steps of 0.1) and omega_cl from
-    ``omega_from`` up to k_eso omega_cl ts = 2 (ratios of 1.01), edges bisected to 0.02 %."""
+    ``omega_from`` up to k_eso omega_cl ts = 2 (ratios of 1.01), edges bisected to 0.02 %.
+    (Tunings below ``omega_from`` cannot hold the maximum once one above it is feasible, which
+    the test asserts independently.)"""
     ks = np.round(np.arange(2.0, 10.0 + 1e-9, 0.1), 10)
     best = (0.0, None)
     for k in ks:
@@ -197,6 +199,7 @@ def test_lattice_stability_with_dead_time_matches_the_eigenvalues():
 def test_huge_inputs_are_named_errors_or_exact_results_without_warnings():
     import warnings
 
+    from adrc_mj.assistant import LinearPlant
     from adrc_mj.plants.lti import LTIPlant
     from adrc_mj.signals import SensorModel
 
@@ -207,7 +210,7 @@ def test_huge_inputs_are_named_errors_or_exact_results_without_warnings():
             with pytest.raises(ValueError, match="binding constraint u_noise"):
                 tune(two_mass, 1, sensor=sensor)
         with pytest.raises(ValueError, match="dead time must be at most 100000 periods"):
-            tune(MODELS["GP2"].make_plant(), 2, sensor=SensorModel(delay=10**6))
+            tune(LinearPlant(control.tf([1.0], [1.0, 2.0, 1.0]), TS, delay=1e6 * TS), 2)
         # without sensor noise the loop does not depend on the plant's gain: b0 scales with it
         big = tune(LTIPlant([1e300], [1.0, 1.0], ts=TS), 1, sensor=SensorModel())
     unit = tune(LTIPlant([1.0], [1.0, 1.0], ts=TS), 1, sensor=SensorModel())

@@ -233,3 +233,29 @@ def test_u_noise_is_capped_by_the_actuator_range():
         noise = loop.evaluate(np.array([report.omega_cl]), np.array([report.k_eso]))[3][0]
         assert report.binding_constraint in ("u_noise", "search_range")
         assert noise <= 1.0 * 1.001 and noise == pytest.approx(report.u_noise_std, rel=1e-2)
+
+
+@pytest.mark.parametrize("order", [1, 2])
+def test_lattice_verdicts_on_the_two_mass_match_the_independent_loop(order):
+    """Type-2 loop (the plant's integrator) with the shaft resonance: the lattice's Nyquist
+    stability and margins against the eigenvalues and the dense scan of the loop built here."""
+    from adrc_mj.loopscreen import Lattice
+
+    plant = MODELS["two_mass"].make_plant()
+    lattice = Lattice(plant, ENCODER, TS, "current", 1e-5)
+    rng = np.random.default_rng(order)
+    k = rng.uniform(2, 10, 40)
+    omega = np.exp(rng.uniform(math.log(0.5), math.log(60.0), 40)) / k * 5
+    ev = lattice.evaluate(order, omega, k)
+    stable, pm, gm_db, noise = BruteLoop(control.tf(plant.linear_model()), order).evaluate(
+        omega, k)
+    assert np.all(ev.resolved)
+    np.testing.assert_array_equal(ev.stable, stable)
+    assert 5 < stable.sum() < 35  # both verdicts occur
+    np.testing.assert_allclose(ev.phase_margin_deg, pm, atol=0.3)
+    np.testing.assert_allclose(np.abs(20 * np.log10(ev.gain_margin)), gm_db, atol=0.05)
+    # the noise integral where it decides (a loop within the margin targets: |1 + L| stays
+    # away from 0, no sharp peak between the lattice's frequencies)
+    robust = stable & (pm >= 45.0) & (gm_db >= 6.0)
+    assert robust.sum() >= 3
+    np.testing.assert_allclose(ev.u_noise_std[robust], noise[robust], rtol=0.02)

@@ -9,9 +9,10 @@ Every controller follows one protocol:
 - ``ctrl.reset(y0=0.0)`` : start at rest at the first measurement, so there is no kick;
 - ``ctrl.state`` : a copy of the internal state.
 
-The ADRC ``step`` is generated once per instance as straight-line Python with the gains
-folded in as constants (see :func:`_step_source`): one implementation for every order,
-observer form and structure, and as fast as hand-unrolled code.
+Every ``step`` is generated as straight-line Python with the gains folded in as constants,
+from the statements of :mod:`adrc_mj.codegen` (the ones the batch lanes and the C export
+are rendered from): one implementation for every order, observer form and structure, and as
+fast as hand-unrolled code.
 """
 
 from __future__ import annotations
@@ -23,10 +24,9 @@ from typing import Any, NoReturn, Self
 import numpy as np
 
 from adrc_mj import codegen
-from adrc_mj import design as _design
-from adrc_mj.design import ADRCDesign, case_label, limits
+from adrc_mj.design import ADRCDesign, PIDDesign, case_label
 from adrc_mj.errors import DivergenceError
-from adrc_mj.validation import real
+from adrc_mj.validation import FAST_REALS, is_real, real
 
 __all__ = ["OutputADRC", "ErrorADRC", "PID", "adrc_from_label", "case_label", "from_design"]
 
@@ -57,20 +57,15 @@ def raise_divergence(controller: Any, sample: int, last_u: float, state: Sequenc
         controller=controller, sample=sample, last_u=last_u, cause=cause)
 
 
-def _step_source(d: ADRCDesign) -> str:
-    """Python source of the factory of the design's step (see :func:`adrc_mj.codegen.
-    python_source`): the statements of :func:`adrc_mj.codegen.step_program` with the gains as
-    exact float literals.
+#: Input classes whose values need no ``is_real`` test in a generated step.
+FAST_INPUTS = FAST_REALS
 
-    The ESO runs in output-form coordinates ``z`` on the measured signal ``v``: ``v = y`` for
-    oADRC, ``v = y - r`` for eADRC. The error-form ESO (eqn:eADRC_CT_SS_Observer, input term
-    ``-b u``, measuring e) is exactly ``xhat_e = -z`` of this one, and its control law
-    (eqn:eADRC_CT_SS_Controller) is ``u = -(k^T 1) z / b0``: the oADRC law with no reference
-    channel. So both structures share one update; only ``v`` and the reference terms differ.
-    The new state and the unclipped u are computed into temporaries and committed only when
-    finite.
-    """
-    return codegen.python_source(codegen.step_program(d))
+
+def compile_step(program: codegen.Program, what: str, diverged: Callable[..., NoReturn]) -> Any:
+    """``(step, reset, load, get_state)`` of the scalar Python rendering of ``program``
+    (:func:`adrc_mj.codegen.python_source`; the code is cached per source)."""
+    factory = codegen.run_factory(codegen.python_source(program), what)
+    return factory(math.isfinite, is_real, FAST_INPUTS, raise_bad_input, diverged, None)
 
 
 class _DiscreteADRC:
@@ -90,15 +85,12 @@ class _DiscreteADRC:
         self.k, self.kr, self.l = d.k, d.kr, d.l
         self.Ad, self.Bd, self.c = d.Ad, d.Bd, d.c
         self._program = codegen.step_program(d)
-        namespace: dict[str, Any] = {}
-        exec(compile(codegen.python_source(self._program),
-                     f"<{type(self).__name__} step, order {d.order}>", "exec"), namespace)
         self.step: Callable[..., float]
         self._reset: Callable[[float], None]
         self._load: Callable[[Sequence[float]], None]
         self._get_state: Callable[[], list[float]]
-        self.step, self._reset, self._load, self._get_state = namespace["factory"](
-            math.isfinite, raise_bad_input, self._diverged, None)
+        self.step, self._reset, self._load, self._get_state = compile_step(
+            self._program, f"{type(self).__name__} step, order {d.order}", self._diverged)
         self.step.__doc__ = _STEP_DOC
         self.reset()
 
@@ -344,13 +336,8 @@ class ErrorADRC(_DiscreteADRC):
 
 
 class PID:
-    """Discrete PID with filtered derivative on the measurement and anti-windup.
-
-    ``u = kp e + ki * integral(e) - kd * D_f(y)``, with ``e = r - y``, the derivative of the
-    measurement filtered by ``1/(derivative_filter_tau s + 1)`` and both integrator and
-    filter discretised by backward Euler. The derivative acts on -y rather than on e, so a
-    reference step gives no derivative kick. Anti-windup by conditional integration: the
-    integrator is frozen while u is saturated and e would drive it further into saturation.
+    """Discrete PID with filtered derivative on the measurement and anti-windup: the
+    controller of a :class:`adrc_mj.design.PIDDesign` (see there for the law).
 
     Parameters
     ----------
@@ -369,79 +356,68 @@ class PID:
 
     Attributes
     ----------
+    design : PIDDesign
     state : ndarray (2,)
         Integrator term and filtered derivative term.
     """
 
     ref_derivatives = 0
-    label = "PID"
 
     def __init__(self, kp: float, ki: float, kd: float, ts: float, *,
                  derivative_filter_tau: float, u_min: float = -math.inf,
                  u_max: float = math.inf) -> None:
-        self.kp, self.ki, self.kd = (real(name, value, nonnegative=True) for name, value in
-                                     (("kp", kp), ("ki", ki), ("kd", kd)))
-        self.ts = real("ts", ts, positive=True)
-        self.derivative_filter_tau = real("derivative_filter_tau", derivative_filter_tau,
-                                          positive=True)
-        self.u_min, self.u_max = limits(u_min, u_max)
-        self._a = self.derivative_filter_tau / (self.derivative_filter_tau + self.ts)
-        rates = {"kd / (derivative_filter_tau + ts)": self.kd / (self.derivative_filter_tau
-                                                                 + self.ts),
-                 "ki * ts": self.ki * self.ts}
-        for name, rate in rates.items():
-            if not math.isfinite(rate):
-                raise ValueError(f"{name} must be finite, got {rate!r} (kd={self.kd!r}, "
-                                 f"ki={self.ki!r}, ts={self.ts!r}, "
-                                 f"derivative_filter_tau={self.derivative_filter_tau!r})")
+        self._build(PIDDesign(kp, ki, kd, ts, derivative_filter_tau, u_min, u_max))
+
+    @classmethod
+    def from_design(cls, design: PIDDesign) -> PID:
+        """The controller of ``design``."""
+        ctrl = cls.__new__(cls)
+        ctrl._build(design)
+        return ctrl
+
+    def _build(self, design: PIDDesign) -> None:
+        self.design = d = design
+        self.kp, self.ki, self.kd, self.ts = d.kp, d.ki, d.kd, d.ts
+        self.derivative_filter_tau, self.u_min, self.u_max = (d.derivative_filter_tau,
+                                                               d.u_min, d.u_max)
+        program = codegen.pid_program(codegen.PIDCoefficients.of(d), codegen.Constants())
+        self.step: Callable[..., float]
+        self.step, self._reset, _, self._get_state = compile_step(program, "PID step",
+                                                                  self._diverged)
+        self.step.__doc__ = _PID_STEP_DOC
         self.reset()
+
+    def _diverged(self, sample: int, last_u: float, state: Sequence[float],
+                  u: float) -> NoReturn:
+        raise_divergence(self, sample, last_u, state, u)
+
+    @property
+    def label(self) -> str:
+        """The design's label (``"PID"`` by default)."""
+        return self.design.label
 
     def reset(self, y0: float = 0.0) -> None:
         """Zero integrator and derivative filter; the derivative starts at ``y0`` (no kick)."""
-        self._i, self._d, self._y_prev = 0.0, 0.0, real("y0", y0)
-        self._count, self._u_prev = 0, 0.0
-
-    def step(self, r: float, y: float, rd: Sequence[float] = ()) -> float:
-        """One sample: ``u[k]`` from ``r[k]`` and ``y[k]`` (``rd`` must be empty).
-
-        Raises :class:`adrc_mj.DivergenceError` (and keeps the state) when the new state or
-        the unclipped control signal would not be finite.
-        """
-        try:
-            if len(rd) or not (math.isfinite(r) and math.isfinite(y)):
-                raise_bad_input(r, y, rd, 0)
-        except TypeError:
-            raise_bad_input(r, y, rd, 0)
-        e = r - y
-        # backward Euler of kd s / (tau s + 1) acting on -y
-        d = self._a * self._d - self.kd * (y - self._y_prev) / (
-            self.derivative_filter_tau + self.ts)
-        v = self.kp * e + self._i + d
-        u = min(max(v, self.u_min), self.u_max)
-        i = self._i
-        if u == v or (u > v) == (e > 0.0):  # conditional integration (anti-windup)
-            i += self.ki * self.ts * e
-        if not math.isfinite(v + i):  # v holds d; beyond about 1e307 counts as divergence
-            raise_divergence(self, self._count, self._u_prev, [i, d], v)
-        self._i, self._d, self._y_prev = i, d, y
-        self._count, self._u_prev = self._count + 1, u
-        return u
+        self._reset(real("y0", y0))
 
     @property
     def state(self) -> np.ndarray:
-        return np.array([self._i, self._d])
+        return np.array(self._get_state())
 
     def with_limits(self, u_min: float, u_max: float) -> PID:
         """A fresh copy of this controller with saturation limits ``[u_min, u_max]``."""
-        return PID(self.kp, self.ki, self.kd, self.ts,
-                   derivative_filter_tau=self.derivative_filter_tau, u_min=u_min, u_max=u_max)
+        return PID.from_design(self.design.replace(u_min=u_min, u_max=u_max))
 
     def config(self) -> dict[str, Any]:
         """Plain-data description of this controller."""
-        return {"controller": "PID", "label": self.label, "kp": self.kp, "ki": self.ki,
-                "kd": self.kd, "ts": self.ts,
-                "derivative_filter_tau": self.derivative_filter_tau,
-                "u_min": self.u_min, "u_max": self.u_max}
+        return self.design.config()
+
+
+_PID_STEP_DOC = """One sample: ``u[k]`` from ``r[k]`` and ``y[k]`` (``rd`` must be empty).
+
+Raises :class:`adrc_mj.DivergenceError` (and keeps the state) when the new state or the
+unclipped control signal would not be finite.
+"""
 
 
 def discrete_ts(design: ADRCDesign) -> float:
@@ -464,6 +440,3 @@ def adrc_from_label(label: str, order: int, b0: float, omega_cl: float, k_eso: f
     real("ts", ts, positive=True)
     return from_design(ADRCDesign.from_label(label, order, b0, omega_cl, k_eso, ts, **kwargs))
 
-
-for _name, _cls in (("output", OutputADRC), ("error", ErrorADRC)):
-    _design.register_controller(_name, _cls.from_design)

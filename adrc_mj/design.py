@@ -14,9 +14,11 @@ from __future__ import annotations
 
 import dataclasses
 import functools
+import importlib
 import math
 import re
-from typing import Any, Callable
+from collections.abc import Sequence
+from typing import Any, ClassVar
 
 import numpy as np
 import numpy.typing as npt
@@ -25,7 +27,7 @@ from adrc_mj import tuning
 from adrc_mj.validation import integer, limit, real
 
 __all__ = ["ADRCDesign", "Structure", "STRUCTURES", "FORMS", "structure", "case_label",
-           "parse_label", "limits", "check_rate_limit", "register_controller"]
+           "parse_label", "limits", "check_rate_limit", "PIDDesign"]
 
 
 @dataclasses.dataclass(frozen=True)
@@ -157,13 +159,15 @@ def check_rate_limit(value: Any, ts: float | None = None) -> float:
     return rate
 
 
-_CONTROLLERS: dict[str, Callable[[ADRCDesign], Any]] = {}
+def _kernel(module: str, name: str) -> Any:
+    """``name`` of the kernel module ``module`` (``adrc_mj.controllers`` or
+    ``adrc_mj.batch.controllers``), imported when first asked for.
 
-
-def register_controller(structure_name: str, factory: Callable[[ADRCDesign], Any]) -> None:
-    """Register the scalar controller class of a structure (done by :mod:`adrc_mj.controllers`
-    on import, so that this module needs no import of it)."""
-    _CONTROLLERS[structure(structure_name).name] = factory
+    The designs are the data the controllers are built from, so those modules import this
+    one; a design's :meth:`~ADRCDesign.controller` and :meth:`~ADRCDesign.batch` reach back
+    for the classes when called (late binding: no registry, no import-order condition).
+    """
+    return getattr(importlib.import_module(module), name)
 
 
 @dataclasses.dataclass(frozen=True)
@@ -283,7 +287,8 @@ class ADRCDesign:
         if self.ts is None:
             raise ValueError("a controller needs a sample time: this design has ts=None "
                              "(continuous); use replace(ts=...)")
-        return _CONTROLLERS[self.structure](self)
+        cls = {"output": "OutputADRC", "error": "ErrorADRC"}[self.structure]
+        return _kernel("adrc_mj.controllers", cls).from_design(self)
 
     # --- derived gains and matrices ------------------------------------------------------
 
@@ -353,3 +358,107 @@ class ADRCDesign:
         """Plain-data description (for trajectories and results files)."""
         return {"label": self.label, **{f.name: getattr(self, f.name)
                                         for f in dataclasses.fields(self)}}
+
+    def batch(self, lanes: int | Sequence[ADRCDesign] = 1) -> Any:
+        """A batch controller (:class:`adrc_mj.batch.BatchADRC`): ``lanes`` copies of this
+        design (an integer >= 1), or one lane per design of the sequence ``lanes``."""
+        return _kernel("adrc_mj.batch.controllers", "BatchADRC")(_lane_designs(self, lanes))
+
+
+def _lane_designs(design: Any, lanes: Any) -> list[Any]:
+    """The designs of the lanes of ``design.batch(lanes)``: ``lanes`` copies of ``design``
+    (an integer >= 1) or the designs of the sequence ``lanes``."""
+    if isinstance(lanes, (list, tuple)):
+        return list(lanes)
+    return [design] * integer("lanes", lanes, 1)
+
+
+@dataclasses.dataclass(frozen=True)
+class PIDDesign:
+    """A discrete PID with a filtered derivative on the measurement and anti-windup.
+
+    ``u = kp e + ki * integral(e) - kd * D_f(y)``, ``e = r - y``, the derivative of the
+    measurement filtered by ``1/(derivative_filter_tau s + 1)``, integrator and filter
+    discretised by backward Euler; the derivative acts on -y, so a reference step gives no
+    derivative kick. Anti-windup by conditional integration: the integrator is frozen while
+    u is saturated and e would drive it further into saturation (the statements:
+    :func:`adrc_mj.codegen.pid_program`).
+
+    Parameters
+    ----------
+    kp : float
+        Proportional gain (units of u per unit of y), >= 0.
+    ki : float
+        Integral gain (units of u per unit of y and second), >= 0.
+    kd : float
+        Derivative gain (units of u per unit of y per second, i.e. times s), >= 0.
+    ts : float
+        Sample time (s), > 0.
+    derivative_filter_tau : float
+        Time constant of the derivative filter (s), > 0.
+    u_min, u_max : float
+        Saturation limits of u (infinite: none).
+    label : str
+        Name of the controller in results (default ``"PID"``).
+    """
+
+    kp: float
+    ki: float
+    kd: float
+    ts: float
+    derivative_filter_tau: float
+    u_min: float = -math.inf
+    u_max: float = math.inf
+    label: str = "PID"
+
+    ref_derivatives: ClassVar[int] = 0
+
+    def __post_init__(self) -> None:
+        values: dict[str, Any] = {name: real(name, getattr(self, name), nonnegative=True)
+                                  for name in ("kp", "ki", "kd")}
+        values["ts"] = real("ts", self.ts, positive=True)
+        values["derivative_filter_tau"] = real("derivative_filter_tau",
+                                               self.derivative_filter_tau, positive=True)
+        values["u_min"], values["u_max"] = limits(self.u_min, self.u_max)
+        if not isinstance(self.label, str) or not self.label:
+            raise ValueError(f"label must be a non-empty str, got {self.label!r}")
+        for name, value in values.items():
+            object.__setattr__(self, name, value)
+        tau, ts = values["derivative_filter_tau"], values["ts"]
+        rates = {"kd / (derivative_filter_tau + ts)": values["kd"] / (tau + ts),
+                 "ki * ts": values["ki"] * ts}
+        for name, rate in rates.items():
+            if not math.isfinite(rate):
+                raise ValueError(f"{name} must be finite, got {rate!r} (kd={self.kd!r}, "
+                                 f"ki={self.ki!r}, ts={ts!r}, derivative_filter_tau={tau!r})")
+
+    def replace(self, **changes: Any) -> PIDDesign:
+        """A copy with some fields changed (validated again)."""
+        return dataclasses.replace(self, **changes)
+
+    def controller(self) -> Any:
+        """The scalar controller of this design (:class:`adrc_mj.PID`, freshly reset)."""
+        return _kernel("adrc_mj.controllers", "PID").from_design(self)
+
+    def batch(self, lanes: int | Sequence[PIDDesign] = 1) -> Any:
+        """A batch controller (:class:`adrc_mj.batch.BatchPID`): ``lanes`` copies of this
+        design (an integer >= 1), or one lane per design of the sequence ``lanes``."""
+        return _kernel("adrc_mj.batch.controllers", "BatchPID").from_designs(
+            _lane_designs(self, lanes))
+
+    def feedback_terms(self) -> tuple[tuple[tuple[float, ...], tuple[float, ...]], ...]:
+        """The discrete law from e to u while unsaturated as three z-transfer functions
+        ``(num, den)`` (descending powers of z) to be summed: ``kp``, ``ki ts / (z - 1)``
+        (the integrator the step adds after u) and ``c (z - 1) / (z - a)``, ``c = kd / (tau
+        + ts)``, ``a = tau / (tau + ts)`` (the backward-Euler derivative filter; it acts on
+        -y, which is e in the loop with r = 0)."""
+        tau, ts = self.derivative_filter_tau, self.ts
+        a, c = tau / (tau + ts), self.kd / (tau + ts)
+        return (((self.kp,), (1.0,)), ((self.ki * ts,), (1.0, -1.0)), ((c, -c), (1.0, -a)))
+
+    def config(self) -> dict[str, Any]:
+        """Plain-data description (for trajectories and results files)."""
+        return {"controller": "PID", "label": self.label, "kp": self.kp, "ki": self.ki,
+                "kd": self.kd, "ts": self.ts,
+                "derivative_filter_tau": self.derivative_filter_tau,
+                "u_min": self.u_min, "u_max": self.u_max}

@@ -1,4 +1,5 @@
-"""The typed protocols of the two things a closed loop joins: a controller and a plant.
+"""The typed protocols of the two things a closed loop joins, a controller and a plant, and
+of a controller as data (a design).
 
 They are structural (``typing.Protocol``): an object is a :class:`Controller` or a
 :class:`Plant` when it has the members, whatever its class, so a user's own controller or
@@ -16,7 +17,7 @@ from typing import Any, Protocol, runtime_checkable
 
 import numpy as np
 
-__all__ = ["Controller", "Plant", "DisturbanceEstimator"]
+__all__ = ["Controller", "ControllerDesign", "Plant", "DisturbanceEstimator"]
 
 
 @runtime_checkable
@@ -53,6 +54,46 @@ class Controller(Protocol):
 
     def step(self, r: float, y: float, rd: Sequence[float] = ()) -> float:
         """Control signal u[k] from reference r[k], measurement y[k], derivatives rd[k]."""
+
+    def config(self) -> dict[str, Any]:
+        """Plain-data description (for trajectories and results files)."""
+
+
+@runtime_checkable
+class ControllerDesign(Protocol):
+    """A controller as data: the one thing compare, the sweep, the robustness study and the
+    policies need to run it, scalar or batched.
+
+    Implemented by :class:`adrc_mj.design.ADRCDesign` and :class:`adrc_mj.design.PIDDesign`;
+    a user's own controller enters through it. The design is immutable and comparable (a
+    frozen dataclass suits); every call builds a fresh controller at rest.
+
+    ``controller()`` returns a :class:`Controller`; ``batch(lanes)`` an object stepping N
+    lanes as numpy arrays, ``u = step(r, y, rd)`` with r, y (N,) and rd (N, M), with
+    ``reset(y0)``, ``state``, ``labels``, ``ref_derivatives`` (N,), ``diverged`` (N,) and
+    ``lane_controller(i)`` / ``config(i)`` (the protocol of :func:`adrc_mj.batch.
+    simulate_batch`); ``lanes`` is a lane count or a sequence of designs of this kind, one
+    per lane.
+    """
+
+    @property
+    def label(self) -> str:
+        """Name of the controller in results (e.g. ``oADRC-B``, ``PID``)."""
+
+    @property
+    def ts(self) -> float | None:
+        """Sample time (s); None for a continuous design (no controller then)."""
+
+    @property
+    def ref_derivatives(self) -> int:
+        """Number m of reference derivatives the controller's ``step`` takes."""
+
+    def controller(self) -> Controller:
+        """A fresh scalar controller of this design."""
+
+    def batch(self, lanes: Any = 1) -> Any:
+        """A fresh batch controller: ``lanes`` copies of this design, or one lane per design
+        of the sequence ``lanes``."""
 
     def config(self) -> dict[str, Any]:
         """Plain-data description (for trajectories and results files)."""

@@ -42,7 +42,7 @@ import numpy.typing as npt
 from adrc_mj import transfer
 from adrc_mj.controllers import discrete_ts, raise_bad_input, raise_divergence
 from adrc_mj.design import ADRCDesign
-from adrc_mj.validation import real
+from adrc_mj.validation import is_real, real
 
 __all__ = ["TransferFunctionADRC"]
 
@@ -258,7 +258,9 @@ class TransferFunctionADRC:
             if len(rd) != m or not (math.isfinite(r) and math.isfinite(y)
                                     and all(map(math.isfinite, rd))):
                 raise_bad_input(r, y, rd, m)
-        except TypeError:
+        except (TypeError, OverflowError):
+            raise_bad_input(r, y, rd, m)
+        if not (is_real(r) and is_real(y) and all(map(is_real, rd))):  # e.g. a bool, a Decimal
             raise_bad_input(r, y, rd, m)
         w = self._gains[0] * r + sum(k * v for k, v in zip(self._gains[1:], rd))
         pf, f1, ff = self._pf, self._f1, self._ff

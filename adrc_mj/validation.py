@@ -16,7 +16,12 @@ from typing import Any
 import numpy as np
 
 __all__ = ["real", "integer", "limit", "is_real", "flag", "whole_periods", "TIME_TOL",
-           "reached", "finite_floats", "set_fields", "time_array"]
+           "reached", "finite_floats", "set_fields", "time_array", "FAST_REALS"]
+
+#: Classes of the real numbers that need no ``is_real`` test on a hot path (a bool, a
+#: Decimal, a numpy bool and other classes take the full test; an ``int`` too large for a
+#: float is caught by ``math.isfinite``).
+FAST_REALS = frozenset({float, int, np.float64})
 
 #: Relative tolerance of "a whole number of periods".
 PERIOD_TOL = 1e-9
@@ -59,12 +64,20 @@ def is_real(value: object) -> bool:
     return isinstance(value, Real) and not isinstance(value, bool)
 
 
+def _finite(value: Any) -> bool:
+    """``math.isfinite(value)``, False for an int too large for a float."""
+    try:
+        return math.isfinite(value)
+    except OverflowError:
+        return False
+
+
 def real(name: str, value: Any, *, positive: bool = False, nonnegative: bool = False,
          nonzero: bool = False) -> float:
     """``value`` as a finite float (``> 0`` if ``positive``, ``>= 0`` if ``nonnegative``,
-    ``!= 0`` if ``nonzero``)."""
+    ``!= 0`` if ``nonzero``); an int too large for a float is refused."""
     what = "> 0" if positive else ">= 0" if nonnegative else "!= 0" if nonzero else ""
-    ok = is_real(value) and math.isfinite(value)
+    ok = is_real(value) and _finite(value)
     if ok and positive:
         ok = value > 0
     if ok and nonnegative:

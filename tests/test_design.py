@@ -1,12 +1,14 @@
 """ADRCDesign: the one source of an ADRC's gains, labels and structure."""
 
 import math
+import subprocess
+import sys
 
 import numpy as np
 import pytest
 
 from adrc_mj import ErrorADRC, OutputADRC, simulate
-from adrc_mj.design import ADRCDesign, parse_label
+from adrc_mj.design import ADRCDesign, PIDDesign, parse_label
 from adrc_mj.plants import LTIPlant
 from adrc_mj.signals import FilteredStep, Scenario, StepDisturbance
 from adrc_mj.tf_controller import TransferFunctionADRC
@@ -112,3 +114,58 @@ def test_rate_limit_and_form_are_fields_of_the_design():
     assert ctrl.rate_limit == 5.0 and ctrl.form == "incremental"
     assert ctrl.config()["rate_limit"] == 5.0 and ctrl.config()["form"] == "incremental"
     assert ctrl.with_limits(-1.0, 1.0).design.rate_limit == 5.0
+
+
+FRESH = """
+import sys
+{imports}
+from adrc_mj.design import ADRCDesign, PIDDesign
+from adrc_mj.protocols import ControllerDesign
+a = ADRCDesign(2, 1.0, 3.0, 8.0, 1e-3)
+p = PIDDesign(2.0, 1.0, 0.1, 1e-3, 0.01)
+assert isinstance(a, ControllerDesign) and isinstance(p, ControllerDesign)
+out = [type(a.controller()).__name__, type(a.replace(structure="error").controller()).__name__,
+       type(p.controller()).__name__, type(a.batch(3)).__name__, a.batch(3).n_lanes,
+       type(p.batch([p, p.replace(kp=1.0)])).__name__, a.controller().step(1.0, 0.0)]
+print(out)
+"""
+
+
+@pytest.mark.parametrize("imports", ["", "import adrc_mj"])
+def test_design_controller_and_batch_need_no_earlier_import(imports):
+    """#19 item 8: ``ADRCDesign(...).controller()`` in a fresh interpreter (no registry
+    filled by importing the controllers first); the u of the first step is the case-A law
+    at rest: u = k1 (r - y) / b0 with k1 = omega_cl^2 = 9 plus the ESO's first update."""
+    out = subprocess.run([sys.executable, "-c", FRESH.format(imports=imports)],
+                         capture_output=True, text=True, check=True).stdout
+    names = eval(out)  # noqa: S307  (our own printed list)
+    assert names[:6] == ["OutputADRC", "ErrorADRC", "PID", "BatchADRC", 3, "BatchPID"]
+    assert names[6] == OutputADRC(2, 1.0, 3.0, 8.0, 1e-3).step(1.0, 0.0)
+
+
+def test_pid_design_checks_and_describes_itself():
+    d = PIDDesign(2.0, 1.0, 0.1, 1e-3, 0.01, u_max=5.0, label="PID-slow")
+    assert d.controller().label == "PID-slow" and d.config()["u_max"] == 5.0
+    for kwargs, name in [(dict(kp=-1.0), "kp"), (dict(ki=True), "ki"),
+                         (dict(derivative_filter_tau=0.0), "derivative_filter_tau"),
+                         (dict(ts=0.0), "ts"), (dict(u_min=6.0), "u_min"), (dict(label=""), "label")]:
+        with pytest.raises(ValueError, match=name):
+            d.replace(**kwargs)
+    with pytest.raises(ValueError, match="lanes must be an integer >= 1"):
+        d.batch(0)
+
+
+def test_pid_feedback_terms_are_the_steps_impulse_response():
+    """The three z-transfer functions of ``feedback_terms`` summed: their impulse response
+    from e equals the PID step's u for an impulse in e (r = impulse, y = 0: the derivative
+    acts on -y only, so use y = -impulse, r = 0), computed by scipy's lfilter."""
+    from scipy.signal import lfilter
+
+    d = PIDDesign(2.0, 30.0, 0.05, 1e-3, 0.01)
+    impulse = np.zeros(200)
+    impulse[0] = 1.0
+    want = sum(lfilter(np.r_[np.zeros(len(den) - len(num)), num], den, impulse)
+               for num, den in d.feedback_terms())
+    ctrl = d.controller()
+    got = [ctrl.step(0.0, -e) for e in impulse]
+    np.testing.assert_allclose(got, want, rtol=1e-12, atol=1e-12)

@@ -10,7 +10,7 @@ import numpy as np
 import pytest
 
 from adrc_mj import DivergenceError, TransferFunctionADRC
-from adrc_mj.design import ADRCDesign
+from adrc_mj.design import ADRCDesign, PIDDesign
 from adrc_mj.export import Float32Twin, c_literal, c_sources, to_c
 
 CC = shutil.which("cc")
@@ -205,3 +205,29 @@ def test_files_are_written_whole(tmp_path):
     h, c = to_c(ADRCDesign(2, 1.0, 3.0, 8.0, 1e-3), "ctl", tmp_path / "out")
     assert sorted(p.name for p in (tmp_path / "out").iterdir()) == ["ctl.c", "ctl.h"]
     assert "ctl_step" in h.read_text() and '#include "ctl.h"' in c.read_text()
+
+
+PID_CASES = [PIDDesign(20.0, 200.0, 0.05, 1e-3, 0.01, u_min=-3.0, u_max=2.5),
+             PIDDesign(0.0, 3.0, 0.0, 1e-3, 0.02),
+             PIDDesign(5.0, 0.0, 0.2, 1e-3, 0.005, u_max=1.0)]
+
+
+@needs_cc
+@pytest.mark.parametrize("design", PID_CASES, ids=["limits", "i-only", "pd-upper"])
+@pytest.mark.parametrize("precision", ["double", "float"])
+def test_pid_export_equals_python_bitwise(design, precision, tmp_path):
+    """The PID's C step (rendered from the statements of the Python PID) against the Python
+    PID in double and its float32 twin in float: the same error codes (bad input,
+    divergence) and the same u at every other sample, limits active."""
+    exe = build(design, tmp_path, precision)
+    dtype = float if precision == "double" else np.float32
+    data = samples(design, 6000, 5, dtype=dtype, bad=True)
+    python = design.controller() if precision == "double" else Float32Twin(design)
+    got, want = run_c(exe, 0.01, data), run_python(python, 0.01, data)
+    assert [rc for rc, _ in got] == [rc for rc, _ in want]
+    assert {rc for rc, _ in want} >= {0, 1}  # divergence too where kp or kd > 0
+    assert 2 in {rc for rc, _ in want} or design.kp == design.kd == 0.0
+    u = np.array([u for rc, u in got if rc == 0])
+    assert np.array_equal(u, [u for rc, u in want if rc == 0])
+    if math.isfinite(design.u_max):
+        assert 0.01 < np.mean(u == design.u_max) < 0.99

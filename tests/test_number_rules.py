@@ -173,7 +173,7 @@ BAD = [
     (lambda: LTIPlant(["1"], [1, 1], ts=1e-3), "num"),
     (lambda: LTIPlant([1], [1, 1], delay=1e6, ts=1e-3), "MAX_DELAY_SAMPLES"),
     (lambda: LTIPlant([1], [1, -1000], ts=1.0), "overflows"),
-    (lambda: LTIPlant([1], [1, 1], ts=1e-3).step("1"), "u and d"),
+    (lambda: LTIPlant([1], [1, 1], ts=1e-3).step("1"), "u must be a finite number"),
     (lambda: MotionProfile(t_end=1e-300), "t_end"),
     (lambda: MotionProfile(start=-1e308, end=1e308), "end - start"),
     (lambda: Sine(omega=1e300).evaluate(np.linspace(0, 1, 3), 3), "omega"),

@@ -22,7 +22,7 @@ from scipy import signal
 
 from adrc_mj.discretize import zoh
 from adrc_mj.errors import DivergenceError
-from adrc_mj.validation import limit, real, whole_periods
+from adrc_mj.validation import FAST_REALS, limit, real, whole_periods
 
 __all__ = ["LTIPlant", "PAPER_PLANTS", "paper_plant", "MAX_DELAY_SAMPLES"]
 
@@ -182,10 +182,10 @@ class LTIPlant:
         """
         try:
             ok = math.isfinite(u) and math.isfinite(d)
-        except TypeError:
+        except (TypeError, OverflowError):
             ok = False
-        if not ok:
-            raise ValueError(f"u and d must be finite real numbers, got u={u!r}, d={d!r}")
+        if not (ok and u.__class__ in FAST_REALS and d.__class__ in FAST_REALS):
+            u, d = real("u", u), real("d", d)  # no bool, Decimal, NaN, inf or huge int
         v = float(min(max(u, self.u_min), self.u_max) + d)
         buffer = self._buffer
         delayed = buffer[0] if buffer else v

@@ -107,3 +107,10 @@ def test_lti_plant_step_refuses_what_is_no_real_number_naming_it(u, d, name):
     plant.reset()
     with pytest.raises(ValueError, match=f"^{name} must be a finite number.*got "):
         plant.step(u, d)
+
+
+@pytest.mark.parametrize("n_lanes", [-1, 1.5, True, 0, "2"])
+def test_batch_pid_refuses_a_bad_lane_count_naming_it(n_lanes):
+    """#19 item 22: n_lanes must be an integer >= 1 (bool included in the refusals)."""
+    with pytest.raises(ValueError, match=r"^n_lanes must be an integer >= 1, got "):
+        BatchPID(1.0, 0.5, 0.0, 1e-3, derivative_filter_tau=0.01, n_lanes=n_lanes)

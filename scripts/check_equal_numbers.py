@@ -77,11 +77,13 @@ EXPORTS = [
 ]
 
 
-def _run(cmd: list[str], source: Path, cwd: Path) -> None:
+def _run(cmd: list[str], source: Path) -> None:
+    """Run ``cmd`` in ``source`` (``python -m`` imports the package of the working folder
+    first) with the package of ``source`` first on the path."""
     env = {**os.environ, "PYTHONPATH": str(source), "OMP_NUM_THREADS": "1",
            "OPENBLAS_NUM_THREADS": "1", "MPLBACKEND": "Agg"}
     print("  $", " ".join(cmd), file=sys.stderr, flush=True)
-    subprocess.run(cmd, env=env, cwd=cwd, check=True, stdout=subprocess.DEVNULL)
+    subprocess.run(cmd, env=env, cwd=source, check=True, stdout=subprocess.DEVNULL)
 
 
 def _cli(source: Path) -> list[str]:  # noqa: ARG001  (the tree comes in by PYTHONPATH)
@@ -151,8 +153,7 @@ def _export(out: Path, source: Path) -> None:
     for name, args in EXPORTS:
         folder = out / "export" / name
         folder.mkdir(parents=True)
-        _run([*_cli(source), "export", *args, "--name", "ctl", "--out", str(folder)], source,
-             ROOT)
+        _run([*_cli(source), "export", *args, "--name", "ctl", "--out", str(folder)], source)
         t = "float" if "float" in args else "double"
         (folder / "main.c").write_text(_HARNESS.replace("NAME", "ctl").replace("T ", f"{t} ")
                                        .replace("(T)", f"({t})"))
@@ -168,7 +169,8 @@ def generate(out: Path, source: Path, full: bool) -> None:
     """Write every output into ``out`` (which must not exist)."""
     env = {**os.environ, "PYTHONPATH": str(source)}
     where = subprocess.run([sys.executable, "-c", "import adrc_mj; print(adrc_mj.__file__)"],
-                           env=env, check=True, capture_output=True, text=True).stdout.strip()
+                           env=env, cwd=source, check=True, capture_output=True,
+                           text=True).stdout.strip()
     if not Path(where).resolve().is_relative_to(source):
         raise SystemExit(f"PYTHONPATH={source} imports adrc_mj from {where}, not from there")
     out.mkdir(parents=True)
@@ -179,7 +181,7 @@ def generate(out: Path, source: Path, full: bool) -> None:
         d.mkdir(parents=True)
         _run([*cli, "compare", *args, "--json", str(d / "compare.json"), "--csv",
               str(d / "compare.csv"), "--png", str(d / "compare.png"), "--rrd",
-              str(d / "compare.rrd")], source, ROOT)
+              str(d / "compare.rrd")], source)
         for extra in ("compare.png", "compare.rrd"):
             (d / extra).unlink(missing_ok=True)
     for name, spec in _sweep_specs(source, full).items():
@@ -187,9 +189,9 @@ def generate(out: Path, source: Path, full: bool) -> None:
         d.mkdir(parents=True)
         _write_toml(spec, d / "spec.toml")
         _run([*cli, "sweep", str(d / "spec.toml"), "--out", str(d / "study"),
-              "--no-progress"], source, ROOT)
+              "--no-progress"], source)
     _export(out, source)
-    _run([*cli, "paper", "--out", str(out / "paper")], source, ROOT)
+    _run([*cli, "paper", "--out", str(out / "paper")], source)
 
 
 # --- comparing -------------------------------------------------------------------------

@@ -40,7 +40,7 @@ if TYPE_CHECKING:
     from adrc_mj import recording
     from adrc_mj.assistant import TuningReport
     from adrc_mj.batch import BatchTrajectory
-    from adrc_mj.protocols import Controller
+    from adrc_mj.protocols import Controller, ControllerDesign
     from adrc_mj.signals import Scenario
     from adrc_mj.simulate import Trajectory
 
@@ -222,19 +222,24 @@ class ResolvedCompare:
             raise ValueError(f"structure 'PID' needs a MuJoCo plant, got {self.plant!r}")
         return tuning
 
-    def make_controller(self, label: str, plant: Any) -> Controller:
-        """The controller of ``label`` with this tuning, the plant's actuator limits, the rate
+    def design(self, label: str, plant: Any) -> ControllerDesign:
+        """The design of ``label`` with this tuning, the plant's actuator limits, the rate
         limit and the form (``PID``: the gains of the model's rule, magnitude limits only)."""
-        from adrc_mj.controllers import adrc_from_label
-
         if label == "PID":
-            return self._pid_tuning(plant).pid(**self._limits(plant))
-        return adrc_from_label(label, self.order, self.b0, self.omega_cl, self.k_eso, self.ts,
-                               **self._adrc_options(plant))
+            return self._pid_tuning(plant).pid_design(**self._limits(plant))
+        from adrc_mj.design import ADRCDesign
+
+        return ADRCDesign.from_label(label, self.order, self.b0, self.omega_cl, self.k_eso,
+                                     real("ts", self.ts, positive=True),
+                                     **self._adrc_options(plant))
+
+    def make_controller(self, label: str, plant: Any) -> Controller:
+        """The scalar controller of :meth:`design`."""
+        return self.design(label, plant).controller()
 
     def make_batch(self, label: str, lanes: int) -> tuple[Any, Any]:
         """``(batch controller, batch plant)`` of ``lanes`` copies of the loop of ``label``."""
-        from adrc_mj.batch import BatchADRC, BatchLTIPlant, BatchPID
+        from adrc_mj.batch import BatchLTIPlant
 
         if self.is_mujoco:
             from adrc_mj.batch.mujoco import BatchMujocoPlant
@@ -248,16 +253,7 @@ class ResolvedCompare:
             scalar = self.make_plant()
         if label in (custom := {c.label: c for c in self.custom}):
             return custom[label].lanes(scalar, lanes), plant
-        if label == "PID":
-            t = self._pid_tuning(scalar)
-            return BatchPID(t.kp, t.ki, t.kd, self.ts, derivative_filter_tau=t.
-                            derivative_filter_tau, n_lanes=lanes,
-                            **self._limits(scalar)), plant
-        from adrc_mj.design import ADRCDesign
-
-        design = ADRCDesign.from_label(label, self.order, self.b0, self.omega_cl, self.k_eso,
-                                       self.ts, **self._adrc_options(scalar))
-        return BatchADRC([design] * lanes), plant
+        return self.design(label, scalar).batch(lanes), plant
 
     def scenario(self, seed: int | None = None) -> Scenario:
         """The scenario every structure runs on, with noise seed ``seed`` (default: the

@@ -44,7 +44,8 @@ from adrc_mj.validation import integer, real
 
 if TYPE_CHECKING:
     from adrc_mj.controllers import PID
-    from adrc_mj.protocols import Controller
+    from adrc_mj.design import ADRCDesign, PIDDesign
+    from adrc_mj.protocols import Controller, ControllerDesign
 
 __all__ = ["ScenarioSpec", "ModelSpec", "MODELS", "model", "DefaultTuning", "default_tuning",
            "TuningRule", "AssistantRule", "DESIGN_TARGETS", "BandwidthRule", "PaperTuning", "PAPER_TUNINGS", "PAPER_SCENARIO",
@@ -94,30 +95,46 @@ class DefaultTuning:
     report: assistant.TuningReport | None = dataclasses.field(default=None, compare=False,
                                                               repr=False)
 
-    def adrc(self, label: str = "oADRC-B", **kwargs: Any) -> Controller:
-        """The ADRC of case ``label`` (``oADRC-A``, ..., ``oADRC-B``, ``eADRC``) with this
-        tuning; ``kwargs`` go to the constructor (observer, u_min, u_max)."""
-        from adrc_mj.controllers import adrc_from_label
+    def adrc_design(self, label: str = "oADRC-B", **kwargs: Any) -> ADRCDesign:
+        """The ADRC design of case ``label`` (``oADRC-A``, ..., ``oADRC-B``, ``eADRC``) with
+        this tuning; ``kwargs`` go to the design (observer, u_min, u_max, rate_limit, form)."""
+        from adrc_mj.design import ADRCDesign
 
-        return adrc_from_label(label, self.order, self.b0, self.omega_cl, self.k_eso, self.ts,
-                               **kwargs)
+        return ADRCDesign.from_label(label, self.order, self.b0, self.omega_cl, self.k_eso,
+                                     real("ts", self.ts, positive=True), **kwargs)
 
-    def pid(self, **kwargs: Any) -> PID:
-        """The PID with these gains; ``kwargs`` (u_min, u_max) go to the constructor.
+    def pid_design(self, **kwargs: Any) -> PIDDesign:
+        """The PID design with these gains; ``kwargs`` (u_min, u_max, label) go to it.
 
         Raises
         ------
         ValueError
             If the rule gave no PID gains.
         """
-        from adrc_mj.controllers import PID
+        from adrc_mj.design import PIDDesign
 
         if (self.kp is None or self.ki is None or self.kd is None
                 or self.derivative_filter_tau is None):
             raise ValueError(f"structure 'PID' needs PID gains, and this tuning has none "
                              f"({self.rule}): use a MuJoCo model")
-        return PID(self.kp, self.ki, self.kd, self.ts,
-                   derivative_filter_tau=self.derivative_filter_tau, **kwargs)
+        return PIDDesign(self.kp, self.ki, self.kd, self.ts, self.derivative_filter_tau,
+                         **kwargs)
+
+    def design(self, label: str, **kwargs: Any) -> ControllerDesign:
+        """The design of ``label``: ``PID`` (:meth:`pid_design`, ``kwargs`` u_min, u_max) or
+        an ADRC case label (:meth:`adrc_design`)."""
+        if label == "PID":
+            return self.pid_design(**{k: v for k, v in kwargs.items()
+                                      if k in ("u_min", "u_max")})
+        return self.adrc_design(label, **kwargs)
+
+    def adrc(self, label: str = "oADRC-B", **kwargs: Any) -> Controller:
+        """The scalar controller of :meth:`adrc_design`."""
+        return self.adrc_design(label, **kwargs).controller()
+
+    def pid(self, **kwargs: Any) -> PID:
+        """The scalar controller of :meth:`pid_design`."""
+        return self.pid_design(**kwargs).controller()
 
 
 class TuningRule(Protocol):

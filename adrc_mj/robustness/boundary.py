@@ -25,7 +25,7 @@ import numpy as np
 import scipy.optimize
 
 from adrc_mj import analysis
-from adrc_mj.design import ADRCDesign
+from adrc_mj.design import ADRCDesign, PIDDesign
 from adrc_mj.sweep import build
 from adrc_mj.sweep.linear import pid_law
 
@@ -53,7 +53,7 @@ class LinearLoop:
         if isinstance(self.controller, build.CustomController):
             raise ValueError(f"controller.structure {self.controller.spec!r}: a user's "
                              f"controller has no linear model for the margin boundary")
-        if not isinstance(self.controller, ADRCDesign):
+        if isinstance(self.controller, PIDDesign):
             plant = control.c2d(control.ss(model.base.linear_model()), self.ts, "zoh")
             self._pid_loop = control.ss(pid_law(self.controller)) * plant
 

@@ -17,7 +17,7 @@ from typing import Any
 import numpy as np
 
 from adrc_mj import registry
-from adrc_mj.design import ADRCDesign
+from adrc_mj.design import ADRCDesign, PIDDesign
 from adrc_mj.registry import DefaultTuning, ModelSpec, ScenarioSpec
 from adrc_mj.signals import Scenario
 from adrc_mj.sweep.metrics import Windows, windows
@@ -128,6 +128,7 @@ class CustomController:
         As the factory's controller says.
     ts : float
     make : callable
+    plant : the nominal plant the factory is told about
     """
 
     spec: str
@@ -136,6 +137,23 @@ class CustomController:
     ref_derivatives: int
     ts: float
     make: Callable[[Any], Any] = dataclasses.field(compare=False, repr=False)
+    plant: Any = dataclasses.field(default=None, compare=False, repr=False)
+
+    def controller(self) -> Any:
+        """A fresh controller from the factory for the nominal plant."""
+        return self.make(self.plant)
+
+    def batch(self, lanes: Any = 1) -> Any:
+        """One fresh controller per lane (``lanes`` a count or a sequence of lanes' designs)
+        as :class:`adrc_mj.batch.lanes.ScalarLanes`."""
+        from adrc_mj.batch.lanes import ScalarLanes
+
+        n = len(lanes) if isinstance(lanes, (list, tuple)) else integer("lanes", lanes, 1)
+        return ScalarLanes([self.controller() for _ in range(n)], label=self.label)
+
+    def config(self) -> dict[str, Any]:
+        """Plain-data description."""
+        return {"controller": "custom", "label": self.label, "spec": self.spec}
 
 
 _CUSTOM: dict[tuple[str, str, str, float], CustomController] = {}
@@ -151,24 +169,28 @@ def _custom(model: StudyModel, spec: str, order: int) -> CustomController:
         probe = build_controller(factory, label, model.base)
         _CUSTOM[key] = CustomController(
             spec, label, order, int(probe.ref_derivatives), float(probe.ts),
-            lambda plant: build_controller(factory, label, plant))
+            lambda plant: build_controller(factory, label, plant), model.base)
     return _CUSTOM[key]
 
 
-def controller_of(model: StudyModel, values: Mapping[str, Any]
-                  ) -> ADRCDesign | DefaultTuning | CustomController:
-    """The run's ADRC design, for ``PID`` the tuning whose gains it uses, or a user's
-    controller."""
-    label = values.get("controller.structure", DEFAULT_STRUCTURE)
+def _tuning(model: StudyModel, values: Mapping[str, Any]) -> DefaultTuning:
+    """The model's tuning at the run's ``controller.order`` (None: the rule's)."""
     order = values.get("controller.order")
-    order = None if order is None else integer("controller.order", order, 1)
-    tuning = model.tuning(order)
+    return model.tuning(None if order is None else integer("controller.order", order, 1))
+
+
+def controller_of(model: StudyModel, values: Mapping[str, Any]
+                  ) -> ADRCDesign | PIDDesign | CustomController:
+    """The run's controller design (ADRC, PID for ``PID``, limited as the plant) or a
+    user's controller."""
+    label = values.get("controller.structure", DEFAULT_STRUCTURE)
+    tuning = _tuning(model, values)
     if ":" in str(label):
         return _custom(model, str(label), tuning.order)
     limits = dict(u_min=getattr(model.base, "u_min", -math.inf),
                   u_max=getattr(model.base, "u_max", math.inf))
     if label == "PID":
-        return _pid_tuning(tuning, values, limits)
+        return _pid_design(tuning, values, limits)
     given = [f"controller.{k}" for k in PID_GAINS if f"controller.{k}" in values]
     if given:
         raise ValueError(f"{', '.join(given)} need controller.structure = 'PID', got "
@@ -183,9 +205,9 @@ def controller_of(model: StudyModel, values: Mapping[str, Any]
                                  **limits)
 
 
-def _pid_tuning(tuning: DefaultTuning, values: Mapping[str, Any],
-                limits: Mapping[str, float]) -> DefaultTuning:
-    """The tuning of a PID run: the rule's gains or the run's ``controller.kp`` ...,
+def _pid_design(tuning: DefaultTuning, values: Mapping[str, Any],
+                limits: Mapping[str, float]) -> PIDDesign:
+    """The design of a PID run: the rule's gains or the run's ``controller.kp`` ...,
     frequency-scaled by ``s = omega_cl / omega_cl_rule`` (see :mod:`adrc_mj.sweep.spec`)."""
     gains = {k: values.get(f"controller.{k}", getattr(tuning, k)) for k in PID_GAINS}
     missing = [f"controller.{k}" for k, v in gains.items() if v is None]
@@ -197,10 +219,8 @@ def _pid_tuning(tuning: DefaultTuning, values: Mapping[str, Any],
                nonnegative=True)
     omega = values.get("controller.omega_cl", tuning.omega_cl)
     s = real("controller.omega_cl", omega, positive=True) / tuning.omega_cl
-    scaled = dataclasses.replace(tuning, kp=kp * s**2, ki=ki * s**3, kd=kd * s,
-                                 derivative_filter_tau=tau / s)
-    scaled.pid(**limits)  # the PID's own checks
-    return scaled
+    return dataclasses.replace(tuning, kp=kp * s**2, ki=ki * s**3, kd=kd * s,
+                               derivative_filter_tau=tau / s).pid_design(**limits)
 
 
 def _scaled(name: str, values: Mapping[str, Any], levels: tuple[float, ...]
@@ -269,8 +289,8 @@ class Lane:
     run : int
     values : dict
         Its parameters (:meth:`adrc_mj.sweep.spec.SweepSpec.run_parameters`).
-    controller : ADRCDesign or DefaultTuning or CustomController
-        The ADRC design, the tuning of a PID run, or a user's controller.
+    controller : ADRCDesign or PIDDesign or CustomController
+        The run's controller design, or a user's controller.
     gain_ratio : float
     mjcf : dict
     scenario : Scenario
@@ -279,7 +299,7 @@ class Lane:
 
     run: int
     values: dict[str, Any]
-    controller: ADRCDesign | DefaultTuning | CustomController
+    controller: ADRCDesign | PIDDesign | CustomController
     gain_ratio: float
     mjcf: dict[str, float]
     scenario: Scenario
@@ -287,25 +307,21 @@ class Lane:
 
     @property
     def kind(self) -> tuple[str, Any]:
-        """``("adrc", order)``, ``("pid", 0)`` or ``("custom", spec)``: lanes of one kind
-        batch together."""
-        if isinstance(self.controller, ADRCDesign):
-            return "adrc", self.controller.order
-        if isinstance(self.controller, CustomController):
-            return "custom", self.controller.spec
-        return "pid", 0
+        """The design's class and order (a user's controller: its spec; PID: 0): lanes of
+        one kind batch together."""
+        c = self.controller
+        return type(c).__name__, getattr(c, "spec", getattr(c, "order", 0))
 
     @property
     def ref_derivatives(self) -> int:
         """Reference derivatives the controller uses."""
-        c = self.controller
-        return c.ref_derivatives if isinstance(c, (ADRCDesign, CustomController)) else 0
+        return self.controller.ref_derivatives
 
 
 def resolve(model: StudyModel, values: Mapping[str, Any], duration: float) -> Lane:
     """The :class:`Lane` of a run's parameters."""
     controller = controller_of(model, values)
-    order = controller.order
+    order = _tuning(model, values).order  # the reference's filter order (PID runs too)
     setting = setting_of(model, values, duration)
     seed = integer("scenario.seed", values["scenario.seed"], 0)
     ratio = real("plant.gain_ratio", values.get("plant.gain_ratio", 1.0), positive=True)

@@ -24,8 +24,7 @@ from typing import Any
 
 import numpy as np
 
-from adrc_mj.design import ADRCDesign
-from adrc_mj.registry import DefaultTuning
+from adrc_mj.design import ADRCDesign, PIDDesign
 
 __all__ = ["GROWTH_LIMIT", "pid_law", "closed_loop", "growth_rate"]
 
@@ -36,22 +35,18 @@ __all__ = ["GROWTH_LIMIT", "pid_law", "closed_loop", "growth_rate"]
 GROWTH_LIMIT = 1e-3
 
 
-def pid_law(t: DefaultTuning) -> Any:
-    """The feedback law of :class:`adrc_mj.controllers.PID` as a z-transfer function
-    (``control.TransferFunction``, dt = ``t.ts``):
-    ``kp + ki ts / (z - 1) + kd / (tau + ts) (z - 1) / (z - a)``, ``a = tau / (tau + ts)``
-    (the integrator uses e up to the previous sample, the filtered derivative backward
-    Euler)."""
+def pid_law(d: PIDDesign) -> Any:
+    """The feedback law of the PID design as a z-transfer function
+    (``control.TransferFunction``, dt = ``d.ts``): the sum of its
+    :meth:`~adrc_mj.design.PIDDesign.feedback_terms`, ``kp + ki ts / (z - 1) + kd / (tau +
+    ts) (z - 1) / (z - a)``, ``a = tau / (tau + ts)``."""
     import control
 
-    assert t.kp is not None and t.ki is not None and t.kd is not None
-    tau, ts = float(t.derivative_filter_tau or 0.0), t.ts
-    a, c = tau / (tau + ts), t.kd / (tau + ts)
-    return (control.tf([t.kp], [1.0], ts) + control.tf([t.ki * ts], [1.0, -1.0], ts)
-            + control.tf([c, -c], [1.0, -a], ts))
+    terms = [control.tf(list(num), list(den), d.ts) for num, den in d.feedback_terms()]
+    return terms[0] + terms[1] + terms[2]
 
 
-def _feedback_law(controller: ADRCDesign | DefaultTuning) -> Any:
+def _feedback_law(controller: ADRCDesign | PIDDesign) -> Any:
     """``y -> -u`` of the controller as a discrete StateSpace."""
     import control
 
@@ -62,7 +57,7 @@ def _feedback_law(controller: ADRCDesign | DefaultTuning) -> Any:
     return control.ss(pid_law(controller))
 
 
-def closed_loop(plant: Any, controller: ADRCDesign | DefaultTuning,
+def closed_loop(plant: Any, controller: ADRCDesign | PIDDesign,
                 gain_ratio: float = 1.0) -> Any:
     """The closed loop of ``controller`` on ``plant`` with the plant input amplified by
     ``gain_ratio`` (``control.StateSpace``, dt = the controller's ts).
@@ -72,8 +67,7 @@ def closed_loop(plant: Any, controller: ADRCDesign | DefaultTuning,
     plant : plant object
         Has ``linear_model()`` (a continuous SISO python-control system) and optionally
         ``delay`` (s, a whole number of sample periods).
-    controller : ADRCDesign or DefaultTuning
-        An ADRC design, or a PID tuning (``kp``, ``ki``, ``kd``, ``derivative_filter_tau``).
+    controller : ADRCDesign or PIDDesign
     gain_ratio : float
         ``b / b0``: the plant receives ``gain_ratio * u``.
     """
@@ -90,7 +84,7 @@ def closed_loop(plant: Any, controller: ADRCDesign | DefaultTuning,
     return control.feedback(gain_ratio * model * _feedback_law(controller), 1)
 
 
-def growth_rate(plant: Any, controller: ADRCDesign | DefaultTuning,
+def growth_rate(plant: Any, controller: ADRCDesign | PIDDesign,
                 gain_ratio: float = 1.0) -> float:
     """``max ln|z| / ts`` (1/s) over the closed-loop eigenvalues z of :func:`closed_loop`:
     > 0 the rate of the fastest-growing mode, < 0 that of the slowest decay; ``inf`` for an

@@ -21,9 +21,7 @@ from typing import TYPE_CHECKING, Any
 
 import numpy as np
 
-from adrc_mj.batch import BatchADRC, BatchLTIPlant, BatchPID, BatchTrajectory, simulate_batch
-from adrc_mj.design import ADRCDesign
-from adrc_mj.registry import DefaultTuning
+from adrc_mj.batch import BatchLTIPlant, BatchTrajectory, simulate_batch
 from adrc_mj.serialize import to_plain
 from adrc_mj.simulate import ClosedLoop, Trajectory
 from adrc_mj.sweep import build, linear
@@ -193,21 +191,10 @@ def check_spec(spec: SweepSpec) -> None:
 # --- chunks ---------------------------------------------------------------------------------
 
 
-def _controller(model: build.StudyModel, lanes: Sequence[build.Lane]) -> Any:
-    """The batch controller of lanes of one kind (PID: limited as the plant; a user's
-    controller: one instance per lane)."""
-    first = lanes[0].controller
-    if isinstance(first, build.CustomController):
-        from adrc_mj.batch.lanes import ScalarLanes
-
-        return ScalarLanes([first.make(model.base) for _ in lanes], label=first.label)
-    if isinstance(first, ADRCDesign):
-        return BatchADRC([lane.controller for lane in lanes])  # type: ignore[misc]
-    tunings: list[DefaultTuning] = [lane.controller for lane in lanes]  # type: ignore[misc]
-    return BatchPID([t.kp for t in tunings], [t.ki for t in tunings], [t.kd for t in tunings],
-                    first.ts, derivative_filter_tau=[t.derivative_filter_tau for t in tunings],
-                    u_min=getattr(model.base, "u_min", -math.inf),
-                    u_max=getattr(model.base, "u_max", math.inf), n_lanes=len(lanes))
+def _controller(lanes: Sequence[build.Lane]) -> Any:
+    """The batch controller of lanes of one kind: one lane per design."""
+    first: Any = lanes[0].controller
+    return first.batch([lane.controller for lane in lanes])
 
 
 def _plant(model: build.StudyModel, lanes: Sequence[build.Lane]) -> build.GainPlant:
@@ -267,7 +254,7 @@ def _run_group(model: build.StudyModel, lanes: Sequence[build.Lane], n_samples: 
                            u_limits=_u_limits(model, lanes))
     plant = _plant(model, lanes)
     growth = linear_growths(model, lanes, plant.plant)
-    traj = simulate_batch(_controller(model, lanes), plant,
+    traj = simulate_batch(_controller(lanes), plant,
                           [lane.scenario for lane in lanes], keep="all" if keep else "none",
                           on_block=acc.update, block=BLOCK)
     return ({**acc.result(traj.status), "linear_growth": growth},

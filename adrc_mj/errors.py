@@ -26,7 +26,10 @@ class DivergenceError(RuntimeError):
     cause : str
         What was detected, e.g. "ESO state not finite" or MuJoCo's warning name.
     partial_trajectory : Trajectory or None
-        Set by :func:`adrc_mj.simulate` : the samples run until the failure.
+        The samples run until the failure (:class:`adrc_mj.simulate.Trajectory`), set by
+        whoever ran the loop (:func:`adrc_mj.simulate`, :func:`adrc_mj.policies.run_episode`,
+        :func:`adrc_mj.compare.run`); a declared field of this error only, no other
+        exception is given one.
     """
 
     def __init__(self, message: str, *, controller: object = None, sample: int | None = None,

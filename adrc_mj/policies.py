@@ -24,6 +24,7 @@ import gymnasium as gym
 import numpy as np
 
 from adrc_mj.controllers import PID, ErrorADRC, OutputADRC
+from adrc_mj.errors import DivergenceError
 from adrc_mj.registry import DefaultTuning, default_tuning
 from adrc_mj.simulate import Trajectory, estimate_f
 from adrc_mj.validation import real
@@ -221,10 +222,10 @@ def run_episode(env: gym.Env[Any, Any], policy: Any, seed: int | None = None) ->
     ------
     adrc_mj.errors.DivergenceError
         The physics diverged (the env's ``info["divergence"]``) or the policy's controller
-        did.
+        did; its ``partial_trajectory`` holds the samples run until then, as from
+        :func:`adrc_mj.simulate`.
     Exception
-        Whatever else policy or env raise. Every exception gets the samples run until then
-        as ``partial_trajectory``, as from :func:`adrc_mj.simulate`.
+        Whatever else policy or env raise, unchanged.
     """
     obs, _ = env.reset(seed=seed, options={"record": True})
     config = policy.config() if hasattr(policy, "config") else repr(policy)
@@ -239,9 +240,8 @@ def run_episode(env: gym.Env[Any, Any], policy: Any, seed: int | None = None) ->
             if "divergence" in info:
                 raise info["divergence"]
             done = terminated or truncated
-    except Exception as err:
-        err.partial_trajectory = _episode(  # type: ignore[attr-defined]
-            env, policy, _label(policy), config, states)
+    except DivergenceError as err:
+        err.partial_trajectory = _episode(env, policy, _label(policy), config, states)
         raise
     return _episode(env, policy, _label(policy), config, states)
 

@@ -454,11 +454,11 @@ def simulate(controller: Controller, plant: Plant, scenario: Scenario, *,
     ------
     adrc_mj.errors.DivergenceError
         At the first non-finite sample (see :class:`ClosedLoop`), or raised by the
-        controller or the plant; a ``t`` they leave None is set to the failing sample's time.
+        controller or the plant; a ``t`` they leave None is set to the failing sample's time,
+        and its declared field ``partial_trajectory`` gets the samples run until then (a
+        :class:`Trajectory`), so a caller can still log them.
     Exception
-        Whatever else the controller or plant raises midway. Every exception gets the
-        samples run until then as ``partial_trajectory`` (a :class:`Trajectory`), so a
-        caller can still log them.
+        Whatever else the controller or plant raises midway, unchanged.
     """
     n_samples = scenario.n_samples(plant.ts)
     switches = _switch_samples(switch, controller, plant, n_samples)
@@ -473,11 +473,10 @@ def simulate(controller: Controller, plant: Plant, scenario: Scenario, *,
             _run_switching(loop, segments, record)
         else:
             _run(loop, controller)
-    except Exception as err:
-        if isinstance(err, DivergenceError) and err.t is None:
+    except DivergenceError as err:
+        if err.t is None:
             err.t = loop.time
-        err.partial_trajectory = _finish(  # type: ignore[attr-defined]
-            loop, label, controller, segments, record, scenario)
+        err.partial_trajectory = _finish(loop, label, controller, segments, record, scenario)
         raise
     return _finish(loop, label, controller, segments, record, scenario)
 

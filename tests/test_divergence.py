@@ -141,3 +141,19 @@ def test_mujoco_divergence_under_a_huge_load_stops_the_loop(tmp_path, monkeypatc
     assert_stopped_at(err, 10)
     assert err.cause == "mjWARN_BADQACC"
     assert plant.data.time == pytest.approx(0.01, rel=1e-12)
+
+
+@pytest.mark.parametrize("error", [KeyboardInterrupt, ValueError, RuntimeError])
+def test_other_exceptions_pass_unchanged_without_a_partial_trajectory(error):
+    """Only the project's DivergenceError declares ``partial_trajectory``: a Ctrl-C or a
+    user's controller failing midway reaches the caller as it was raised, nothing attached
+    to it."""
+    class Fails(UserController):
+        def step(self, r, y, rd=()):
+            if self.k == 2:
+                raise error("stop")
+            return super().step(r, y, rd)
+
+    with pytest.raises(error) as caught:
+        simulate(Fails(gain=-1.0), paper_plant("GP2", TS), Scenario(ONE, 0.01))
+    assert type(caught.value) is error and not hasattr(caught.value, "partial_trajectory")

@@ -691,3 +691,33 @@ def test_adrc_closed_loop_follows_its_linear_prediction(name, output, order, ome
     assert abs(traj.e[end]) < 0.02 * step + bound
     lin_peak = np.max(np.abs((traj.r - y_lin)[~before] - (traj.r - y_lin)[before][-1]))
     assert metrics.disturbance_peak(traj, t_d) == pytest.approx(lin_peak, abs=bound)
+
+
+def test_from_model_and_the_public_layout_and_indices():
+    """``MujocoPlant.from_model`` binds a compiled model of the same layout (an MjSpec
+    compile of the bundled file steps bit for bit like the plant loaded from it; a damping
+    edit changes the response); ``indices`` are MuJoCo's own addresses by element name."""
+    from adrc_mj.plants.layout import TWO_MASS
+
+    base = MujocoPlant("two_mass", output="load_angle")
+    assert base.layout == TWO_MASS and base.rig is None
+    m = base.model
+    at = base.indices
+    assert at.actuator == mujoco.mj_name2id(m, mujoco.mjtObj.mjOBJ_ACTUATOR, "motor")
+    assert at.reads["load_angle"] == ("qpos", int(m.joint("load").qposadr[0]))
+    assert at.reads["motor_speed"] == ("qvel", int(m.joint("motor").dofadr[0]))
+    assert (at.motor_dof, at.load_dof) == (int(m.joint("motor").dofadr[0]),
+                                           int(m.joint("load").dofadr[0]))
+    with resources.as_file(resources.files("adrc_mj.models") / "two_mass.xml") as path:
+        spec = mujoco.MjSpec.from_file(str(path))
+    same = MujocoPlant.from_model(spec.compile(), base)
+    assert MujocoPlant.from_model(base.model, base) is base
+    ys = [(base.step(2.0, 0.01), same.step(2.0, 0.01)) for _ in range(50)]
+    assert all(a == b for a, b in ys) and same.nominal_b0 == base.nominal_b0
+    spec.tendon("shaft").damping[0] *= 4.0
+    damped = MujocoPlant.from_model(spec.compile(), base)
+    assert [damped.step(2.0, 0.01) for _ in range(50)] != [y for y, _ in ys]
+    joint_rig = MujocoPlant("two_mass", output="load", actuator="motor")
+    assert joint_rig.layout is None and joint_rig.rig is not None
+    with pytest.raises(ValueError, match="bundled layout"):
+        MujocoPlant.from_model(spec.compile(), joint_rig)

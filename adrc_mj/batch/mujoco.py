@@ -17,7 +17,6 @@ MJCF through :class:`mujoco.MjSpec` and compiled, one model per distinct set of 
 
 from __future__ import annotations
 
-import copy
 import dataclasses
 import functools
 import math
@@ -30,14 +29,13 @@ import mujoco
 import numpy as np
 from mujoco import batch as mjbatch
 
+from adrc_mj.plants.layout import Layout
 from adrc_mj.plants.mujoco_plant import BUNDLED_MODELS, MujocoPlant
 from adrc_mj.plants.parameters import axis_inertia as _axis_inertia
 from adrc_mj.validation import integer, real
 
 __all__ = ["BatchMujocoPlant", "PARAMETERS", "Parameter"]
 
-#: What a lane's state row holds (as MujocoPlant's save before a step).
-_STATE = mujoco.mjtState.mjSTATE_INTEGRATION
 _NUMBER = 1  # column of mjWarningStat.number in Batch.warning (lastinfo, number)
 _Key = tuple[tuple[str, float], ...]  # a lane's overrides, sorted
 
@@ -67,11 +65,19 @@ class Parameter:
     apply: Callable[[Any, float, MujocoPlant], None]
 
 
+def _layout(base: MujocoPlant) -> Layout:
+    """The base's bundled layout (lanes with parameter overrides have one: checked by
+    :func:`_check_lane_params`)."""
+    layout = base.layout
+    assert layout is not None
+    return layout
+
+
 def _set_load_inertia(spec: Any, value: float, base: MujocoPlant) -> None:
     """Scale the load body's mass distribution by ``value / J``: its explicit ``<inertial>``
     (mass and inertia) or else its geoms' masses (densities for geoms without a mass)."""
     factor = value / _axis_inertia(base)
-    body = spec.joint(base._layout.load_joint).parent
+    body = spec.joint(_layout(base).load_joint).parent
     if body.explicitinertial:
         body.mass *= factor
         body.inertia = np.asarray(body.inertia) * factor
@@ -102,7 +108,7 @@ def _shaft(spec: Any, base: MujocoPlant) -> Any:
 
 
 def _motor_joint(spec: Any, base: MujocoPlant) -> Any:
-    return spec.joint(base._layout.motor_joint)
+    return spec.joint(_layout(base).motor_joint)
 
 
 def _motor(spec: Any, base: MujocoPlant) -> Any:
@@ -144,12 +150,12 @@ def _check_lane_params(i: int, params: Any, base: MujocoPlant) -> dict[str, floa
     if not isinstance(params, Mapping):
         raise ValueError(f"params[{i}] must be a dict of parameter overrides or None, got "
                          f"{params!r}")
-    if base._rig is not None and params:
+    if base.layout is None and params:
         raise ValueError(f"params[{i}]: parameter overrides need a model of the bundled "
                          f"layout, {base.config()['model']!r} is a rig by joint names")
-    if base._rig is not None:
+    if base.layout is None:
         return {}
-    two_mass = bool(base._layout.tendons)
+    two_mass = bool(base.layout.tendons)
     checked = {}
     for name, value in params.items():
         par = PARAMETERS.get(name)
@@ -177,23 +183,6 @@ def _compile(path: str, params: dict[str, float], base: MujocoPlant, i: int) -> 
                          f"{' '.join(str(err).split())}") from None
     model.opt.timestep = base.physics_dt
     return model
-
-
-def _twin(base: MujocoPlant, model: Any) -> MujocoPlant:
-    """A scalar MujocoPlant like ``base`` on the compiled ``model`` (same elements, other
-    parameters). MujocoPlant loads MJCF files only, and MjSpec.to_xml keeps 6 digits, so a
-    file round trip would change the model: the copy is rebound to ``model`` instead."""
-    if model is base.model:
-        return base
-    twin = copy.copy(base)
-    twin.model, twin.data = model, mujoco.MjData(model)
-    twin._saved = np.empty(mujoco.mj_stateSize(model, _STATE))
-    twin._bind()
-    J, mot = twin._output_inertia(), twin._motor
-    twin.nominal_b0 = mot.N * mot.K / (mot.R * J)
-    twin.disturbance_gain = 1.0 / J
-    twin.reset()
-    return twin
 
 
 def _lane_inputs(name: str, value: Any, live: np.ndarray) -> np.ndarray:
@@ -307,16 +296,17 @@ class BatchMujocoPlant:
         self._time, self._ctrl = b.bind("time"), b.bind("ctrl")
         self._qpos, self._qvel = b.bind("qpos"), b.bind("qvel")
         self._qfrc, self._act = b.bind("qfrc_applied"), b.bind("act")
-        self._load_dof, self._motor_dof = base._load_dof, base._motor_dof
-        self._reads = {name: (self._qvel if name.endswith("speed") else self._qpos, idx)
-                       for name, (_, idx) in base._reads.items()}
+        at = base.indices
+        self._load_dof, self._motor_dof = at.load_dof, at.motor_dof
+        arrays = {"qpos": self._qpos, "qvel": self._qvel}
+        self._reads = {name: (arrays[array], idx) for name, (array, idx) in at.reads.items()}
         self._y_arr, self._y_idx = self._reads[self.output]
-        self._act_id = act = base._ctrl_idx  # dcmotor: gainprm = (R, sqrt(Kt Ke))
+        self._act_id = act = at.actuator  # dcmotor: gainprm = (R, sqrt(Kt Ke))
         models = [self._models[key] for key in self._keys]
         self._R, self._K, self._N = (np.array([m.actuator_gainprm[act, 0] for m in models]),
                                      np.array([m.actuator_gainprm[act, 1] for m in models]),
                                      np.array([m.actuator_gear[act, 0] for m in models]))
-        self._act_adr = base._act_adr
+        self._act_adr = at.act_adr
 
     # -- batch plant protocol -----------------------------------------------------------
     def reset(self) -> np.ndarray:
@@ -406,13 +396,13 @@ class BatchMujocoPlant:
         if "load_angle" in out:
             out["shaft_twist"] = out["motor_angle"] - out["load_angle"]
         v = self._ctrl[:, self._act_id].copy()
-        if self._base._rig is not None:  # any MJCF: no motor model
+        if self._base.rig is not None:  # any MJCF: no motor model
             out["ctrl"] = v
         elif self._act_adr >= 0:
             out["current"] = self._act[:, self._act_adr].copy()
         else:  # quasi-static armature: v = R i + K N omega
             out["current"] = (v - self._K * self._N * self._qvel[:, self._motor_dof]) / self._R
-        if self._base._rig is None:
+        if self._base.rig is None:
             out["voltage"] = v
         out["load_torque"] = self._d.copy()
         return out
@@ -428,7 +418,7 @@ class BatchMujocoPlant:
         overrides; its own MjData, not the lane's state)."""
         key = self._keys[integer("i", i, 0, self.n_lanes - 1)]
         if key not in self._twins:
-            self._twins[key] = _twin(self._base, self._models[key])
+            self._twins[key] = MujocoPlant.from_model(self._models[key], self._base)
         return self._twins[key]
 
     @functools.cached_property

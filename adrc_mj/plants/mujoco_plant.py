@@ -20,6 +20,7 @@ reads MuJoCo's warning counters itself and raises a DivergenceError carrying the
 
 from __future__ import annotations
 
+import copy
 import dataclasses
 import functools
 import logging
@@ -35,8 +36,10 @@ import numpy as np
 from adrc_mj.errors import DivergenceError
 from adrc_mj.plants import parameters
 from adrc_mj.plants import rig
+from adrc_mj.plants.layout import BUNDLED_MODELS, Indices, Layout, check_elements, layout_for
 from adrc_mj.plants.linearize import FDModel, linearize
 from adrc_mj.plants.mjcf_check import check_mjcf_file, check_timestep
+from adrc_mj.plants.rig import Rig
 from adrc_mj.validation import flag, real, whole_periods
 
 __all__ = ["MujocoPlant", "BUNDLED_MODELS"]
@@ -62,22 +65,6 @@ def _log_warning(message: str) -> None:
     LOG.warning("MuJoCo: %s", message)
 
 
-@dataclasses.dataclass(frozen=True)
-class _Layout:
-    """Names a model kind needs: joints (motor side first), tendons, sensors, outputs."""
-
-    motor_joint: str
-    load_joint: str
-    tendons: tuple[str, ...]
-    sensors: tuple[str, ...]  # jointpos / jointvel sensors, reported by outputs()
-    outputs: tuple[str, ...]  # controllable outputs, each the name of one of the sensors
-
-
-_DC_MOTOR = _Layout("shaft", "shaft", (), ("angle", "speed"), ("angle", "speed"))
-_TWO_MASS = _Layout("motor", "load", ("shaft",),
-                    ("motor_angle", "motor_speed", "load_angle", "load_speed"),
-                    ("load_angle", "motor_angle"))
-
 class _Motor(NamedTuple):
     """Compiled ``<dcmotor>`` constants: resistance (ohm), motor constant sqrt(Kt Ke),
     gear ratio, inductance (H, 0 for a quasi-static armature), rotor damping (motor side)."""
@@ -89,10 +76,7 @@ class _Motor(NamedTuple):
     damping: float
 
 
-#: Bundled models (files ``models/<name>.xml``) and their layouts.
-BUNDLED_MODELS = {"dc_motor": _DC_MOTOR, "two_mass": _TWO_MASS, "two_mass_vertical": _TWO_MASS}
-
-def _load(model: Any) -> tuple[Any, str, _Layout | None]:
+def _load(model: Any) -> tuple[Any, str, Layout | None]:
     """Compile ``model`` (bundled name or MJCF path); return ``(MjModel, source, layout)``."""
     if isinstance(model, str) and model in BUNDLED_MODELS:
         path = resources.files("adrc_mj.models").joinpath(f"{model}.xml")
@@ -118,52 +102,6 @@ def _real_input(name: str, value: Any) -> float:
     if type(value) is float and math.isfinite(value):
         return value
     return real(name, value)
-
-
-def _layout_for(layout: _Layout | None, output: str, name: str) -> _Layout:
-    """The layout of model ``name`` (known if bundled, else implied by ``output``)."""
-    if layout is not None:
-        if output not in layout.outputs:
-            raise ValueError(f"output must be one of {list(layout.outputs)} for model "
-                             f"{name!r}, got {output!r}")
-        return layout
-    for candidate in (_DC_MOTOR, _TWO_MASS):
-        if output in candidate.outputs:
-            return candidate
-    allowed = list(_DC_MOTOR.outputs) + list(_TWO_MASS.outputs)
-    raise ValueError(f"output must be one of {allowed} (DC motor: angle, speed; two-mass: "
-                     f"load_angle, motor_angle), got {output!r}")
-
-
-def _check_elements(model: Any, layout: _Layout, source: str) -> None:
-    """ValueError listing every required actuator, joint, tendon or sensor that is missing."""
-    def has(kind: Any, name: str) -> bool:
-        return mujoco.mj_name2id(model, kind, name) >= 0
-
-    obj = mujoco.mjtObj
-    missing = [] if has(obj.mjOBJ_ACTUATOR, "motor") else ["actuator 'motor'"]
-    missing += [f"joint {name!r}" for name in dict.fromkeys((layout.motor_joint, layout.load_joint))
-                if not has(obj.mjOBJ_JOINT, name)]
-    missing += [f"tendon {name!r}" for name in layout.tendons if not has(obj.mjOBJ_TENDON, name)]
-    missing += [f"sensor {name!r}" for name in layout.sensors if not has(obj.mjOBJ_SENSOR, name)]
-    if missing:
-        raise ValueError(f"MJCF model {source!r} lacks required elements: {', '.join(missing)}")
-    problems = []
-    act = model.actuator("motor")
-    motor = model.joint(layout.motor_joint)
-    if (act.gaintype[0] != mujoco.mjtGain.mjGAIN_DCMOTOR
-            or act.trntype[0] != mujoco.mjtTrn.mjTRN_JOINT or act.trnid[0] != motor.id):
-        problems.append(f"actuator 'motor' must be a <dcmotor> on joint {layout.motor_joint!r}")
-    problems += [f"joint {model.joint(j).name!r} must be a hinge" for j in range(model.njnt)
-                 if model.jnt_type[j] != mujoco.mjtJoint.mjJNT_HINGE]
-    for name in layout.sensors:
-        sensor = model.sensor(name)
-        tag, want = (("jointvel", mujoco.mjtSensor.mjSENS_JOINTVEL) if name.endswith("speed")
-                     else ("jointpos", mujoco.mjtSensor.mjSENS_JOINTPOS))
-        if sensor.type[0] != want or sensor.objtype[0] != obj.mjOBJ_JOINT:
-            problems.append(f"sensor {name!r} must be a <{tag}> on a joint")
-    if problems:
-        raise ValueError(f"MJCF model {source!r}: {'; '.join(problems)}")
 
 
 def _determinant(P: list[list[np.ndarray]]) -> np.ndarray:
@@ -276,8 +214,8 @@ class MujocoPlant:
         self._rig = rig.find_rig(self.model, self._source, actuator=actuator, output=output,
                                  load_joint=load_joint) if by_joint else None
         if self._rig is None:
-            self._layout = layout = _layout_for(layout, output, self._source)
-            _check_elements(self.model, layout, source)
+            self._layout = layout = layout_for(layout, output, self._source)
+            check_elements(self.model, layout, source)
         self.output = output if self._rig is None else self._rig.output
         self.ts = real("control_dt", control_dt, positive=True)
         if physics_dt is not None:
@@ -288,15 +226,63 @@ class MujocoPlant:
         self.data = mujoco.MjData(self.model)
         self._saved = np.empty(mujoco.mj_stateSize(self.model, _STATE))
         if self._rig is None:
-            self._bind()
-            J, mot = self._output_inertia(), self._motor
-            self.nominal_b0, self.disturbance_gain = mot.N * mot.K / (mot.R * J), 1.0 / J
+            self._bind_layout()
         else:
             self._bind_rig(self._rig, flag("allow_unstable", allow_unstable))
         self._original: tuple[np.ndarray, ...] | None = None  # before set_parameter
         self.reset()
 
+    @classmethod
+    def from_model(cls, model: Any, like: MujocoPlant) -> MujocoPlant:
+        """A plant like ``like`` (its layout, output, control period and physics step) on
+        the compiled ``model``, the same elements with other parameters (e.g. compiled from
+        an edited ``mujoco.MjSpec``: this class loads MJCF files, and ``MjSpec.to_xml`` keeps
+        6 digits, so a file round trip would change the model). At rest, reset.
+
+        Raises
+        ------
+        ValueError
+            If ``like`` is a rig by joint names (no :attr:`layout`).
+        """
+        if model is like.model:
+            return like
+        if like.layout is None:
+            raise ValueError(f"from_model needs a plant of a bundled layout, "
+                             f"{like.config()['model']!r} is a rig by joint names")
+        plant = copy.copy(like)
+        plant.model, plant.data = model, mujoco.MjData(model)
+        plant._saved = np.empty(mujoco.mj_stateSize(model, _STATE))
+        plant._bind_layout()
+        plant.reset()
+        return plant
+
+    @property
+    def layout(self) -> Layout | None:
+        """The bundled layout the model follows (element names), None for a rig given by
+        joint names (:attr:`rig`)."""
+        return self._layout if self._rig is None else None
+
+    @property
+    def rig(self) -> Rig | None:
+        """The rig by joint names (:mod:`adrc_mj.plants.rig`), None for a bundled layout."""
+        return self._rig
+
+    @property
+    def indices(self) -> Indices:
+        """Where this plant's signals are in MuJoCo's arrays (see
+        :class:`adrc_mj.plants.layout.Indices`)."""
+        d = self.data
+        reads = {name: ("qvel" if arr is d.qvel else "qpos", idx)
+                 for name, (arr, idx) in self._reads.items()}
+        return Indices(self._ctrl_idx, self._act_adr, self._motor_dof, self._load_dof, reads)
+
     # -- set-up ------------------------------------------------------------------------
+    def _bind_layout(self) -> None:
+        """:meth:`_bind` and the motor-model gains (b0 and the load torque's gain 1/J)."""
+        self._bind()
+        J, mot = self._output_inertia(), self._motor
+        self.nominal_b0, self.disturbance_gain = mot.N * mot.K / (mot.R * J), 1.0 / J
+
     def _bind(self) -> None:
         """Cache the arrays and indices ``step`` and ``outputs`` touch."""
         m, d = self.model, self.data
@@ -326,7 +312,7 @@ class MujocoPlant:
         self._act = d.act
         self._warnings = d.warning.number  # view of the counters, one per mjtWarning
 
-    def _bind_rig(self, r: rig.Rig, allow_unstable: bool) -> None:
+    def _bind_rig(self, r: Rig, allow_unstable: bool) -> None:
         """``_bind`` for any MJCF (:mod:`adrc_mj.plants.rig`): every hinge's and slide's
         angle and speed reported, b0 and the linear model from the FD model (checked)."""
         m, d = self.model, self.data

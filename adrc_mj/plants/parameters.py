@@ -27,7 +27,7 @@ def axis_inertia(plant: Any) -> float:
     model = plant.model
     data = mujoco.MjData(model)
     mujoco.mj_forward(model, data)
-    joint = model.joint(plant._layout.load_joint)
+    joint = model.joint(plant.layout.load_joint)
     body = int(joint.bodyid[0])
     axis = data.xaxis[joint.id]
     local = data.ximat[body].reshape(3, 3).T @ axis
@@ -63,14 +63,14 @@ def set_parameter(plant: Any, name: str, value: float) -> None:
     if plant._original is None:
         plant._original = tuple(a.copy() for a in _changeable(plant))
     if name == "load_inertia":
-        body = int(m.joint(plant._layout.load_joint).bodyid[0])
+        body = int(m.joint(plant.layout.load_joint).bodyid[0])
         factor = value / axis_inertia(plant)
         m.body_mass[body] *= factor
         m.body_inertia[body] *= factor
         mujoco.mj_setConst(m, mujoco.MjData(m))  # the constraint solver's inverse weights
     else:
         field = m.dof_frictionloss if name == "friction" else m.dof_damping
-        field[plant._motor_dof] = value
+        field[plant.indices.motor_dof] = value
 
 
 def restore(plant: Any) -> None:

@@ -40,7 +40,8 @@ if TYPE_CHECKING:
     from adrc_mj import recording
     from adrc_mj.assistant import TuningReport
     from adrc_mj.batch import BatchTrajectory
-    from adrc_mj.protocols import Controller, ControllerDesign
+    from adrc_mj.protocols import Controller, ControllerDesign, LinearPlant
+    from adrc_mj.registry import DefaultTuning
     from adrc_mj.signals import Scenario
     from adrc_mj.simulate import Trajectory
 
@@ -208,21 +209,21 @@ class ResolvedCompare:
         """A fresh plant."""
         return self.model.make_plant(self.output, self.ts)
 
-    def _limits(self, plant: Any) -> dict[str, float]:
+    def _limits(self, plant: LinearPlant) -> dict[str, float]:
         return dict(u_min=getattr(plant, "u_min", -math.inf),
                     u_max=getattr(plant, "u_max", math.inf))
 
-    def _adrc_options(self, plant: Any) -> dict[str, Any]:
+    def _adrc_options(self, plant: LinearPlant) -> dict[str, Any]:
         """The design options of every ADRC: the plant's limits, the rate limit, the form."""
         return dict(**self._limits(plant), rate_limit=self.rate_limit, form=self.form)
 
-    def _pid_tuning(self, plant: Any) -> Any:
+    def _pid_tuning(self, plant: LinearPlant) -> DefaultTuning:
         tuning = self.model.tuning(plant, None)
         if tuning.kp is None:
             raise ValueError(f"structure 'PID' needs a MuJoCo plant, got {self.plant!r}")
         return tuning
 
-    def design(self, label: str, plant: Any) -> ControllerDesign:
+    def design(self, label: str, plant: LinearPlant) -> ControllerDesign:
         """The design of ``label`` with this tuning, the plant's actuator limits, the rate
         limit and the form (``PID``: the gains of the model's rule, magnitude limits only)."""
         if label == "PID":
@@ -233,7 +234,7 @@ class ResolvedCompare:
                                      real("ts", self.ts, positive=True),
                                      **self._adrc_options(plant))
 
-    def make_controller(self, label: str, plant: Any) -> Controller:
+    def make_controller(self, label: str, plant: LinearPlant) -> Controller:
         """The scalar controller of :meth:`design`."""
         return self.design(label, plant).controller()
 
@@ -568,7 +569,7 @@ def body_poses(config: ResolvedCompare, plant: Any, traj: Trajectory,
     return recording.BodyPoses(traj.t[::stride], plant.body_poses_along(traj.outputs, stride))
 
 
-def load_contribution_gain(config: ResolvedCompare, plant: Any) -> float:
+def load_contribution_gain(config: ResolvedCompare, plant: LinearPlant) -> float:
     """Factor turning the disturbance d into the total disturbance f it causes in the ESO's
     model ``y^(n) = f + b0 u``: at rest the actuator must cancel d, ``u = -d / g`` with
     ``g = nominal_b0 / disturbance_gain`` (N m per V for a MuJoCo motor, 1 for an input

@@ -17,7 +17,7 @@ from typing import Any, Protocol, runtime_checkable
 
 import numpy as np
 
-__all__ = ["Controller", "ControllerDesign", "Plant", "DisturbanceEstimator"]
+__all__ = ["Controller", "ControllerDesign", "Plant", "LinearPlant", "DisturbanceEstimator"]
 
 
 @runtime_checkable
@@ -160,3 +160,42 @@ class Plant(Protocol):
 
     def linear_model(self) -> Any:
         """Continuous linear model from u to the output (a ``control.TransferFunction``)."""
+
+
+@runtime_checkable
+class LinearPlant(Protocol):
+    """What the linear analysis, the tuning rules and the designs read of a plant: its
+    sampling, dead time, gain estimate, limits and continuous linear model.
+
+    Implemented by :class:`adrc_mj.plants.LTIPlant` and :class:`adrc_mj.plants.MujocoPlant`
+    (a rig by joint names: the finite-difference model).
+    """
+
+    @property
+    def ts(self) -> float:
+        """Sample period (s)."""
+
+    @property
+    def delay(self) -> float:
+        """Input dead time (s), a whole number of periods ``ts``."""
+
+    @property
+    def nominal_b0(self) -> float:
+        """The plant's high-frequency gain b0 (units of y^(n) per unit of u) at its
+        nominal parameters."""
+
+    @property
+    def disturbance_gain(self) -> float:
+        """Gain of the load disturbance d in the plant's highest derivative (units of
+        y^(n) per unit of d): where a load step enters the total disturbance f."""
+
+    @property
+    def u_min(self) -> float:
+        """Lower actuator limit of u (``-inf``: none)."""
+
+    @property
+    def u_max(self) -> float:
+        """Upper actuator limit of u (``inf``: none)."""
+
+    def linear_model(self) -> Any:
+        """Continuous linear model from u to the output (a python-control system)."""

@@ -45,7 +45,7 @@ from adrc_mj.validation import integer, real
 if TYPE_CHECKING:
     from adrc_mj.controllers import PID
     from adrc_mj.design import ADRCDesign, PIDDesign
-    from adrc_mj.protocols import Controller, ControllerDesign
+    from adrc_mj.protocols import Controller, ControllerDesign, LinearPlant
 
 __all__ = ["ScenarioSpec", "ModelSpec", "MODELS", "model", "DefaultTuning", "default_tuning",
            "TuningRule", "AssistantRule", "DESIGN_TARGETS", "BandwidthRule", "PaperTuning", "PAPER_TUNINGS", "PAPER_SCENARIO",
@@ -140,7 +140,7 @@ class DefaultTuning:
 class TuningRule(Protocol):
     """A model's nominal tuning rule: ``rule(plant, order) -> DefaultTuning``."""
 
-    def __call__(self, plant: Any, order: int | None = None) -> DefaultTuning:
+    def __call__(self, plant: LinearPlant, order: int | None = None) -> DefaultTuning:
         """The tuning of ``plant`` at ``order`` (None: the rule's own)."""
 
 
@@ -189,7 +189,7 @@ class BandwidthRule:
     takes 1 (e.g. for the DC motor's speed) or 2, a resonant one 2 or 4.
     """
 
-    def __call__(self, plant: Any, order: int | None = None) -> DefaultTuning:
+    def __call__(self, plant: LinearPlant, order: int | None = None) -> DefaultTuning:
         import control
 
         b0_rigid, ts = float(plant.nominal_b0), float(plant.ts)
@@ -248,7 +248,7 @@ class AssistantRule:
 
     targets: assistant.Targets = DESIGN_TARGETS
 
-    def report(self, plant: Any, order: int | None = None) -> assistant.TuningReport:
+    def report(self, plant: LinearPlant, order: int | None = None) -> assistant.TuningReport:
         """The assistant's report for ``plant`` at ``order`` (None: the best order)."""
         import control
 
@@ -258,7 +258,7 @@ class AssistantRule:
                float(getattr(plant, "u_max", math.inf)))
         return _assisted(key, order, self, assistant.units_of(plant))
 
-    def __call__(self, plant: Any, order: int | None = None) -> DefaultTuning:
+    def __call__(self, plant: LinearPlant, order: int | None = None) -> DefaultTuning:
         report = self.report(plant, order)
         pid = BandwidthRule()(plant, None)
         u_unit = report.units[0]
@@ -304,8 +304,13 @@ class PaperTuning:
     k_eso: float
     b0: float = 1.0
 
-    def __call__(self, plant: Any, order: int | None = None) -> DefaultTuning:
-        """The tuning at ``order`` (None: the plant's order, ``len(plant.den) - 1``)."""
+    def __call__(self, plant: LinearPlant, order: int | None = None) -> DefaultTuning:
+        """The tuning at ``order`` (None: the plant's order, ``len(plant.den) - 1``; the
+        paper's plants are :class:`adrc_mj.plants.LTIPlant`)."""
+        from adrc_mj.plants.lti import LTIPlant
+
+        if not isinstance(plant, LTIPlant):
+            raise ValueError(f"the paper's tuning needs one of its LTI plants, got {plant!r}")
         order = len(plant.den) - 1 if order is None else integer("order", order, 1)
         return DefaultTuning(order=order, b0=self.b0, omega_cl=self.omega_cl,
                              k_eso=self.k_eso, kp=None, ki=None, kd=None,

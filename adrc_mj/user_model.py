@@ -21,6 +21,7 @@ import os
 from pathlib import Path
 from typing import Any
 
+from adrc_mj.protocols import LinearPlant
 from adrc_mj.registry import AssistantRule, DefaultTuning, ModelSpec, ScenarioSpec
 
 __all__ = ["UserModelSpec", "SignedAssistantRule", "user_model", "tune_signed",
@@ -30,7 +31,7 @@ __all__ = ["UserModelSpec", "SignedAssistantRule", "user_model", "tune_signed",
 class _Negated:
     """``plant`` with its linear model negated (for the assistant)."""
 
-    def __init__(self, plant: Any) -> None:
+    def __init__(self, plant: Any) -> None:  # a MujocoPlant rig (linear_model(input))
         self._plant = plant
 
     def __getattr__(self, name: str) -> Any:
@@ -40,7 +41,7 @@ class _Negated:
         return -self._plant.linear_model(input)
 
 
-def tune_signed(plant: Any, order: int | None = None, **targets: Any) -> Any:
+def tune_signed(plant: LinearPlant, order: int | None = None, **targets: Any) -> Any:
     """:func:`adrc_mj.assistant.tune` for a plant of either sign of b0 (module docstring)."""
     from adrc_mj import assistant
 
@@ -55,7 +56,7 @@ class SignedAssistantRule(AssistantRule):
     """:class:`adrc_mj.registry.AssistantRule` for a rig of either sign of b0 (see the
     module docstring)."""
 
-    def __call__(self, plant: Any, order: int | None = None) -> DefaultTuning:
+    def __call__(self, plant: LinearPlant, order: int | None = None) -> DefaultTuning:
         if float(plant.nominal_b0) >= 0.0:
             return super().__call__(plant, order)
         t = super().__call__(_Negated(plant), order)
@@ -126,7 +127,7 @@ def chirp_line(plant: Any) -> str:
     return check.describe()
 
 
-def _scenario(plant: Any) -> ScenarioSpec:
+def _scenario(plant: LinearPlant) -> ScenarioSpec:
     """A step of 0.2 (output unit) at 0.1 s, and at 2 s a load of 10 % of the actuator's
     largest force on the output joint (``|u_max| b0 / d_gain``), over 4 s, no noise."""
     u_peak = max(abs(plant.u_min), abs(plant.u_max))

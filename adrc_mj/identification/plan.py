@@ -20,6 +20,7 @@ from typing import Any
 
 import numpy as np
 
+from adrc_mj.protocols import LinearPlant
 from adrc_mj.validation import real
 
 __all__ = ["Plan", "excitation", "characteristic_frequency"]
@@ -75,7 +76,7 @@ class Plan:
                 f"cycle {self.cycle:g} s, {self.t.size} samples at {self.t[1] - self.t[0]:g} s")
 
 
-def characteristic_frequency(plant: Any) -> float:
+def characteristic_frequency(plant: LinearPlant) -> float:
     """``f_c`` (Hz) of a plant's linear model: its lightest-damped complex pole pair's
     natural frequency, or without one its fastest nonzero real pole."""
     import control

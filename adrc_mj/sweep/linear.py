@@ -25,6 +25,7 @@ from typing import Any
 import numpy as np
 
 from adrc_mj.design import ADRCDesign, PIDDesign
+from adrc_mj.protocols import LinearPlant
 
 __all__ = ["GROWTH_LIMIT", "pid_law", "closed_loop", "growth_rate"]
 
@@ -57,7 +58,7 @@ def _feedback_law(controller: ADRCDesign | PIDDesign) -> Any:
     return control.ss(pid_law(controller))
 
 
-def closed_loop(plant: Any, controller: ADRCDesign | PIDDesign,
+def closed_loop(plant: LinearPlant, controller: ADRCDesign | PIDDesign,
                 gain_ratio: float = 1.0) -> Any:
     """The closed loop of ``controller`` on ``plant`` with the plant input amplified by
     ``gain_ratio`` (``control.StateSpace``, dt = the controller's ts).
@@ -84,7 +85,7 @@ def closed_loop(plant: Any, controller: ADRCDesign | PIDDesign,
     return control.feedback(gain_ratio * model * _feedback_law(controller), 1)
 
 
-def growth_rate(plant: Any, controller: ADRCDesign | PIDDesign,
+def growth_rate(plant: LinearPlant, controller: ADRCDesign | PIDDesign,
                 gain_ratio: float = 1.0) -> float:
     """``max ln|z| / ts`` (1/s) over the closed-loop eigenvalues z of :func:`closed_loop`:
     > 0 the rate of the fastest-growing mode, < 0 that of the slowest decay; ``inf`` for an

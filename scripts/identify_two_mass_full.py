@@ -1,17 +1,19 @@
 """The two-mass rig's full parameter set, identified from one 20 s log of a hidden rig.
 
 Hidden rig: load inertia x1.2, motor inertia x0.9, shaft stiffness x0.8, shaft damping x1.5,
-Coulomb friction x1.5, viscous damping x1.3, amplifier gain 0.95, input delay 1.5 ms; the
-armature resistance at its nominal value (measured with an ohmmeter on a real bench);
-4096-count encoders on both shafts, 2e-4 rad noise; `adrc-mj excite`'s default 20 s plan.
+Coulomb friction x1.5, viscous damping x1.3, input delay 1.5 ms; the armature resistance and
+the amplifier gain at their nominal values (on a real bench: an ohmmeter and the amplifier's
+calibration); 4096-count encoders on both shafts, 2e-4 rad noise; `adrc-mj excite`'s
+default 20 s plan.
 
-- all nine parameters: the log cannot separate them; scaling every inertia, stiffness,
-  damping and friction by c and the resistance by 1/c leaves the motion unchanged (the
-  torque N K (g u - N K w) / R scales by c too), so the fit must name them as not
-  identified (the amplifier gain and the delay stay identifiable);
-- the eight without the resistance: every parameter identified, truth within its interval;
-  then the ADRC tuned on the calibrated twin (adrc_mj.tune, phase margin >= 45 deg, gain
-  margin >= 6 dB) is checked on the hidden rig with adrc_mj.analysis.loop_analysis.
+- the six mechanical parameters and the delay: each estimate against the truth and its
+  interval; then the ADRC tuned on the calibrated twin (its identified values;
+  adrc_mj.tune with the registry's DESIGN_TARGETS) is checked on the hidden rig with
+  adrc_mj.analysis.loop_analysis;
+- all nine: the log cannot separate them. Scaling every inertia, the shaft's stiffness
+  and damping, the friction and the amplifier gain by c, the viscous damping to
+  c B + (c - 1) N^2 K^2 / R (or the resistance by 1/c instead of the gain) leaves the
+  motion unchanged, so the fit must name them as not identified.
 
 Writes scripts/identify_two_mass_full_results.json.
 
@@ -31,13 +33,14 @@ import adrc_mj
 from adrc_mj.analysis import loop_analysis
 from adrc_mj.atomic import atomic_file
 from adrc_mj.identification import bench, calibrate, fit, plan
+from adrc_mj.plants import MujocoPlant
 from adrc_mj.registry import DESIGN_TARGETS
 
 FACTORS = {"inertia": 1.2, "motor_inertia": 0.9, "stiffness": 0.8, "shaft_damping": 1.5,
-           "friction": 1.5, "damping": 1.3, "gain": 0.95}
-#: Optimiser iterations (the nine-parameter problem is degenerate: it would wander along the
-#: flat direction until the default 50).
-MAX_ITERS = 20
+           "friction": 1.5, "damping": 1.3}
+#: Optimiser iterations per case (the nine-parameter problem is degenerate: it would wander
+#: along the flat direction until any limit; 20 bounds its cost).
+MAX_ITERS = {"identifiable": 50, "degenerate": 20}
 ALL = ["inertia", "motor_inertia", "stiffness", "shaft_damping", "friction", "damping",
        "resistance", "gain", "delay"]
 
@@ -59,22 +62,34 @@ def main() -> None:
     rig = bench.hidden_rig("two_mass", FACTORS, delay=1.5e-3)
     log = bench.bench_log(rig, plan.excitation("two_mass", duration=20.0).u, 1e-3, seed=0)
     out = {"factors": FACTORS, "delay": 1.5e-3, "cases": {}}
-    for label, free in (("all nine", ALL), ("eight (resistance known)",
-                                            [p for p in ALL if p != "resistance"])):
+    for label, free in (("six mechanical and the delay (resistance and gain known)",
+                         [p for p in ALL if p not in ("resistance", "gain")]),
+                        ("all nine", ALL)):
         t = time.perf_counter()
-        result = fit.identify(log, model="two_mass", params=free, max_iters=MAX_ITERS)
+        result = fit.identify(log, model="two_mass", params=free,
+                              max_iters=MAX_ITERS["degenerate" if len(free) == 9 else
+                                                  "identifiable"])
         print(f"{label}: {time.perf_counter() - t:.0f} s, {result.evaluations} rollouts, "
               f"held-out NRMSE {result.nrmse_holdout}", flush=True)
         case = {"estimates": estimates(result, rig), "seconds": result.seconds,
                 "iterations": result.iterations, "rollouts": result.evaluations,
                 "nrmse_holdout": result.nrmse_holdout}
-        if all(e.identified for e in result.estimates):
+        if "resistance" not in free:  # the twin holds the identified values only
             twin = calibrate.calibrated_plant(result, "load_angle")
             with tempfile.TemporaryDirectory() as folder:
                 hidden = rig.plant("load_angle", folder)
-            report = adrc_mj.tune(twin, phase_margin_deg=DESIGN_TARGETS["phase_margin_deg"],
-                                  gain_margin_db=DESIGN_TARGETS["gain_margin_db"])
+            report = adrc_mj.tune(twin, targets=DESIGN_TARGETS)
             m = loop_analysis(hidden, report.controller("eADRC"))
+            nominal = MujocoPlant("two_mass", output="load_angle")  # the uncalibrated model
+            base = adrc_mj.tune(nominal, targets=DESIGN_TARGETS)
+            mb = loop_analysis(hidden, base.controller("eADRC"))
+            case["loop_tuned_on_the_nominal_model"] = {
+                "tuning": {"order": base.order, "omega_cl": base.omega_cl, "k_eso": base.k_eso,
+                           "b0": base.b0},
+                "hidden": {"stable": mb.stable, "pm_deg": mb.phase_margin_deg,
+                           "gm_db": 20 * math.log10(mb.gain_margin)}}
+            print(f"  tuned on the nominal model instead: hidden rig PM "
+                  f"{mb.phase_margin_deg:.2f} deg, GM {20 * math.log10(mb.gain_margin):.2f} dB")
             case["loop"] = {"tuning": {"order": report.order, "omega_cl": report.omega_cl,
                                        "k_eso": report.k_eso, "b0": report.b0},
                             "twin": {"pm_deg": report.phase_margin_deg,

@@ -225,6 +225,14 @@ def test_degenerate_parameters_are_named_not_found(dc_plan):
     assert "Not determined by the log" in xml and "inertia (" in xml
 
 
+def test_an_unconverged_fit_reports_nothing_as_found(dc_plan, rig):
+    log = bench.bench_log(rig, dc_plan.u[:1200], 1e-3, seed=5)
+    result = fit.identify(log, model="dc_motor", params=["motor_inertia", "gain"], max_iters=1)
+    for e in result.estimates:
+        assert not e.identified and "did not converge" in e.reason
+        assert "maximum iterations reached" in e.reason
+
+
 def test_adrc_tuned_on_the_twin_meets_the_targets_on_the_hidden_rig(fits, rig, tmp_path):
     import adrc_mj
     from adrc_mj.analysis import loop_analysis

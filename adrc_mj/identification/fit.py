@@ -38,6 +38,9 @@ __all__ = ["ParameterEstimate", "Identification", "identify", "Problem"]
 FD_STEP = 1e-6
 #: The optimiser stops when a step changes the factors by less than this (relative).
 XTOL = 1e-4
+#: Termination messages of mujoco.minimize.least_squares that mean a converged fit (the
+#: others: maximum iterations, no improvement, factorization failed).
+_CONVERGED = ("norm(dx) < tol", "norm(gradient) < tol")
 
 
 @dataclasses.dataclass(frozen=True)
@@ -354,8 +357,9 @@ def identify(log: MeasuredLog | str | os.PathLike[str], *, model: str | os.PathL
     level : float
         Confidence level of the intervals, in (0, 1).
     max_halfwidth : float
-        A parameter counts as identified only if its interval's half-width is at most this
-        fraction of its value (delay: at most one sample period).
+        A parameter counts as identified only if the optimiser converged, its interval's
+        half-width is at most this fraction of its value (delay: at most one sample
+        period), it is not on a search bound, ...
     max_correlation : float
         ... and its correlation with every other fitted parameter is at most this in
         magnitude.
@@ -413,8 +417,12 @@ def identify(log: MeasuredLog | str | os.PathLike[str], *, model: str | os.PathL
     _, preds, _ = whole.residual_fn()(x, whole.params, return_pred_all=True)
     predicted = preds[0][0]
     simulated = {n: predicted.data[:, i] for i, n in enumerate(problem.outputs)}
+    stop = next((line for line in text.getvalue().splitlines()
+                 if line.startswith("Terminated")), "")
+    unfinished = ("" if any(ok in stop for ok in _CONVERGED) else
+                  f"the optimiser did not converge ({stop or 'no termination message'})")
     estimates = _estimates(problem, x, half, corr, (lo, hi), log.ts, max_halfwidth,
-                           max_correlation)
+                           max_correlation, unfinished)
     return Identification(
         model=path, estimates=estimates, correlation=corr, level=level, log=log,
         fit_samples=n_fit, simulated=simulated,
@@ -482,7 +490,7 @@ def _correlation(sigma: np.ndarray) -> np.ndarray:
 
 def _estimates(problem: Problem, x: np.ndarray, half: np.ndarray, corr: np.ndarray,
                bounds: tuple[np.ndarray, np.ndarray], ts: float, max_halfwidth: float,
-               max_correlation: float) -> tuple[ParameterEstimate, ...]:
+               max_correlation: float, unfinished: str) -> tuple[ParameterEstimate, ...]:
     out = []
     for i, name in enumerate(problem.free):
         scale = problem._scale(name)
@@ -491,7 +499,7 @@ def _estimates(problem: Problem, x: np.ndarray, half: np.ndarray, corr: np.ndarr
         partners = [(problem.free[j], corr[i, j]) for j in range(len(problem.free))
                     if j != i and abs(corr[i, j]) > max_correlation]
         span = bounds[1][i] - bounds[0][i]
-        reasons = []
+        reasons = [unfinished] if unfinished else []  # intervals hold at an optimum only
         if not math.isfinite(h) or h > limit:
             reasons.append(f"interval +-{h:.3g} {PARAMETERS[name].unit} wider than "
                            + ("one sample period" if name == "delay" else

@@ -94,7 +94,8 @@ def _summary(result: Identification, twin: dict[str, Any]) -> str:
         lines.append(f"| {e.name} | {e.unit} | {e.value:.6g} | +-{e.half_width:.3g} "
                      f"[{e.interval[0]:.6g}, {e.interval[1]:.6g}] | {e.nominal:.6g} | "
                      f"{status} |")
-    lines += ["", f"A parameter counts as identified if its {lvl} interval is at most "
+    lines += ["", f"A parameter counts as identified if the optimiser converged, its {lvl} "
+              "interval is at most "
               f"+-{result.max_halfwidth:.0%} of its value (delay: +-one sample period), it "
               f"is not at a search bound, and |correlation| <= {result.max_correlation:g} "
               "with every other fitted parameter. Intervals: Student t on the residual "

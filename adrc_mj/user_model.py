@@ -25,7 +25,7 @@ from adrc_mj.protocols import LinearPlant
 from adrc_mj.registry import AssistantRule, DefaultTuning, ModelSpec, ScenarioSpec
 
 __all__ = ["UserModelSpec", "SignedAssistantRule", "user_model", "tune_signed",
-           "add_model_options", "model_options", "chirp_line"]
+           "add_model_options", "model_options", "rig_options", "chirp_line"]
 
 
 class _Negated:
@@ -178,3 +178,16 @@ def model_options(args: Any) -> dict[str, Any]:
     return {"model_file": None if args.model is None else str(args.model),
             "actuator": args.actuator, "load_joint": args.load_joint,
             "allow_unstable_plant": args.allow_unstable_plant}
+
+
+def rig_options(args: Any) -> dict[str, Any] | None:
+    """The :func:`add_model_options` values and ``args.output`` as a sweep spec's ``model``
+    mapping (:class:`adrc_mj.sweep.SweepSpec`: the keys given), None without ``--model``;
+    ValueError if ``--output`` is missing."""
+    if getattr(args, "model", None) is None:
+        return None
+    if args.output is None:
+        raise ValueError("--output must name the rig's JOINT[:angle|:speed] with --model")
+    rig = {"file": str(args.model), "output": args.output, "actuator": args.actuator,
+           "load_joint": args.load_joint, "allow_unstable": args.allow_unstable_plant}
+    return {k: v for k, v in rig.items() if v not in (None, False)}

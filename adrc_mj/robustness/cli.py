@@ -22,6 +22,10 @@ studies (each controller tuned once on the nominal plant by the model's rule):
                 stiffness +-30 %, Coulomb friction 0..3x, motor resistance +-20 %, encoder
                 1024..65536 counts and noise std 0.01..10x (log-uniform)
   scenario      3 s: reference step at 0 s, load step at 1.5 s, sensor noise from 2.25 s
+  --model       a user's MJCF rig instead: the b0 mismatch map of the four structures on it
+                (each tuned by the assistant on its FD linear model; ts = 1 ms or the MJCF's
+                timestep if longer; the same verdict: linear growth rate + tail rule); no
+                Monte Carlo (it draws the bundled rigs' named plant parameters)
 
 outputs in DIR: results.parquet, summary.md, figures/*.png, worst.rrd, sweeps/ (the
 resumable sweeps: a killed study started again with the same options continues).
@@ -41,17 +45,24 @@ def add_parser(sub: Any) -> None:
     p.add_argument("--quick", action="store_true",
                    help="a reduced study (coarser grids, at most 6 draws)")
     add_executor_options(p)
+    from adrc_mj.user_model import add_model_options
+
+    add_model_options(p)
+    p.add_argument("--output", default=None, metavar="JOINT[:angle|:speed]",
+                   help="with --model: the rig's output")
     p.set_defaults(func=run)
 
 
 def run(args: argparse.Namespace) -> int:
     """Run the study of ``args`` and print where its outputs are."""
     from adrc_mj.robustness.run import run_robustness
+    from adrc_mj.user_model import rig_options
 
+    rig = rig_options(args)
     start = time.perf_counter()
     outcome = run_robustness(args.out, draws=args.draws, quick=args.quick,
                              workers=args.workers, scheduler=args.scheduler,
-                             progress=False if args.quiet else None)
+                             progress=False if args.quiet else None, rig=rig)
     counts = outcome.table["status"].value_counts().to_dict()
     summary = ", ".join(f"{n} {status}" for status, n in sorted(counts.items()))
     print(f"wrote {args.out}: {len(outcome.table)} runs ({summary}) in "

@@ -35,15 +35,15 @@ def span_text(low: float, high: float) -> str:
     return "not stable at b/b0 = 1" if math.isnan(low) else f"[{_g(low)}, {_g(high)}]"
 
 
-def _nominal_omega(plant: str) -> float:
-    return S.model(plant).tuning(None).omega_cl
+def _nominal_omega(items: Sequence[S.Study], plant: str) -> float:
+    return next(s for s in items if s.plant == plant).model.tuning(None).omega_cl
 
 
 def _tunings(items: Sequence[S.Study]) -> list[str]:
     lines = ["## Tunings (each controller tuned once on the nominal plant)", ""]
     for plant in dict.fromkeys(s.plant for s in items if s.kind == "b0"):
-        t = S.model(plant).tuning(None)
         pid = next(s for s in items if s.plant == plant and s.structure == "PID")
+        t = pid.model.tuning(None)
         gains = pid.spec.fixed
         source = ("GP2 PID by `adrc_mj.robustness.studies.gp2_pid` (the registry's rigid-plant "
                   "rule on GP2's ADRC tuning: poles of b0/s^2 at -omega_cl; it belongs in the "
@@ -58,10 +58,11 @@ def _tunings(items: Sequence[S.Study]) -> list[str]:
     return lines + [""]
 
 
-def _b0_claims(table: pd.DataFrame, bounds: pd.DataFrame) -> list[str]:
+def _b0_claims(table: pd.DataFrame, bounds: pd.DataFrame, items: Sequence[S.Study]
+               ) -> list[str]:
     lines = ["## b0 mismatch", ""]
     for plant, g in bounds.groupby("plant", sort=False):
-        w0 = _nominal_omega(plant)
+        w0 = _nominal_omega(items, plant)
         at = g[np.isclose(g["omega_cl"], w0)]
         lines.append(f"### {plant}")
         lines.append("")
@@ -145,7 +146,7 @@ def _cross_checks(table: pd.DataFrame, bounds: pd.DataFrame,
     return lines + [""]
 
 
-def _nominal_performance(table: pd.DataFrame) -> list[str]:
+def _nominal_performance(table: pd.DataFrame, items: Sequence[S.Study]) -> list[str]:
     lines = ["## Performance at the nominal tuning", "",
              "Step IAE at b/b0 near 0.5, 1 and 2 and the other metrics at b/b0 = 1 "
              "(rule's omega_cl; n/a: not stable; recovery inf: not back within 10 % of the peak"
@@ -154,7 +155,7 @@ def _nominal_performance(table: pd.DataFrame) -> list[str]:
              "| recovery s | std u |", "|---" * 9 + "|"]
     b0 = table[table["study"] == "b0"]
     for (plant, structure), g in b0.groupby(["plant", STRUCTURE], sort=False):
-        g = g[np.isclose(g[OMEGA], _nominal_omega(plant))]
+        g = g[np.isclose(g[OMEGA], _nominal_omega(items, plant))]
         ratios = np.sort(g[RATIO].unique())
 
         def at(ratio: float, metric: str) -> str:
@@ -214,6 +215,22 @@ def _monte_carlo(table: pd.DataFrame) -> list[str]:
     return lines + [""]
 
 
+def _mc_scope(items: Sequence[S.Study], draws: int, quick: bool, n_mc: int) -> str:
+    """The header's sentence on the Monte Carlo: where it ran, or why not."""
+    mc = list(dict.fromkeys(s.plant for s in items if s.kind == "mc"))
+    if mc:
+        return (f"Monte Carlo of {min(draws, 6) if quick else draws} draws per structure on "
+                f"{', '.join(mc)} ({n_mc} runs).")
+    rig = dict(items[0].spec.rig or ())  # only a user's rig has no Monte Carlo
+    extra = "".join(f", {k} {rig[k]}" for k in ("actuator", "load_joint") if k in rig)
+    scenario = items[0].model.spec.scenario
+    return (f"the user's MJCF rig {rig['file']} (output {rig['output']}{extra}), each "
+            "structure tuned by the assistant on its FD linear model; sensor noise std "
+            f"{scenario.noise_std:g}, quantisation step {scenario.resolution:g} (0: none). No "
+            "Monte Carlo: it draws the bundled rigs' named plant parameters (load inertia, "
+            "shaft, friction, resistance), which a user's MJCF does not name.")
+
+
 def summary(table: pd.DataFrame, items: Sequence[S.Study],
             worst: Sequence[tuple[S.Study, int, str, str]], *, draws: int,
             quick: bool) -> str:
@@ -221,12 +238,14 @@ def summary(table: pd.DataFrame, items: Sequence[S.Study],
     bounds = boundaries(table)
     tail_length = S.DURATION - S.SCENARIO["scenario.noise_start"]
     n_mc = int((table["study"] == "mc").sum())
+    b0_plants = ", ".join(dict.fromkeys(s.plant for s in items if s.kind == "b0"))
+    ts = ", ".join(f"{1e3 * t:g}" for t in dict.fromkeys(s.spec.ts for s in items))
     lines = [
         "# Robustness of ADRC and PID: b0 mismatch, plant uncertainty, sensor quality", "",
-        f"{len(table)} runs{' (--quick)' if quick else ''}: b0 mismatch on "
-        f"{', '.join(S.PLANTS)}; Monte Carlo of {min(draws, 6) if quick else draws} draws per "
-        f"structure on {', '.join(S.MUJOCO_PLANTS)} ({n_mc} runs). Scenario: {S.DURATION:g} s "
-        "at ts = 1 ms, the model's reference step at 0 s, its load step at 1.5 s, sensor noise "
+        f"{len(table)} runs{' (--quick)' if quick else ''}: b0 mismatch on {b0_plants}; "
+        + _mc_scope(items, draws, quick, n_mc) + f" Scenario: {S.DURATION:g} s "
+        f"at ts = {ts} ms, the model's reference step at 0 s, its load step at 1.5 s, sensor "
+        "noise "
         "from 2.25 s (metrics: step 0-1.5 s, load 1.5-2.25 s, tail 2.25-3 s). The gain ratio "
         "b/b0 is an amplifier gain error: the plant receives (b/b0) u.", "",
         "**Stability.** The linear loop of every run: the controller on the plant's linear "
@@ -245,7 +264,8 @@ def summary(table: pd.DataFrame, items: Sequence[S.Study],
         "leaves out (friction, quantisation, the limits): over the "
         f"{_g(tail_length)} s tail they see an envelope growing at "
         f"{_g(tail_resolution(tail_length))} /s or faster (a doubling between its halves), "
-        "and a bounded oscillation within the limits stays ok.", "",
+        "and a bounded oscillation within the limits stays ok.", ""]
+    lines += [] if not n_mc else [
         "Monte Carlo draws: load inertia x U(0.5, 1.5), shaft stiffness x U(0.7, 1.3) "
         "(two-mass), Coulomb friction x U(0, 3), motor resistance x U(0.8, 1.2), encoder "
         "counts log-uniform 1024..65536, noise std x log-uniform "
@@ -254,14 +274,14 @@ def summary(table: pd.DataFrame, items: Sequence[S.Study],
         f"{S.SEEDS['b0']}, Monte Carlo {S.SEEDS['mc']} (every structure meets the same draws; "
         "each run's seeds are in results.parquet).", ""]
     lines += _tunings(items)
-    lines += _b0_claims(table, bounds)
+    lines += _b0_claims(table, bounds, items)
     lines += _cross_checks(table, bounds, structure_agreement(table))
-    lines += _nominal_performance(table)
+    lines += _nominal_performance(table, items)
     lines += _monte_carlo(table)
     lines += ["## Recorded runs (worst.rrd)", ""]
     lines += [f"- {s.plant} {s.structure} run {run}: {what} ({status})"
               for s, run, what, status in worst] or ["- none"]
-    lines += ["", "Figures: figures/maps_PLANT.png, figures/box_PLANT.png, "
-              "figures/tornado_PLANT.png.", ""]
+    lines += ["", "Figures: figures/maps_PLANT.png" + (", figures/box_PLANT.png, "
+              "figures/tornado_PLANT.png." if n_mc else "."), ""]
     return "\n".join(lines)
 

@@ -21,7 +21,7 @@ import math
 import os
 import pathlib
 import shutil
-from collections.abc import Sequence
+from collections.abc import Mapping, Sequence
 from typing import Any
 
 import numpy as np
@@ -68,7 +68,7 @@ def linear_columns(study: S.Study, table: pd.DataFrame) -> pd.DataFrame:
     """A b0 study's table with ``linear_stable`` (eigenvalues at each ratio) and the margin
     interval ``margin_low``, ``margin_high`` (NaN where the nominal loop is unstable) of
     each omega_cl's loop."""
-    model = S.model(study.plant)
+    model = study.model
     controller = {k: v for k, v in study.spec.fixed.items() if k.startswith("controller.")}
     stable = np.zeros(len(table), dtype=bool)
     low, high = np.full(len(table), math.nan), np.full(len(table), math.nan)
@@ -85,7 +85,7 @@ def linear_columns(study: S.Study, table: pd.DataFrame) -> pd.DataFrame:
 def draw_columns(study: S.Study, table: pd.DataFrame) -> pd.DataFrame:
     """A Monte Carlo table with the draws as ``draw.<name>``: plant parameters and the noise
     std as factors on the model's nominal values, the encoder in counts per turn."""
-    model = S.model(study.plant)
+    model = study.model
     out = {}
     for column in table.columns:
         group, _, name = column.partition(".")
@@ -152,8 +152,11 @@ def _write_table(table: pd.DataFrame, path: pathlib.Path) -> None:
 
 def run_robustness(out: str | os.PathLike[str], *, draws: int = S.DEFAULT_DRAWS,
                    quick: bool = False, workers: int | None = None,
-                   scheduler: str | None = None, progress: bool | None = None) -> Outcome:
-    """Run (or resume) every study into ``out`` and write the outputs (module docstring).
+                   scheduler: str | None = None, progress: bool | None = None,
+                   rig: Mapping[str, Any] | None = None) -> Outcome:
+    """Run (or resume) every study into ``out`` and write the outputs (module docstring);
+    ``rig``: a user's MJCF rig instead of the bundled plants (:func:`adrc_mj.robustness.
+    studies.studies`).
 
     Raises
     ------
@@ -164,7 +167,7 @@ def run_robustness(out: str | os.PathLike[str], *, draws: int = S.DEFAULT_DRAWS,
     from adrc_mj.robustness import figures, report
 
     out = atomic.check_dir_replaceable(out, "--out", kind=KIND)
-    items = S.studies(draws, quick)
+    items = S.studies(draws, quick, rig)
     pairs: list[tuple[Any, Any]] = [(s.spec, out / "sweeps" / s.folder) for s in items]
     with executor(workers, scheduler) as pool:  # refused before the folder is created
         created = not out.exists()

@@ -12,6 +12,12 @@ Every run is the 3 s scenario :data:`SCENARIO` on one of :data:`PLANTS`, with on
 * **Monte Carlo** (one study per MuJoCo plant and structure, at the rule's tuning): the
   draws of :data:`UNCERTAINTY`; the studies of one plant share their seed, so every
   structure meets the same plants, encoders and noise seeds (paired draws).
+
+On a user's MJCF rig (``rig``, a sweep spec's ``model`` mapping: :func:`adrc_mj.user_model.
+rig_options`) the study is the b0 mismatch of the four structures only, at the rig's
+:func:`rig_ts`, each tuned by the assistant on its FD linear model: the Monte Carlo draws
+the bundled rigs' named plant parameters (load inertia, shaft, friction, resistance), which
+an arbitrary MJCF does not name, so it is not run there.
 """
 
 from __future__ import annotations
@@ -20,7 +26,7 @@ import dataclasses
 import functools
 import math
 from collections.abc import Mapping
-from typing import Any
+from typing import Any, TypeAlias
 
 import numpy as np
 
@@ -33,7 +39,7 @@ from adrc_mj.validation import integer
 
 __all__ = ["PLANTS", "MUJOCO_PLANTS", "STRUCTURES", "SCENARIO", "DURATION", "UNCERTAINTY",
            "NOISE_FACTOR", "Study", "gp2_pid", "omega_grid", "ratio_grid", "studies",
-           "DEFAULT_DRAWS", "TS"]
+           "DEFAULT_DRAWS", "TS", "Rig", "rig_ts", "label", "model"]
 
 #: The plants: the paper's GP2 = 1/(s+1)^2 and the two MuJoCo rigs (default outputs).
 PLANTS = ("GP2", "two_mass", "dc_motor")
@@ -64,6 +70,8 @@ NOISE_FACTOR = (0.01, 10.0)
 DEFAULT_DRAWS = 250
 #: Seeds: b0 studies and Monte Carlo studies.
 SEEDS = {"b0": 13, "mc": 2024}
+#: A user's rig as a sweep spec's sorted ``model`` pairs (:attr:`adrc_mj.sweep.SweepSpec.rig`).
+Rig: TypeAlias = "tuple[tuple[str, Any], ...]"
 
 
 @dataclasses.dataclass(frozen=True)
@@ -88,10 +96,37 @@ class Study:
         apart, so each resumes on its own)."""
         return f"{self.spec.name}-{self.spec.digest()[:12]}"
 
+    @property
+    def model(self) -> StudyModel:
+        """The study's plant: :func:`model` of its spec."""
+        return model(self.spec.plant, self.spec.rig, self.spec.ts)
 
-def model(plant: str) -> StudyModel:
-    """The plant's :class:`StudyModel` at the default output and :data:`TS`."""
-    return study_model(plant, None, TS)
+
+def model(plant: str, rig: Rig | None = None, ts: float = TS) -> StudyModel:
+    """The plant's :class:`StudyModel` at the default output and :data:`TS`; with ``rig`` the
+    user's MJCF ``plant`` (its file) at the rig's output and ``ts`` (s)."""
+    return study_model(plant, None if rig is None else dict(rig)["output"], ts, rig)
+
+
+def rig_ts(file: str) -> float:
+    """The control period (s) of a user's rig: :data:`TS`, or the MJCF's physics timestep
+    where that is longer (a MuJoCo control period is a whole number of physics steps)."""
+    import mujoco
+
+    try:
+        physics_dt = float(mujoco.MjModel.from_xml_path(file).opt.timestep)
+    except (ValueError, FileNotFoundError) as err:
+        raise ValueError(f"model must be an MJCF file, cannot load {file!r}: {err}") from None
+    return max(TS, physics_dt)
+
+
+def label(rig: Rig) -> str:
+    """The plant label of a user's rig in tables, figure names and summary.md: the file's
+    stem and the output, e.g. ``reacher-joint0``."""
+    import pathlib
+
+    values = dict(rig)
+    return f"{pathlib.Path(values['file']).stem}-{values['output'].replace(':', '-')}"
 
 
 def gp2_pid(tuning: DefaultTuning) -> dict[str, float]:
@@ -108,9 +143,9 @@ def gp2_pid(tuning: DefaultTuning) -> dict[str, float]:
             "controller.derivative_filter_tau": 1.0 / (tuning.k_eso * w)}
 
 
-def _pid_gains(plant: str) -> dict[str, float]:
+def _pid_gains(m: StudyModel) -> dict[str, float]:
     """The fixed PID gains a plant's studies give (none where the registry has a rule)."""
-    tuning = model(plant).tuning(None)
+    tuning = m.tuning(None)
     return gp2_pid(tuning) if tuning.kp is None else {}
 
 
@@ -121,13 +156,15 @@ def ratio_grid(quick: bool) -> list[float]:
 
 
 @functools.lru_cache(maxsize=16)
-def omega_grid(plant: str, quick: bool) -> list[float]:
+def omega_grid(plant: str, quick: bool, rig: Rig | None = None, ts: float = TS
+               ) -> list[float]:
     """``omega_cl`` values (rad/s): log-spaced from the rule's omega_cl / 4 to it (4 points)
     and on to just below ``omega_max``, where the nominal ADRC loop's margins vanish
     (:func:`adrc_mj.robustness.boundary.nominal_omega_limit`): up to 5 more points, at most
     a factor 1.6 apart where 5 suffice.
-    Quick: GP2 at omega_cl / 2, omega_cl, omega_max; the MuJoCo plants at omega_cl only."""
-    m = model(plant)
+    Quick: GP2 at omega_cl / 2, omega_cl, omega_max; the MuJoCo plants at omega_cl only.
+    ``rig``, ``ts``: a user's rig (:func:`model`)."""
+    m = model(plant, rig, ts)
     nominal = m.tuning(None).omega_cl
     if quick and m.spec.is_mujoco:
         return [nominal]
@@ -141,19 +178,24 @@ def omega_grid(plant: str, quick: bool) -> list[float]:
 
 
 def _doc(name: str, plant: str, seed: int, chunk_size: int, fixed: Mapping[str, Any],
-         grid: Mapping[str, Any], random: Mapping[str, Any] | None = None) -> dict[str, Any]:
-    return {"study": {"name": name, "plant": plant, "duration": DURATION, "ts": TS,
-                      "seed": seed, "chunk_size": chunk_size},
-            "fixed": dict(fixed), "grid": dict(grid), "random": dict(random or {})}
+         grid: Mapping[str, Any], random: Mapping[str, Any] | None = None,
+         rig: Rig | None = None, ts: float = TS) -> dict[str, Any]:
+    study = {"name": name, "plant": plant, "duration": DURATION, "ts": ts, "seed": seed,
+             "chunk_size": chunk_size, **({} if rig is None else {"model": dict(rig)})}
+    return {"study": study, "fixed": dict(fixed), "grid": dict(grid),
+            "random": dict(random or {})}
 
 
-def _b0_study(plant: str, structure: str, quick: bool) -> Study:
+def _b0_study(plant: str, structure: str, quick: bool, rig: Rig | None = None) -> Study:
+    ts = TS if rig is None else rig_ts(plant)
     fixed = {**SCENARIO, "controller.structure": structure,
-             **(_pid_gains(plant) if structure == "PID" else {})}
-    grid = {"controller.omega_cl": omega_grid(plant, quick), "plant.gain_ratio": ratio_grid(quick)}
+             **(_pid_gains(model(plant, rig, ts)) if structure == "PID" else {})}
+    grid = {"controller.omega_cl": omega_grid(plant, quick, rig, ts),
+            "plant.gain_ratio": ratio_grid(quick)}
     chunk = 84 if plant == "GP2" else 63  # whole omega_cl rows of the default grid
-    doc = _doc(f"b0-{plant}-{structure}", plant, SEEDS["b0"], chunk, fixed, grid)
-    return Study("b0", plant, structure, spec_from_dict(doc))
+    name = plant if rig is None else label(rig)
+    doc = _doc(f"b0-{name}-{structure}", plant, SEEDS["b0"], chunk, fixed, grid, rig=rig, ts=ts)
+    return Study("b0", name, structure, spec_from_dict(doc))
 
 
 def _mc_random(plant: str, draws: int) -> dict[str, Any]:
@@ -171,17 +213,23 @@ def _mc_random(plant: str, draws: int) -> dict[str, Any]:
 
 def _mc_study(plant: str, structure: str, draws: int) -> Study:
     fixed = {**SCENARIO, "controller.structure": structure,
-             **(_pid_gains(plant) if structure == "PID" else {})}
+             **(_pid_gains(model(plant)) if structure == "PID" else {})}
     doc = _doc(f"mc-{plant}-{structure}", plant, SEEDS["mc"], min(50, draws),
                fixed, {}, _mc_random(plant, draws))
     return Study("mc", plant, structure, spec_from_dict(doc))
 
 
-def studies(draws: int = DEFAULT_DRAWS, quick: bool = False) -> list[Study]:
+def studies(draws: int = DEFAULT_DRAWS, quick: bool = False,
+            rig: Mapping[str, Any] | None = None) -> list[Study]:
     """Every study: b0 mismatch on :data:`PLANTS`, then the Monte Carlo on
-    :data:`MUJOCO_PLANTS` (``draws`` per structure; quick: at most 6)."""
+    :data:`MUJOCO_PLANTS` (``draws`` per structure; quick: at most 6). With ``rig`` (a
+    user's MJCF rig, ``{file, output[, actuator, load_joint, allow_unstable]}``): the b0
+    mismatch on that rig only (module docstring)."""
     draws = integer("draws", draws, 1, MAX_RUNS)
     if quick:
         draws = min(draws, 6)
+    if rig is not None:
+        pairs = tuple(sorted(rig.items()))
+        return [_b0_study(str(rig["file"]), s, quick, pairs) for s in STRUCTURES]
     out = [_b0_study(p, s, quick) for p in PLANTS for s in STRUCTURES]
     return out + [_mc_study(p, s, draws) for p in MUJOCO_PLANTS for s in STRUCTURES]

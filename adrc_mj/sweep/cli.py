@@ -91,20 +91,17 @@ def add_executor_options(p: argparse.ArgumentParser) -> None:
 def run(args: argparse.Namespace) -> int:
     """Run the study of ``args`` and print where its table is."""
     from adrc_mj.sweep import run_study
+    from adrc_mj.user_model import rig_options
 
     spec: Any = args.spec
-    if getattr(args, "model", None) is not None:  # a user's MJCF rig instead of the spec's
+    rig = rig_options(args)
+    if rig is not None:  # a user's MJCF rig instead of the spec's
         import dataclasses
 
         from adrc_mj.sweep.spec import load_spec
 
-        if args.output is None:
-            raise ValueError("--output must name the rig's JOINT[:angle|:speed] with --model")
-        rig = {"file": str(args.model), "output": args.output, "actuator": args.actuator,
-               "load_joint": args.load_joint, "allow_unstable": args.allow_unstable_plant}
-        spec = dataclasses.replace(load_spec(args.spec), plant=str(args.model),
-                                   output=args.output,
-                                   model={k: v for k, v in rig.items() if v not in (None, False)})
+        spec = dataclasses.replace(load_spec(args.spec), plant=rig["file"],
+                                   output=rig["output"], model=rig)
     table = run_study(spec, args.out, workers=args.workers, scheduler=args.scheduler,
                       progress=False if args.quiet else None)
     counts = table["status"].value_counts().to_dict() if "status" in table else {}

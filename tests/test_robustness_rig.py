@@ -13,7 +13,6 @@ import pandas as pd
 import scipy.optimize
 
 from adrc_mj import cli, transfer
-from adrc_mj.design import ADRCDesign
 from adrc_mj.sweep.linear import GROWTH_LIMIT, pid_law
 from adrc_mj.user_model import user_model
 
@@ -52,9 +51,8 @@ def test_robustness_maps_a_user_rig_with_the_linear_verdicts_of_its_gain_margins
     G = control.c2d(control.ss(plant.linear_model()), TS, "zoh")  # the FD linear model
     for structure, g in table.groupby("controller.structure"):
         assert np.allclose(g["controller.omega_cl"], t.omega_cl)
-        law = (control.ss(pid_law(t)) if structure == "PID" else transfer.operator_form_of(
-            ADRCDesign.from_label(structure, t.order, t.b0, t.omega_cl, t.k_eso, TS)
-        ).feedback_state_space())
+        law = (control.ss(pid_law(t.pid_design())) if structure == "PID" else
+               transfer.operator_form_of(t.adrc_design(structure)).feedback_state_space())
         nominal = control.feedback(G * law, 1)
         assert np.all(np.abs(nominal.poles()) < 1.0), structure  # kappa = 1 is stable
         ratio = g["plant.gain_ratio"].to_numpy()

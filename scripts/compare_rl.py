@@ -35,12 +35,13 @@ def figure(path: str, kept: dict, seeds: int) -> None:
     fig, axes = plt.subplots(3, len(baseline.SCENARIOS), figsize=(14, 8.5), sharex=True)
     for j, name in enumerate(baseline.SCENARIOS):
         ax_y, ax_e, ax_u = axes[:, j]
-        for label in baseline.LABELS:
+        first = kept.get((name, baseline.LABELS[0]))
+        if first is not None:
+            ax_y.plot(first.t, first.r, "k--", lw=1, label="r")
+        for label in ("SAC", *baseline.LABELS[:-1]):  # SAC drawn first, beneath the others
             traj = kept.get((name, label))
             if traj is None:
                 continue
-            if label == baseline.LABELS[0]:
-                ax_y.plot(traj.t, traj.r, "k--", lw=1, label="r")
             kw = dict(color=COLORS[label], lw=0.9, label=label)
             ax_y.plot(traj.t, traj.y, **kw)
             ax_e.plot(traj.t, traj.e, **kw)
@@ -54,7 +55,10 @@ def figure(path: str, kept: dict, seeds: int) -> None:
     axes[0, 0].set_ylabel("load angle y (rad)")
     axes[1, 0].set_ylabel("e = r - y (rad, clipped at 0.12)")
     axes[2, 0].set_ylabel("u (V)")
-    axes[0, 0].legend(fontsize=8, loc="center right")
+    handles, names = axes[0, 0].get_legend_handles_labels()
+    order = [names.index(n) for n in ("r", *baseline.LABELS) if n in names]
+    axes[0, 0].legend([handles[i] for i in order], [names[i] for i in order], fontsize=8,
+                      loc="center right")
     fig.suptitle(f"two-mass rig: ADRC and PID at 1 ms, SAC policy at 10 ms; table over "
                  f"{seeds} seeds in README", fontsize=11)
     fig.tight_layout()

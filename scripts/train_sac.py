@@ -47,7 +47,7 @@ def parse_args() -> argparse.Namespace:
 CONFIG = {
     "env": "adrc_mj/TwoMass-v1", "env_kwargs": {"noise_std": 2e-4, "du_weight": 0.1},
     "algorithm": "SAC", "net_arch": [64, 64], "learning_rate": 1e-3, "buffer_size": 200_000,
-    "batch_size": 256, "learning_starts": 2_000, "gamma": 0.98, "tau": 0.01,
+    "batch_size": 64, "learning_starts": 1_000, "gamma": 0.98, "tau": 0.01,
     "train_freq": 1, "gradient_steps": 1, "wrappers": ["NormalizeObservation", "Monitor"],
 }
 
@@ -98,9 +98,10 @@ def plot_curve(path: str, steps: list[int], returns: list[float], title: str) ->
         ax.plot(steps[k - 1:], np.convolve(returns, np.ones(k) / k, "valid"),
                 label=f"mean of {k} episodes")
     ax.set_xlabel("env steps")
-    ax.set_ylabel("return (400 steps of 10 ms)")
+    ax.set_ylabel("episode return (symlog)")
     ax.set_title(title, fontsize=9)
-    ax.set_ylim(max(min(returns), -400), 0)
+    ax.set_yscale("symlog", linthresh=100.0)  # terminated episodes carry their penalty
+    ax.set_ylim(min(returns) * 1.1, 0)
     ax.grid(alpha=0.3)
     ax.legend(loc="lower right")
     fig.tight_layout()

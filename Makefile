@@ -47,6 +47,7 @@ bench: $(STAMP)
 	$(VENV)/bin/python scripts/benchmark_batch_mujoco.py
 	$(VENV)/bin/python scripts/benchmark_sweep.py
 	$(VENV)/bin/python scripts/benchmark_tune.py
+	$(VENV)/bin/python scripts/benchmark_compare.py
 
 # Not part of `make test`: the rl extra (stable-baselines3, torch) and the SAC training, which
 # overwrites scripts/sac_two_mass.npz and its curve (28 min of wall time at most).

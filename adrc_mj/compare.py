@@ -22,12 +22,14 @@ from __future__ import annotations
 
 import dataclasses
 import math
+import os
 from collections.abc import Callable
 from pathlib import Path
-from typing import TYPE_CHECKING, Any
+from typing import TYPE_CHECKING, Any, cast
 
 import numpy as np
 
+from adrc_mj.compare_config import CompareConfig
 from adrc_mj.custom import CustomRun, c_runs, python_runs
 from adrc_mj.limits import MAX_SEEDS
 from adrc_mj.registry import MODELS, ModelSpec, ScenarioSpec
@@ -40,6 +42,7 @@ if TYPE_CHECKING:
     from adrc_mj import recording
     from adrc_mj.assistant import TuningReport
     from adrc_mj.batch import BatchTrajectory
+    from adrc_mj.design import ADRCDesign
     from adrc_mj.protocols import Controller, ControllerDesign, LinearPlant
     from adrc_mj.registry import DefaultTuning
     from adrc_mj.signals import Scenario
@@ -50,99 +53,13 @@ __all__ = ["CompareConfig", "ResolvedCompare", "resolve", "Comparison", "run", "
            "seed_statistics", "METRIC_COLUMNS", "METRIC_DEFINITIONS", "STATISTICS_DEFINITIONS",
            "ENVELOPE_SIGNALS"]
 
+#: Threads stepping the MuJoCo lanes (:class:`adrc_mj.batch.mujoco.BatchMujocoPlant`): the
+#: CPUs this process may use, at most 4.
+PHYSICS_THREADS = min(4, len(os.sched_getaffinity(0)) if hasattr(os, "sched_getaffinity")
+                      else os.cpu_count() or 1)
+
 #: Signals whose min / max over the seeds after the first go into the recording.
 ENVELOPE_SIGNALS = ("y", "e", "u")
-
-
-@dataclasses.dataclass(frozen=True)
-class CompareConfig:
-    """Configuration of one comparison, plain data. ``None`` means the model's default
-    (:data:`adrc_mj.registry.MODELS`), filled in by :func:`resolve`.
-
-    Parameters
-    ----------
-    plant : str
-        ``two_mass`` (default), ``two_mass_vertical``, ``dc_motor`` (MuJoCo) or ``GP1``,
-        ``GP2``, ``GP3`` (the paper's LTI plants).
-    output : str or None
-        Controlled output (MuJoCo: ``load_angle``, ``motor_angle``, ``angle``, ``speed``).
-    structures : tuple of str
-        Case labels: ``oADRC-A``, ``oADRC-A1``, ..., ``oADRC-B``, ``eADRC``, and ``PID``.
-    order : int or None
-        ADRC order (MuJoCo: the tuning assistant's choice among 1-4; LTI: the plant's order).
-    omega_cl, k_eso, b0 : float or None
-        Tuning (rad/s, ratio, (output unit)/s^order per unit of u). Default: the model's
-        tuning rule at the order (MuJoCo: the tuning assistant for
-        :data:`adrc_mj.registry.DESIGN_TARGETS`; LTI: the paper's, 3, 8, 1 for GP1 and GP2,
-        2.5, 5, 1 for GP3).
-    ts : float
-        Sample period (s).
-    duration : float or None
-        Run length (s).
-    step_times, step_levels : tuple of float or None
-        Reference: steps to ``step_levels`` (output unit) at ``step_times`` (s), each
-        filtered by ``1/(step_tau s + 1)^order``.
-    step_tau : float or None
-        Reference filter time constant (s).
-    load_times, loads : tuple of float or None
-        Load-torque steps (N m, MuJoCo) or plant-input disturbance steps (units of u, LTI):
-        increments at the given times (s).
-    noise_std, noise_start : float or None
-        Gaussian sensor noise std (output unit) and its start (s).
-    resolution : float or None
-        Sensor quantization step (output unit; MuJoCo default one count of a 4096-count
-        encoder), 0 = off.
-    seed : int
-        First noise seed.
-    seeds : int
-        Number N of noise seeds, ``seed`` to ``seed + N - 1``.
-    rate_limit : float or None
-        Largest rate of change of every ADRC's u (units of u per second, e.g. V/s); None: no
-        limit. PID ignores it.
-    form : {"positional", "incremental"} or None
-        Realisation of every ADRC's state-space law (None: positional). PID ignores it.
-    c_controllers : tuple of str
-        Folders of C controllers (:func:`adrc_mj.sil.load_c`: the exporter's files or any C
-        with its ABI), each run in the loop like a structure, labelled ``C:...``.
-    c_delay : bool
-        Apply the C controllers' u one sample late (:class:`adrc_mj.sil.OneSampleDelay`).
-    controllers : tuple of str
-        A user's controllers, ``module:factory[:label]`` (:mod:`adrc_mj.custom`).
-    model_file, actuator, load_joint : str or None
-        A user's MJCF rig instead of ``plant`` (:func:`adrc_mj.user_model.user_model`):
-        ``output`` then names ``JOINT[:angle|:speed]``.
-    allow_unstable_plant : bool
-        Accept a rig whose passive dynamics are unstable or not at rest.
-    """
-
-    plant: str = "two_mass"
-    output: str | None = None
-    structures: tuple[str, ...] = ("oADRC-A", "oADRC-B", "eADRC")
-    order: int | None = None
-    omega_cl: float | None = None
-    k_eso: float | None = None
-    b0: float | None = None
-    ts: float = 1e-3
-    duration: float | None = None
-    step_times: tuple[float, ...] | None = None
-    step_levels: tuple[float, ...] | None = None
-    step_tau: float | None = None
-    load_times: tuple[float, ...] | None = None
-    loads: tuple[float, ...] | None = None
-    noise_std: float | None = None
-    noise_start: float | None = None
-    resolution: float | None = None
-    seed: int = 0
-    seeds: int = 16
-    rate_limit: float | None = None
-    form: str | None = None
-    c_controllers: tuple[str, ...] = ()
-    c_delay: bool = False
-    controllers: tuple[str, ...] = ()
-    model_file: str | None = None
-    actuator: str | None = None
-    load_joint: str | None = None
-    allow_unstable_plant: bool = False
 
 
 @dataclasses.dataclass(frozen=True)
@@ -238,23 +155,39 @@ class ResolvedCompare:
         """The scalar controller of :meth:`design`."""
         return self.design(label, plant).controller()
 
-    def make_batch(self, label: str, lanes: int) -> tuple[Any, Any]:
-        """``(batch controller, batch plant)`` of ``lanes`` copies of the loop of ``label``."""
-        from adrc_mj.batch import BatchLTIPlant
+    def batch_groups(self) -> list[tuple[str, ...]]:
+        """The labels run together as one batch: every ADRC structure in one (they share
+        order and ts: :class:`adrc_mj.batch.BatchADRC` lanes of mixed structures), PID and
+        each custom controller alone."""
+        adrc = tuple(label for label in self.structures if label != "PID")
+        return ([adrc] if adrc else []) + [(label,) for label in self.labels
+                                           if label not in adrc]
 
+    def make_batch(self, labels: str | tuple[str, ...], lanes: int) -> tuple[Any, Any]:
+        """``(batch controller, batch plant)`` of ``lanes`` copies of the loop of each label
+        of ``labels`` (a tuple of ADRC structures, or one label), label after label."""
+        from adrc_mj.batch import BatchADRC, BatchLTIPlant
+
+        labels = (labels,) if isinstance(labels, str) else labels
+        total = lanes * len(labels)
         if self.is_mujoco:
             from adrc_mj.batch.mujoco import BatchMujocoPlant
 
-            plant: Any = BatchMujocoPlant(self.plant, output=self.output, n_lanes=lanes,
+            # physics on every usable CPU (up to 4): bitwise the same at any thread count
+            plant: Any = BatchMujocoPlant(self.plant, output=self.output, n_lanes=total,
                                           **getattr(self.model, "rig", {}),
-                                          control_dt=self.ts)
+                                          control_dt=self.ts, nthread=PHYSICS_THREADS)
             scalar = plant.lane_plant(0)
         else:
-            plant = BatchLTIPlant([self.make_plant() for _ in range(lanes)])
+            plant = BatchLTIPlant([self.make_plant() for _ in range(total)])
             scalar = self.make_plant()
-        if label in (custom := {c.label: c for c in self.custom}):
-            return custom[label].lanes(scalar, lanes), plant
-        return self.design(label, scalar).batch(lanes), plant
+        custom = {c.label: c for c in self.custom}
+        if len(labels) == 1 and labels[0] in custom:
+            return custom[labels[0]].lanes(scalar, lanes), plant
+        if len(labels) == 1:
+            return self.design(labels[0], scalar).batch(lanes), plant
+        designs = [cast("ADRCDesign", self.design(label, scalar)) for label in labels]
+        return BatchADRC([d for d in designs for _ in range(lanes)]), plant
 
     def scenario(self, seed: int | None = None) -> Scenario:
         """The scenario every structure runs on, with noise seed ``seed`` (default: the
@@ -444,21 +377,22 @@ def run(config: CompareConfig | ResolvedCompare | None = None, *,
 
     The ADRC loop's stability on the plant's linear model is checked first: an unstable
     configuration is refused (``ValueError`` with its margins) unless ``allow_unstable``.
-    Each structure runs as one batch (:func:`adrc_mj.simulate_batch`): one lane per seed and
-    one for the twin.
+    Every ADRC structure runs in one batch (:func:`adrc_mj.simulate_batch`, lanes of mixed
+    structures), PID and each custom controller in its own: one lane per seed and one for the
+    twin of each.
 
     Parameters
     ----------
     config : CompareConfig or ResolvedCompare, optional
         Defaults to ``CompareConfig()``; a CompareConfig is resolved (:func:`resolve`).
     recorder : adrc_mj.recording.Recorder, optional
-        Each finished structure is added to it at once (seed 0 and the envelope of the
-        others; a structure that fails midway with what seed 0 had simulated), so a failure
-        leaves everything up to it in the recording.
+        Each finished batch's structures are added to it at once (seed 0 and the envelope of
+        the others; a batch that fails midway with what each structure's seed 0 had
+        simulated), so a failure leaves everything up to it in the recording.
     progress : callable, optional
-        Called as ``progress(label, runs)`` while a structure runs, ``runs`` the number of
-        runs (seeds and twin) completed since the last call (a fraction: lanes advance
-        together).
+        Called as ``progress(labels, runs)`` while a batch runs (``labels`` its structures
+        joined by ", "), ``runs`` the number of runs (seeds and twins) completed since the
+        last call (a fraction: lanes advance together).
     allow_unstable : bool
         Simulate even a configuration whose linear loop is unstable.
 
@@ -482,68 +416,82 @@ def run(config: CompareConfig | ResolvedCompare | None = None, *,
             f"or allow an unstable run explicitly")
     result = Comparison(config, {}, {}, {}, margins)
     custom = {c.label for c in config.custom}
-    for label in config.labels:
+    for labels in config.batch_groups():
         try:
-            batch = _run_structure(config, label, recorder, progress)
+            batch = _run_group(config, labels, recorder, progress)
         except Exception as err:  # a user's controller fails its own run only
-            if label not in custom:
+            if labels[0] not in custom:
                 raise
             text = (str(err).splitlines() or [""])[0]
-            result.failed[label] = " ".join([f"{type(err).__name__}: {text}",
-                                             *getattr(err, "__notes__", [])])
+            result.failed[labels[0]] = " ".join([f"{type(err).__name__}: {text}",
+                                                 *getattr(err, "__notes__", [])])
             continue
-        _collect(result, label, batch)
-        if recorder is not None:
-            traj = result.trajectories[label]
-            recorder.add(traj, poses=body_poses(config, config.make_plant(), traj),
-                         envelope=result.envelopes[label] or None)
+        for j, label in enumerate(labels):
+            _collect(result, label, batch, j * (config.seeds + 1))
+            if recorder is not None:
+                traj = result.trajectories[label]
+                recorder.add(traj, poses=body_poses(config, config.make_plant(), traj),
+                             envelope=result.envelopes[label] or None)
+    for name in ("trajectories", "twins", "metrics", "envelopes"):  # in the labels' order
+        runs = getattr(result, name)
+        setattr(result, name, {label: runs[label] for label in config.labels if label in runs})
     return result
 
 
-def _run_structure(config: ResolvedCompare, label: str, recorder: recording.Recorder | None,
-                   progress: Callable[[str, float], object] | None) -> BatchTrajectory:
-    """The batch of one structure: lanes ``0 .. N-1`` the seeds, lane N the twin."""
+def _run_group(config: ResolvedCompare, labels: tuple[str, ...],
+               recorder: recording.Recorder | None,
+               progress: Callable[[str, float], object] | None) -> BatchTrajectory:
+    """One batch of the runs of ``labels``: lanes ``j (N + 1) .. j (N + 1) + N - 1`` the
+    seeds of ``labels[j]``, lane ``j (N + 1) + N`` its twin."""
     from adrc_mj.batch import simulate_batch
     from adrc_mj.batch.lanes import FirstLane
     from adrc_mj.errors import DivergenceError
 
-    lanes = config.seeds + 1
-    controller, plant = config.make_batch(label, lanes)
-    scenarios = [config.scenario(seed) for seed in config.seed_list] + [config.twin_scenario()]
+    per = config.seeds + 1
+    controller, plant = config.make_batch(labels, per)
+    scenarios = ([config.scenario(seed) for seed in config.seed_list]
+                 + [config.twin_scenario()]) * len(labels)
     samples = round(config.setting.duration / config.ts) + 1
-    hook = FirstLane(label, lanes, samples, progress)
+    firsts = [j * per for j in range(len(labels))]
+    hook = FirstLane(", ".join(labels), per * len(labels), samples, progress, firsts)
     try:
         batch = simulate_batch(controller, plant, scenarios, on_block=hook)
     except Exception as failure:
-        _record_failed(recorder, config, hook.partial({"controller": controller.config(0)}),
-                       failure)
+        for j, label in enumerate(labels):
+            _record_failed(recorder, config, hook.partial(
+                {"controller": controller.config(firsts[j])}, firsts[j], label), failure)
         raise
-    bad = [i for i in range(lanes) if batch.status[i] != "ok"]
+    bad = [i for i in range(per * len(labels)) if batch.status[i] != "ok"]
     if bad:
         i = bad[0]
-        which = "its noise-free twin" if i == config.seeds else f"seed {config.seed_list[i]}"
-        cause = (getattr(controller, "errors", None) or [None] * lanes)[i] or batch.causes[i]
+        label, k = labels[i // per], i % per
+        which = "its noise-free twin" if k == config.seeds else f"seed {config.seed_list[k]}"
+        cause = (getattr(controller, "errors", None) or [None] * len(scenarios))[i] \
+            or batch.causes[i]
         diverged = DivergenceError(cause or "a signal became non-finite",
                                    t=float(batch.diverged_at[i]), cause=cause)
         diverged.partial_trajectory = batch.lane(i)
-        _record_failed(recorder, config, batch.lane(0), diverged)
+        for first in firsts:
+            _record_failed(recorder, config, batch.lane(first), diverged)
         diverged.add_note(f"in run {label} ({which})")
         raise diverged
     return batch
 
 
-def _collect(result: Comparison, label: str, batch: BatchTrajectory) -> None:
-    """Seed 0, the twin, the metrics over the seeds and the envelope of one structure."""
+def _collect(result: Comparison, label: str, batch: BatchTrajectory, first: int = 0) -> None:
+    """Seed 0, the twin, the metrics over the seeds and the envelope of one structure, its
+    lanes ``first .. first + N`` of ``batch``."""
     config = result.config
     n = config.seeds
-    twin = batch.lane(n)
-    rows = [_metrics(config, batch.lane(i), twin) for i in range(n)]
-    result.trajectories[label], result.twins[label] = batch.lane(0), twin
+    twin = batch.lane(first + n)
+    rows = [_metrics(config, batch.lane(first + i), twin) for i in range(n)]
+    result.trajectories[label], result.twins[label] = batch.lane(first), twin
     result.metrics[label] = {key: seed_statistics([row[key] for row in rows])
                              for key in METRIC_COLUMNS}
     signals: dict[str, Any] = {"y": batch.y, "e": batch.e, "u": batch.u}
     result.envelopes[label] = {} if n < 2 else {
-        name: (signals[name][1:n].min(axis=0), signals[name][1:n].max(axis=0))
+        name: (signals[name][first + 1:first + n].min(axis=0),
+               signals[name][first + 1:first + n].max(axis=0))
         for name in ENVELOPE_SIGNALS}
 
 

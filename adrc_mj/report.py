@@ -193,9 +193,11 @@ def figure(result: Any) -> Any:
     """The comparison as a matplotlib Figure (each run in its :data:`PALETTE` colour, in run
     order): reference and outputs, tracking errors, control signals (the actuator limits
     where u comes near them) and each ESO's estimate of the total disturbance f beside the
-    load's contribution ``gain * d``; the first seed as lines, the other seeds' min-max as
-    bands; every axis labelled with its unit, the legends beside the axes. The caller closes
-    it (``matplotlib.pyplot.close``)."""
+    part of f the load causes, ``gain * d``; the first seed as lines, the other seeds' min-max
+    as bands (no legend entries: the title says so); below, zooms on the first reference
+    step and the first load step with their metrics (mean over the seeds) written in; every
+    axis labelled with its unit, the legends beside the axes. The caller closes it
+    (``matplotlib.pyplot.close``)."""
     import matplotlib
 
     matplotlib.use("Agg")
@@ -203,7 +205,10 @@ def figure(result: Any) -> Any:
 
     config = result.config
     unit = units(config)
-    fig, axes = plt.subplots(4, 1, figsize=(12, 11), sharex=True)
+    fig = plt.figure(figsize=(12, 14))
+    grid = fig.add_gridspec(5, 2, height_ratios=[1, 1, 1, 1, 1.2])
+    axes = [fig.add_subplot(grid[0, :])]
+    axes += [fig.add_subplot(grid[i, :], sharex=axes[0]) for i in (1, 2, 3)]
     first = next(iter(result.trajectories.values()))
     ref = _hex(REFERENCE_COLOR)
     axes[0].plot(first.t, first.r, "--", color=ref, lw=1.6, label="reference r")
@@ -215,8 +220,7 @@ def figure(result: Any) -> Any:
             ax.plot(traj.t, getattr(traj, name), color=color, lw=1.0, label=label)
             if name in envelope:
                 lo, hi = envelope[name]
-                ax.fill_between(traj.t, lo, hi, color=color, alpha=0.25, lw=0,
-                                label=f"{label}: seeds min-max")
+                ax.fill_between(traj.t, lo, hi, color=color, alpha=0.25, lw=0)
         if traj.f_hat is not None:
             axes[3].plot(traj.t, traj.f_hat, color=color, lw=0.8, label=f"{label}: f estimate")
         ctrl = traj.config.get("controller") or {}
@@ -224,7 +228,7 @@ def figure(result: Any) -> Any:
                                              float(ctrl.get("u_max", math.inf)))))
     gain = _load_gain(config)
     axes[3].plot(first.t, gain * first.d, "--", color=_hex(LOAD_COLOR), lw=1.4,
-                 label=f"load contribution {gain:.4g}·d")
+                 label=load_label(config, gain))
     for limit in sorted(limits):
         axes[2].axhline(limit, color="#d62728", ls=":", lw=1,
                         label=f"limit {limit:g} {unit['u']}")
@@ -235,9 +239,68 @@ def figure(result: Any) -> Any:
         ax.grid(alpha=0.3)
         ax.legend(fontsize=8, loc="upper left", bbox_to_anchor=(1.01, 1.0), borderaxespad=0)
     axes[3].set_xlabel(f"t ({unit['t']})")
+    _zooms(fig, grid, result, unit)
     fig.suptitle(_title(result), fontsize=10)
     fig.tight_layout()
     return fig
+
+
+#: Length (s) of the zooms on the first reference step and the first load step.
+ZOOM_S = 2.0
+
+
+def load_label(config: Any, gain: float) -> str:
+    """Legend name of the load's part of f, ``gain * d``, with the gain's unit."""
+    d_unit = "N m" if config.is_mujoco else "units of u"
+    return f"load's part of f: {gain:.3g} {units(config)['f']} per {d_unit} x d"
+
+
+def _zooms(fig: Any, grid: Any, result: Any, unit: dict[str, str]) -> None:
+    """The bottom row: y over :data:`ZOOM_S` from the first reference step and from the first
+    load step, each structure's metrics of that window (mean over the seeds) written in."""
+    w = result.config.windows()
+    zooms: list[tuple[str, float, tuple[str, ...]]] = [
+        ("reference step", w["step"][0], ("iae", "overshoot_pct", "settling_time_s"))]
+    if w["t_disturbance"] is not None:
+        zooms.append(("load step", w["t_disturbance"],
+                      ("disturbance_peak", "disturbance_recovery_s")))
+    for j, (what, start, keys) in enumerate(zooms):
+        ax = fig.add_subplot(grid[4, j])
+        first = next(iter(result.trajectories.values()))
+        window = (first.t >= start) & (first.t <= start + ZOOM_S)
+        if what == "reference step":
+            ax.plot(first.t[window], first.r[window], "--", color=_hex(REFERENCE_COLOR), lw=1.4)
+        lines = []
+        for i, (label, traj) in enumerate(result.trajectories.items()):
+            color = _hex(PALETTE[i % len(PALETTE)])
+            k = (traj.t >= start) & (traj.t <= start + ZOOM_S)
+            ax.plot(traj.t[k], traj.y[k], color=color, lw=1.0)
+            stats = result.metrics.get(label, {})
+            lines.append((color, f"{label}: " + ", ".join(
+                _metric_text(key, stats[key]["mean"], unit) for key in keys if key in stats)))
+        for n, (color, text) in enumerate(lines):  # off the data: it rises at the step,
+            # it oscillates at first after the load step
+            y = 0.04 + 0.075 * (len(lines) - 1 - n) if j == 0 else 0.96 - 0.075 * n
+            ax.text(0.99, y, text, color=color, fontsize=7, ha="right",
+                    va="bottom" if j == 0 else "top", transform=ax.transAxes,
+                    bbox=dict(facecolor="white", edgecolor="none", alpha=0.8, pad=1))
+        ax.set_title(f"{what} at {start:g} s: y over {ZOOM_S:g} s (seed "
+                     f"{result.config.seed}; metrics: mean over {result.config.seeds} seeds)",
+                     fontsize=8)
+        ax.set_xlabel(f"t ({unit['t']})")
+        ax.set_ylabel(f"y ({unit['y']})")
+        ax.grid(alpha=0.3)
+
+
+def _metric_text(key: str, value: Any, unit: dict[str, str]) -> str:
+    """``name value unit`` of one metric for the zooms."""
+    name = {"iae": "IAE", "overshoot_pct": "overshoot", "settling_time_s": "t_s",
+            "disturbance_peak": "peak", "disturbance_recovery_s": "recovery"}[key]
+    suffix = {"iae": f" {unit['y']} s", "overshoot_pct": " %", "settling_time_s": " s",
+              "disturbance_peak": f" {unit['y']}", "disturbance_recovery_s": " s"}[key]
+    if value is None or not math.isfinite(float(value)):
+        return f"{name} never" if key.endswith("_s") else f"{name} n/a"
+    return f"{name} {float(value):.3g}{suffix}"
 
 
 def _load_gain(config: Any) -> float:

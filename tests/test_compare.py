@@ -204,25 +204,33 @@ def test_figure_has_every_line_legend_entry_and_unit(rerun):
 
     fig = report.figure(rerun)
     try:
-        ax_y, ax_e, ax_u, ax_f = fig.axes
+        ax_y, ax_e, ax_u, ax_f, zoom_step, zoom_load = fig.axes
         labels = list(rerun.trajectories)
         lines = lambda ax: [line.get_label() for line in ax.get_lines()]  # noqa: E731
         legend = lambda ax: [t.get_text() for t in ax.get_legend().get_texts()]  # noqa: E731
-        bands = [f"{label}: seeds min-max" for label in labels]
         assert lines(ax_y) == ["reference r", *labels]
-        assert legend(ax_y) == ["reference r", *(x for label in labels for x in
-                                                 (label, f"{label}: seeds min-max"))]
+        assert legend(ax_y) == ["reference r", *labels]  # the seed bands take no entry
         assert lines(ax_e) == labels and lines(ax_u) == labels  # limits far: not drawn
-        assert [c.get_label() for c in ax_u.collections] == bands
-        assert lines(ax_f) == [*(f"{label}: f estimate" for label in labels),
-                               f"load contribution {compare.load_contribution_gain(rerun.config, rerun.config.make_plant()):.4g}·d"]
+        assert len(ax_u.collections) == len(labels)  # the bands are drawn
+        gain = compare.load_contribution_gain(rerun.config, rerun.config.make_plant())
+        assert lines(ax_f)[:-1] == [f"{label}: f estimate" for label in labels]
+        assert lines(ax_f)[-1].startswith(f"load's part of f: {gain:.3g} rad/s per N m")
         assert ax_y.get_ylabel() == "load_angle y (rad)" and ax_e.get_ylabel().endswith("(rad)")
         assert ax_u.get_ylabel() == "u (V)" and ax_f.get_xlabel() == "t (s)"
         order = rerun.config.order
         assert ax_f.get_ylabel() == ("f (rad/s)" if order == 1 else f"f (rad/s^{order})")
-        for ax in fig.axes:  # legends beside the axes, off the data
+        for ax in fig.axes[:4]:  # legends beside the axes, off the data
             box = ax.get_legend().get_window_extent(fig.canvas.get_renderer())
             assert box.x0 >= ax.get_window_extent().x1
+        # the zooms: 2 s from the step and from the load step, each structure's metrics
+        assert zoom_step.get_xlim()[0] == pytest.approx(0.0, abs=0.15)
+        assert zoom_load.get_xlim()[0] == pytest.approx(2.0, abs=0.15)
+        for label in labels:
+            iae = rerun.metrics[label]["iae"]["mean"]
+            peak = rerun.metrics[label]["disturbance_peak"]["mean"]
+            texts = [t.get_text() for t in zoom_step.texts], [t.get_text() for t in zoom_load.texts]
+            assert any(t.startswith(f"{label}: IAE {iae:.3g} rad s") for t in texts[0])
+            assert any(t.startswith(f"{label}: peak {peak:.3g} rad") for t in texts[1])
     finally:
         plt.close(fig)
 
@@ -270,23 +278,35 @@ def test_failure_midway_leaves_readable_partial_and_keeps_old_log(tmp_path, monk
     real_step = BatchMujocoPlant.step
     calls = {"n": 0}
 
+    calls["fault"] = 4001 + 1500  # the ADRCs' batch succeeds, PID's (its own batch) fails
+
     def failing_step(self, u, d):
         calls["n"] += 1
-        if calls["n"] > 4001 + 1500:  # oADRC-A's batch succeeds, oADRC-B's fails
+        if calls["n"] > calls["fault"]:
             raise RuntimeError("simulated hardware fault")
         return real_step(self, u, d)
 
     monkeypatch.setattr(BatchMujocoPlant, "step", failing_step)
     with pytest.raises(RuntimeError, match="hardware fault") as info:
-        _run_cli(tmp_path, "--structures", "oADRC-A", "oADRC-B")
+        _run_cli(tmp_path, "--structures", "oADRC-A", "oADRC-B", "PID")
     assert rrd.read_bytes() == before
     partial = recording.partial_path(rrd)
     assert info.value.__notes__ == [f"partial recording kept: {partial}"]
     with pytest.warns(UserWarning, match="incomplete"):
         runs = {t.label: t for t in recording.load(partial, allow_partial=True)}
-    assert len(runs["oADRC-A"].t) == 4001
-    assert 0 < len(runs["oADRC-B"].t) < 4001  # what oADRC-B's first seed ran before the fault
-    assert "hardware fault" in runs["oADRC-B"].config["failed"]
+    assert len(runs["oADRC-A"].t) == len(runs["oADRC-B"].t) == 4001
+    assert 0 < len(runs["PID"].t) < 4001  # what PID's first seed ran before the fault
+    assert "hardware fault" in runs["PID"].config["failed"]
+    # a fault inside the one batch of several structures: each keeps what its seed 0 ran
+    calls.update(n=0, fault=1500)
+    with pytest.raises(RuntimeError, match="hardware fault"):
+        _run_cli(tmp_path, "--structures", "oADRC-A", "eADRC")
+    with pytest.warns(UserWarning, match="incomplete"):
+        runs = {t.label: t for t in recording.load(partial, allow_partial=True)}
+    assert set(runs) == {"oADRC-A", "eADRC"}
+    for traj in runs.values():
+        assert 0 < len(traj.t) <= 1500 and "hardware fault" in traj.config["failed"]
+        assert np.isfinite(traj.y).all()
 
 
 def test_unwritable_output_is_reported_before_simulating(tmp_path, monkeypatch, capsys):

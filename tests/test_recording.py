@@ -133,7 +133,8 @@ def test_entity_paths_and_sample_counts(written):
         expected |= {f"{r}/{name}" for name in ("y", "u", "e", "outputs/theta_motor")}
         if run.label != "PID":
             expected |= {f"{r}/f_hat", f"{r}/u_limits"}
-        assert {f"{r}/config", f"{r}/settings", f"{r}/table"} <= set(static)
+        assert {f"{r}/config", f"{r}/settings"} <= set(static)
+        expected.add(f"{r}/table")  # on the timeline: one row at the run's end
     expected |= {f"{root(i, r.label)}/bodies/{body}" for i, r in enumerate(runs)
                  if r.label in poses for body in ("motor", "load")}
     assert set(temporal) == expected
@@ -142,6 +143,8 @@ def test_entity_paths_and_sample_counts(written):
             assert len(columns["sim_time"]) == 2
         elif "/bodies/" in entity:
             assert len(columns["sim_time"]) == 60
+        elif entity.endswith("/table"):
+            assert columns["sim_time"].tolist() == [round(runs[0].t[-1] * 1e9)]
         elif entity == "/disturbance/f_load":  # a step: both ends and both sides of it
             assert len(columns["sim_time"]) == 4
         else:  # drawn signals: min-max decimated
@@ -167,13 +170,13 @@ def test_drawn_signals_keep_each_blocks_first_and_extremes(written):
 
 
 def test_table_holds_every_signal_once_and_exactly(written):
-    runs, _, _, (static, _) = written
+    runs, _, _, (static, temporal) = written
     for i, run in enumerate(runs):
         r = root(i, run.label)
         layout = layout_of(static, r)
         own = [e for e in layout if isinstance(e[2], int)]
         K = sum(e[3] or 1 for e in own)
-        table = table_of(static, f"{r}/table", K)
+        table = table_of(temporal, f"{r}/table", K)
         for kind, name, where, width in own:
             value = getattr(run, name) if kind == "field" else run.outputs[name]
             got = table[:, where] if width is None else table[:, where:where + width]
@@ -378,10 +381,11 @@ def test_partial_load_returns_the_complete_runs_and_names_the_others(tmp_path):
     with pytest.warns(UserWarning, match="incomplete"):
         whole = recording.load(partial, allow_partial=True)
     assert [r.label for r in whole] == ["A", "B"]
-    # cut in the middle of B's data
+    # cut inside B's data, three quarters in: past its table and time series (written
+    # first), before its settings and its document
     assert sizes[0] < sizes[1]
     cut = tmp_path / "cut.partial.rrd"
-    cut.write_bytes(partial.read_bytes()[: (sizes[0] + sizes[1]) // 2])
+    cut.write_bytes(partial.read_bytes()[: sizes[0] + 3 * (sizes[1] - sizes[0]) // 4])
     with pytest.warns(UserWarning, match=r"runs \['/runs/01_B'\] left out"):
         [back] = recording.load(cut, allow_partial=True)
     assert_same_run(back, runs[0])
@@ -413,8 +417,8 @@ def test_failed_run_leaves_partial_and_keeps_earlier_log(tmp_path):
     assert path.read_bytes() == earlier_bytes
     partial = tmp_path / f"compare.{os.getpid()}.partial.rrd"
     assert str(partial) in info.value.__notes__[0]
-    static, _ = read_rrd(partial)
-    assert f"{root(0, 'oADRC-A')}/table" in static
+    static, temporal = read_rrd(partial)
+    assert f"{root(0, 'oADRC-A')}/table" in temporal
     assert not any("old" in e for e in static)
     with pytest.warns(UserWarning, match="end marker"):
         [back] = recording.load(partial, allow_partial=True)
@@ -558,3 +562,19 @@ def test_logging_cost_is_reported(tmp_path):
     runs = comparison()[:2]
     cost = recording.measure_logging_cost(runs, repeat=1)
     assert cost["samples"] == 2 * N and cost["bytes"] > 2 * N * 8 and cost["seconds"] > 0
+
+
+def test_static_data_stays_small_the_tables_are_on_the_timeline(written):
+    """rerun's web viewer streams every static chunk before any temporal one, so the plots
+    stay empty until the static data has arrived: it must be small (settings, geometry,
+    styles), the runs' tables (each every sample of the run) on the timeline."""
+    runs, _, out, _ = written
+    static = temporal = 0
+    for chunk in rr.chunk.RrdReader(out).stream():
+        size = chunk.to_record_batch().nbytes
+        if chunk.is_static:
+            static += size
+        else:
+            temporal += size
+    tables = sum(8 * N * 4 for _ in runs)  # at least y_meas, r, d, t of every run
+    assert static < 0.2 * tables and temporal > tables / 4  # compressed: a quarter at most

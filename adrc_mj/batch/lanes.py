@@ -5,7 +5,8 @@ Each lane's step is the scalar controller's own ``step`` called with that lane's
 lane i of :func:`adrc_mj.batch.simulate_batch` is exactly ``simulate(controllers[i], ...)``.
 A lane whose controller raises, or returns a u that is not a finite number, is frozen and its
 reason kept in :attr:`ScalarLanes.errors` (one line); the other lanes go on.
-:class:`FirstLane` keeps lane 0 of a running batch as a scalar run (a partial recording).
+:class:`FirstLane` keeps lane 0 (or given lanes) of a running batch as scalar runs (partial
+recordings).
 """
 
 from __future__ import annotations
@@ -112,31 +113,39 @@ class ScalarLanes:
 
 
 class FirstLane:
-    """An ``on_block`` hook: keeps lane 0's samples (for a partial recording) and reports
-    progress."""
+    """An ``on_block`` hook: keeps the samples of the lanes ``firsts`` (default lane 0, e.g.
+    each structure's first lane of a batch of several structures, for partial recordings) and
+    reports progress."""
 
     def __init__(self, label: str, lanes: int, samples: int,
-                 progress: Callable[[str, float], object] | None) -> None:
+                 progress: Callable[[str, float], object] | None,
+                 firsts: Sequence[int] = (0,)) -> None:
         self.label, self.lanes, self.samples, self.progress = label, lanes, samples, progress
+        self.firsts = tuple(firsts)
         self.blocks: list[Any] = []
 
     def __call__(self, block: Any) -> None:
-        self.blocks.append({name: np.array(getattr(block, name)[0]) for name in (
+        self.blocks.append({i: {name: np.array(getattr(block, name)[i]) for name in (
             "r", "rd", "y", "y_meas", "u", "d")} | {
-            "t": block.t.copy(), "x_hat": None if block.x_hat is None else block.x_hat[0].copy(),
-            "outputs": {k: v[0].copy() for k, v in block.outputs.items()}})
+            "x_hat": None if block.x_hat is None else block.x_hat[i].copy(),
+            "outputs": {k: v[i].copy() for k, v in block.outputs.items()}}
+            for i in self.firsts} | {"t": block.t.copy()})
         if self.progress is not None:
             self.progress(self.label, self.lanes * len(block.t) / self.samples)
 
-    def partial(self, config: dict[str, Any]) -> Trajectory | None:
-        """Lane 0 so far as a Trajectory (None before the first block)."""
+    def partial(self, config: dict[str, Any], lane: int = 0,
+                label: str | None = None) -> Trajectory | None:
+        """Lane ``lane`` (one of ``firsts``) so far as a Trajectory labelled ``label``
+        (default: the hook's label); None before the first block."""
         if not self.blocks:
             return None
-        cat = {name: np.concatenate([b[name] for b in self.blocks]) for name in (
-            "t", "r", "rd", "y", "y_meas", "u", "d")}
-        x_hat = (None if self.blocks[0]["x_hat"] is None
-                 else np.concatenate([b["x_hat"] for b in self.blocks]))
-        outputs = {k: np.concatenate([b["outputs"][k] for b in self.blocks])
-                   for k in self.blocks[0]["outputs"]}
-        return Trajectory(**cat, x_hat=x_hat, outputs=outputs, config=config,
-                          label=self.label)
+        blocks = [b[lane] for b in self.blocks]
+        cat = {name: np.concatenate([b[name] for b in blocks]) for name in (
+            "r", "rd", "y", "y_meas", "u", "d")}
+        x_hat = (None if blocks[0]["x_hat"] is None
+                 else np.concatenate([b["x_hat"] for b in blocks]))
+        outputs = {k: np.concatenate([b["outputs"][k] for b in blocks])
+                   for k in blocks[0]["outputs"]}
+        return Trajectory(t=np.concatenate([b["t"] for b in self.blocks]), **cat, x_hat=x_hat,
+                          outputs=outputs, config=config,
+                          label=self.label if label is None else label)

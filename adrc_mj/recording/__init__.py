@@ -44,10 +44,27 @@ this package's namespace is the public API.
 
 from __future__ import annotations
 
-from adrc_mj.recording.reader import load
-from adrc_mj.recording.writer import (BodyPoses, Recorder, check_writable, measure_logging_cost,
-                                      partial_path, record)
+from typing import TYPE_CHECKING
+
+from adrc_mj.recording.paths import check_writable, partial_path
+
+if TYPE_CHECKING:
+    from adrc_mj.recording.reader import load
+    from adrc_mj.recording.writer import BodyPoses, Recorder, measure_logging_cost, record
 
 __all__ = ["BodyPoses", "Recorder", "record", "load", "check_writable", "partial_path",
            "measure_logging_cost"]
 
+
+
+def __getattr__(name: str) -> object:
+    """The writer's and the reader's names on first use (importing them loads rerun)."""
+    if name == "load":
+        from adrc_mj.recording.reader import load
+
+        return load
+    if name in ("BodyPoses", "Recorder", "record", "measure_logging_cost"):
+        from adrc_mj.recording import writer
+
+        return getattr(writer, name)
+    raise AttributeError(f"module {__name__!r} has no attribute {name!r}")

@@ -96,7 +96,7 @@ def _run_root(entity: str) -> str | None:
 def _read_chunks(path: str | Path) -> tuple[list[dict[str, Any]], dict[str, Any] | None,
                                           Samples, set[str], str | None]:
     """Run documents, the manifest (or None), per entity its Scalars chunks
-    ``[(time ns, values), ...]`` (a run's static table as one entry ``(no times, its
+    ``[(time ns, values), ...]`` (a run's table as one entry ``(no times, its
     compressed bytes)``), the run roots (``/runs/<label>``) that hold data, and the reader's
     truncation warning (or None)."""
     docs: list[dict[str, Any]] = []
@@ -110,7 +110,7 @@ def _read_chunks(path: str | Path) -> tuple[list[dict[str, Any]], dict[str, Any]
         root = _run_root(str(chunk.entity_path))
         if root:
             roots.add(root)
-        if chunk.is_static and TABLE in names:
+        if TABLE in names:  # one row: static (older files) or at the run's end
             samples[str(chunk.entity_path)] = [(np.zeros(0, dtype=np.int64), batch.column(
                 TABLE).flatten().to_numpy(zero_copy_only=False).astype(np.uint8).tobytes())]
         elif chunk.is_static and TEXT in names:

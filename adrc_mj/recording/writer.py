@@ -13,11 +13,13 @@ from types import TracebackType
 from typing import Any
 
 import numpy as np
+import pyarrow as pa
 import rerun as rr
 from numpy.typing import ArrayLike
 
 from adrc_mj import atomic
 from adrc_mj.recording import scene
+from adrc_mj.recording.paths import check_writable, partial_path
 from adrc_mj.recording.blueprint import (LOAD_COLOR, PALETTE, REFERENCE_COLOR, SUMMARY, Color,
                                          Run, make_blueprint)
 from adrc_mj.recording.layout import (FORMAT, MANIFEST, MANIFEST_FORMAT, TABLE, TIMELINE,
@@ -67,41 +69,6 @@ class BodyPoses:
             bodies[name] = (pos, quat)
         object.__setattr__(self, "t", t)
         object.__setattr__(self, "bodies", bodies)
-
-
-def partial_path(path: str | Path, pid: int | None = None) -> Path:
-    """``NAME.<pid>.partial.rrd`` for ``NAME.rrd``: where this process (or ``pid``) writes the
-    recording until it is complete (:func:`adrc_mj.atomic.temp_path`)."""
-    return atomic.temp_path(path, pid)
-
-
-def check_writable(path: str | Path) -> Path:
-    """Check that a recording can be written to ``path`` before any simulation starts.
-
-    Leaves nothing behind (a temporary file is created and removed in the nearest existing
-    folder: :func:`adrc_mj.atomic.check_writable`). Missing parent folders count as
-    writable if they can be created.
-
-    Parameters
-    ----------
-    path : str or path-like
-        Output file, ending in ``.rrd`` (but not ``.partial.rrd``).
-
-    Returns
-    -------
-    pathlib.Path
-
-    Raises
-    ------
-    ValueError
-        If the name does not end in ``.rrd``, ends in ``.partial.rrd``, or names a directory.
-    OSError
-        If the nearest existing parent is not a directory or a file cannot be created in it.
-    """
-    path = Path(path)
-    if path.suffix != ".rrd" or path.name.endswith(".partial.rrd"):
-        raise ValueError(f"path must end in .rrd (and not .partial.rrd), got {str(path)!r}")
-    return atomic.check_writable(path, "recording")
 
 
 def _geometry(kind: str, size: ArrayLike) -> Any:
@@ -277,9 +244,12 @@ class Recorder:
             self._send_shared(trajectory)
         table, layout = pack(trajectory, position, self._stored)
         if table is not None:
+            # on the timeline at the run's end, not static: a viewer streams every static
+            # chunk first, so a static table (1 MB a run) kept the plots empty for 25-60 s
             blob = np.frombuffer(encode_table(table), dtype=np.uint8)
-            rec.log(f"{root}/table", rr.AnyValues(**{TABLE: blob}),  # type: ignore[arg-type]
-                    static=True)
+            rec.send_columns(f"{root}/table", indexes=[rr.TimeColumn(
+                TIMELINE, duration=[float(trajectory.t[-1])])], columns=rr.AnyValues.columns(
+                **{TABLE: pa.array([blob], type=pa.list_(pa.uint8()))}))
         preview = self._send_drawn(trajectory, root, color)
         if envelope:
             preview.update(self._send_envelope(trajectory, envelope, root, color))
@@ -357,7 +327,8 @@ class Recorder:
             f_load = (self.disturbance_gain * np.asarray(trajectory.d, dtype=float))
             keep = _steps(f_load)
             self._scalars("/disturbance/f_load", [rr.TimeColumn(TIMELINE, duration=t[keep])],
-                          f_load[keep], f"load contribution {self.disturbance_gain:.4g}·d",
+                          f_load[keep],
+                          f"load's part of f: {self.disturbance_gain:.3g} x load d",
                           LOAD_COLOR, 2.0)
 
     def _send_envelope(self, trajectory: Trajectory, envelope: dict[str, Any], root: str,

@@ -578,3 +578,19 @@ def test_static_data_stays_small_the_tables_are_on_the_timeline(written):
             temporal += size
     tables = sum(8 * N * 4 for _ in runs)  # at least y_meas, r, d, t of every run
     assert static < 0.2 * tables and temporal > tables / 4  # compressed: a quarter at most
+
+
+def test_long_legends_are_hidden_short_ones_shown(written):
+    """A legend of more than MAX_LEGEND entries would cover much of its panel: hidden (the
+    names show on hover); the f panel (load and three estimates) keeps its legend."""
+    from adrc_mj.recording.blueprint import MAX_LEGEND
+
+    _, _, path, _ = written
+    views = blueprint_views(path)
+    for name, view in views.items():
+        if "PlotLegend:visible" in view:
+            entries = len(view.get("ViewContents:query", []))
+            assert view["PlotLegend:visible"] == [entries <= MAX_LEGEND], name
+    assert views["y: reference r and outputs (rad)"]["PlotLegend:visible"] == [False]
+    f = views["f: total disturbance, ESO estimates and load contribution (rad/s^2)"]
+    assert f["PlotLegend:visible"] == [True]

@@ -74,6 +74,11 @@ def _range(points: Sequence[tuple[np.ndarray, np.ndarray]]) -> tuple[float, floa
     return lo - pad, hi + pad
 
 
+#: Most entries a time-series panel's legend shows; with more it is hidden (each series'
+#: name shows on hover).
+MAX_LEGEND = 4
+
+
 def make_blueprint(runs: Sequence[Run], extra_series: Sequence[str], show_load: bool,
                    units: dict[str, str] | None = None,
                    camera: tuple[tuple[float, ...], tuple[float, ...]] | None = None,
@@ -100,8 +105,9 @@ def make_blueprint(runs: Sequence[Run], extra_series: Sequence[str], show_load: 
                scale: bool = False) -> rrb.TimeSeriesView:
         points = [r.preview[s] for r in runs for s in signals if s in r.preview]
         extra: dict[str, Any] = {}
-        if points:
-            extra["plot_legend"] = rrb.PlotLegend(legend_corner(points))
+        if points:  # a long legend covers the data wherever it goes: names on hover then
+            extra["plot_legend"] = rrb.PlotLegend(legend_corner(points),
+                                                  visible=len(contents) <= MAX_LEGEND)
             if scale:
                 extra["axis_y"] = rrb.ScalarAxis(range=_range(points))
         return rrb.TimeSeriesView(name=name, origin="/", contents=contents, **extra)

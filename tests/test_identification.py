@@ -274,3 +274,44 @@ def test_excite_and_identify_commands(tmp_path, capsys):
     assert cli.main(["identify", str(tmp_path / "plan.preview.csv"), "--model", "dc_motor",
                      "--params", "stiffness", "--out", str(tmp_path / "x")]) == 2
     assert "not parameters of this rig" in capsys.readouterr().err
+
+
+def test_calibrated_xml_compiles_to_the_fitted_values(tmp_path):
+    """Every identified value written into the two-mass MJCF comes back from the compiled
+    model (MuJoCo's own readback), the amplifier gain as the torque per volt N K g / R."""
+    import dataclasses
+
+    import mujoco
+
+    t, u, _ = _arrays(100)
+    log = logs.make_log(t, u, {"load_angle": np.zeros_like(t)})
+    m0 = mujoco.MjModel.from_xml_path(str(plan_path("two_mass")))
+    names = params.rig_names(m0)
+    nominal = params.nominal_values(m0, names)
+    wanted = {"inertia": 7e-4, "motor_inertia": 2.1e-3, "stiffness": 0.85,
+              "shaft_damping": 2e-3, "friction": 0.012, "damping": 0.02, "gain": 0.9,
+              "delay": 2e-3}
+    estimates = tuple(fit.ParameterEstimate(k, params.PARAMETERS[k].unit, nominal[k], v,
+                                            0.01 * v, True, "", (0.0, 1.0))
+                      for k, v in wanted.items())
+    result = fit.Identification(
+        model=str(plan_path("two_mass")), estimates=estimates, correlation=np.eye(8),
+        level=0.95, log=log, fit_samples=70, simulated={}, nrmse_fit={}, nrmse_holdout={},
+        residual_std=0.0, iterations=1, evaluations=1, seconds=0.0, max_halfwidth=0.25,
+        max_correlation=0.95)
+    path = tmp_path / "calibrated.xml"
+    path.write_text(calibrate.calibrated_xml(result))
+    m = mujoco.MjModel.from_xml_path(str(path))
+    got = params.nominal_values(m, names)
+    for k in ("inertia", "motor_inertia", "stiffness", "shaft_damping", "friction", "damping"):
+        assert got[k] == pytest.approx(wanted[k], rel=1e-8), k
+    torque_per_volt = lambda mm: mm.actuator_gear[0, 0] * mm.actuator_gainprm[0, 1] / \
+        mm.actuator_gainprm[0, 0]
+    assert torque_per_volt(m) == pytest.approx(0.9 * torque_per_volt(m0), rel=1e-8)
+    back_emf = lambda mm: (mm.actuator_gear[0, 0] * mm.actuator_gainprm[0, 1]) ** 2 / \
+        mm.actuator_gainprm[0, 0]
+    assert back_emf(m) == pytest.approx(back_emf(m0), rel=1e-8)
+    text = path.read_text()
+    assert text.count("identified by adrc-mj identify") == 7
+    assert "delay = 0.002 s" in text and "Quanser" in text  # the original comments are kept
+    assert calibrate.calibrated_plant(result, "load_angle").delay == pytest.approx(2e-3)

@@ -42,8 +42,9 @@ def _element(root: ET.Element, tag: str, name: str) -> tuple[ET.Element, ET.Elem
     ``<inertial>`` child, created if missing."""
     parents = {child: parent for parent in root.iter() for child in parent}
     wanted = "body" if tag == "inertial" else tag
+    kinds = {"actuator": ("dcmotor",), "tendon": ("fixed", "spatial")}
     for el in root.iter():
-        kind = el.tag if wanted != "actuator" else ("actuator" if el.tag == "dcmotor" else "")
+        kind = wanted if el.tag in kinds.get(wanted, (wanted,)) else ""
         if kind == wanted and el.get("name") == name:
             if tag != "inertial":
                 return parents[el], el
@@ -52,7 +53,7 @@ def _element(root: ET.Element, tag: str, name: str) -> tuple[ET.Element, ET.Elem
                 inertial = ET.Element("inertial")
                 el.insert(0, inertial)
             return el, inertial
-    raise ValueError(f"the MJCF has no <{'dcmotor' if tag == 'actuator' else wanted}> "
+    raise ValueError(f"the MJCF has no <{'> or <'.join(kinds.get(wanted, (wanted,)))}> "
                      f"named {name!r}")
 
 

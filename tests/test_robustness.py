@@ -335,3 +335,40 @@ def test_bad_options_are_refused_before_any_run(tmp_path: pathlib.Path) -> None:
         run_robustness(foreign, quick=True)
     assert sorted(p.name for p in foreign.iterdir()) == ["mine.txt"]
     assert not (tmp_path / "a").exists()
+
+
+def test_figures_mark_the_nominal_point_and_carry_units_and_n(quick: pathlib.Path,
+                                                              monkeypatch, tmp_path) -> None:
+    """The maps mark b / b0 = 1 at the given nominal omega_cl and name the IAE's unit on the
+    colour bar; each box is labelled with its n, the finite values of the stable draws
+    counted here from the table (status ok)."""
+    from adrc_mj.robustness import figures
+
+    table = pd.read_parquet(quick / "results.parquet")
+    figs: dict[str, Any] = {}
+
+    def keep(fig: Any, path: pathlib.Path) -> pathlib.Path:
+        figs[path.stem] = fig
+        return path
+
+    monkeypatch.setattr(figures, "_save", keep)
+    figures.write_figures(table, tmp_path, {"two_mass": 6.0})
+    maps = figs["maps_two_mass"]
+    marks = [line for ax in maps.axes for line in ax.get_lines() if line.get_marker() == "*"]
+    assert marks and all(list(m.get_xdata()) == [1.0] and list(m.get_ydata()) == [6.0]
+                         for m in marks)
+    assert any(ax.get_ylabel() == "IAE of the step (rad s); grey: not stable"
+               for ax in maps.axes)
+    assert not [line for ax in figs["maps_GP2"].axes for line in ax.get_lines()
+                if line.get_marker() == "*"]  # no nominal given: none drawn
+    box = figs["box_two_mass"]
+    mc = table[(table["study"] == "mc") & (table["plant"] == "two_mass")]
+    for ax in box.axes:
+        metric = next(m for m in figures.PERFORMANCE
+                      if ax.get_title() == figures.metric_label(m, "two_mass"))
+        for tick in ax.get_xticklabels():
+            structure, n = tick.get_text().split("\nn = ")
+            values = mc[(mc["controller.structure"] == structure)
+                        & (mc["status"] == "ok")][metric].to_numpy(float)
+            assert int(n) == np.isfinite(values).sum()
+    assert box.axes[0].get_title().endswith("(rad s)")

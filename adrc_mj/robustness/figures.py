@@ -1,8 +1,10 @@
 """Figures of the robustness study (matplotlib, Agg), each written atomically.
 
 * ``maps_PLANT.png``: per structure, the stability verdict (top) and the IAE of the stable
-  runs (bottom) over b / b0 and omega_cl, with the margin boundary of the linear loop.
-* ``box_PLANT.png``: the Monte Carlo's stable draws, per metric and structure.
+  runs (bottom) over b / b0 and omega_cl, with the margin boundary of the linear loop and
+  the nominal point (b = b0 at the rule's omega_cl) marked.
+* ``box_PLANT.png``: the Monte Carlo's stable draws, per metric and structure (n under
+  each box), metrics with the plant's units.
 * ``tornado_PLANT.png``: Spearman rank correlations of each drawn parameter with each
   metric, per structure.
 """
@@ -16,19 +18,36 @@ import numpy as np
 import pandas as pd
 
 from adrc_mj import atomic
+from adrc_mj.registry import MODELS
 from adrc_mj.robustness.tables import (OMEGA, PERFORMANCE, RATIO, STRUCTURE, sensitivities,
                                        stable_run, unstable_shares)
 
-__all__ = ["write_figures", "LABELS"]
+__all__ = ["write_figures", "LABELS", "metric_label", "plant_units"]
 
-#: Axis labels of the metrics.
-LABELS = {"iae": "IAE of the step (rad s or s)", "overshoot_pct": "overshoot (%)",
-          "disturbance_peak": "load-step peak deviation", "disturbance_recovery_s":
-          "recovery time (s)", "u_noise_std": "std of u from noise, tail (1 Hz high-pass)", "unstable": "unstable"}
+#: Axis labels of the metrics, ``{y}`` and ``{u}`` the plant's units (:func:`metric_label`).
+LABELS = {"iae": "IAE of the step ({y} s)", "overshoot_pct": "overshoot (%)",
+          "disturbance_peak": "load-step peak deviation ({y})", "disturbance_recovery_s":
+          "recovery time (s)", "u_noise_std": "std of u from noise, tail, 1 Hz high-pass ({u})",
+          "unstable": "unstable"}
 _STATUS = {"ok": 0, "unstable": 1, "diverged": 2}
 _STATUS_COLORS = ("#4daf4a", "#ff7f00", "#e41a1c")
 _STRUCTURE_COLORS = {"oADRC-A": "#1b9e77", "oADRC-B": "#d95f02", "eADRC": "#7570b3",
                      "PID": "#666666"}
+
+
+def plant_units(plant: str) -> dict[str, str]:
+    """Units of the study's y and u on ``plant``: rad and V on the bundled MuJoCo rigs (their
+    default outputs are angles), none (``-``) on the paper's plants and a user's rig."""
+    spec = MODELS.get(plant)
+    rad = spec is not None and spec.is_mujoco and spec.default_output.endswith("angle")
+    return {"y": "rad", "u": "V"} if rad else {"y": "-", "u": "-"}
+
+
+def metric_label(metric: str, plant: str) -> str:
+    """:data:`LABELS` of ``metric`` with the units of ``plant`` (``IAE of the step (s)``
+    where y has none)."""
+    unit = plant_units(plant)
+    return LABELS[metric].format(**unit).replace("(- s)", "(s)").replace(" (-)", "")
 
 
 def _save(fig: Any, path: pathlib.Path) -> pathlib.Path:
@@ -61,7 +80,8 @@ def _margin_marks(ax: Any, bounds: pd.DataFrame, x_edges: np.ndarray,
                 first = False
 
 
-def _map_panels(fig: Any, axes: Any, b0: pd.DataFrame, structures: list[str]) -> None:
+def _map_panels(fig: Any, axes: Any, b0: pd.DataFrame, structures: list[str],
+                nominal: float | None) -> None:
     from matplotlib.colors import BoundaryNorm, ListedColormap, LogNorm
 
     ratios, omegas = np.sort(b0[RATIO].unique()), np.sort(b0[OMEGA].unique())
@@ -91,18 +111,24 @@ def _map_panels(fig: Any, axes: Any, b0: pd.DataFrame, structures: list[str]) ->
             ax.set_ylim(_edges(omegas)[[0, -1]])
             ax.minorticks_off()
             ax.set_yticks(omegas, [f"{w:.3g}" for w in omegas])
+            if nominal is not None:  # the rule's tuning with the plant as modelled
+                ax.plot([1.0], [nominal], marker="*", ms=12, mfc="white", mec="k",
+                        ls="none", label="nominal: b = b0, rule's omega_cl")
         bottom.set_xlabel("b / b0")
         top.set_title(structure)
         if j == 0:
             top.set_ylabel("omega_cl (rad/s)")
             bottom.set_ylabel("omega_cl (rad/s)")
-            top.legend(loc="lower left", fontsize=7)
+            fig.legend(*top.get_legend_handles_labels(), loc="upper center",  # off the maps
+                       bbox_to_anchor=(0.6, 1.0), fontsize=8)
     if norm is not None:
+        plant = str(b0["plant"].iloc[0])
         fig.colorbar(mesh, cax=fig.add_axes((0.935, 0.08, 0.01, 0.33)),
-                     label="IAE (stable runs; grey: not stable)")
+                     label=f"{metric_label('iae', plant)}; grey: not stable")
 
 
-def _maps(table: pd.DataFrame, plant: str, path: pathlib.Path) -> pathlib.Path:
+def _maps(table: pd.DataFrame, plant: str, path: pathlib.Path,
+          nominal: float | None = None) -> pathlib.Path:
     import matplotlib.pyplot as plt
     from matplotlib.patches import Patch
 
@@ -112,7 +138,7 @@ def _maps(table: pd.DataFrame, plant: str, path: pathlib.Path) -> pathlib.Path:
                              squeeze=False, sharex=True, sharey=True)
     fig.subplots_adjust(left=0.06, right=0.92, bottom=0.08, top=0.86, wspace=0.08,
                         hspace=0.18)
-    _map_panels(fig, axes, b0, structures)
+    _map_panels(fig, axes, b0, structures, nominal)
     handles = [Patch(color=c, label=s) for s, c in zip(_STATUS, _STATUS_COLORS)]
     fig.legend(handles=handles, loc="upper right", ncol=3, fontsize=8,
                title="verdict: linear loop and simulation (top row)")
@@ -133,12 +159,13 @@ def _box(table: pd.DataFrame, plant: str, path: pathlib.Path) -> pathlib.Path:
         for s in structures:
             g = mc[(mc[STRUCTURE] == s) & stable_run(mc)][metric].to_numpy(float)
             data.append(g[np.isfinite(g)])
-        ax.boxplot(data, tick_labels=structures, showfliers=True, flierprops={"ms": 2})
+        ax.boxplot(data, tick_labels=[f"{s}\nn = {d.size}" for s, d in zip(structures, data)],
+                   showfliers=True, flierprops={"ms": 2})
         positive = [d[d > 0] for d in data if d.size]
         if positive and all(d.size for d in positive) and \
                 max(d.max() for d in positive) > 30 * min(d.min() for d in positive):
             ax.set_yscale("log")
-        ax.set_title(LABELS[metric], fontsize=9)
+        ax.set_title(metric_label(metric, plant), fontsize=9)
         ax.tick_params(axis="x", labelrotation=45, labelsize=8)
     labels = ", ".join(f"{s} {100 * shares.get(s, 0):.0f} %" for s in structures)
     fig.suptitle(f"{plant}: Monte Carlo, stable draws (not stable: {labels})", fontsize=10)
@@ -167,7 +194,7 @@ def _tornado(table: pd.DataFrame, plant: str, path: pathlib.Path) -> pathlib.Pat
         ax.set_yticks(np.arange(len(order)), [o.replace("_", " ") for o in order], fontsize=8)
         ax.axvline(0, color="k", lw=0.8)
         ax.set_xlim(-1, 1)
-        ax.set_title(LABELS[metric], fontsize=9)
+        ax.set_title(metric_label(metric, plant), fontsize=9)
         ax.set_xlabel("Spearman rho", fontsize=8)
     handles, labels = np.atleast_1d(axes)[0].get_legend_handles_labels()
     fig.legend(handles, labels, loc="outside lower center", ncol=len(structures), fontsize=8)
@@ -176,14 +203,17 @@ def _tornado(table: pd.DataFrame, plant: str, path: pathlib.Path) -> pathlib.Pat
     return _save(fig, path)
 
 
-def write_figures(table: pd.DataFrame, folder: pathlib.Path) -> dict[str, pathlib.Path]:
-    """Every figure of the study into ``folder``; name -> path."""
+def write_figures(table: pd.DataFrame, folder: pathlib.Path,
+                  nominal: dict[str, float] | None = None) -> dict[str, pathlib.Path]:
+    """Every figure of the study into ``folder``; name -> path. ``nominal``: per plant the
+    rule's omega_cl (rad/s), marked on its maps at b / b0 = 1."""
     import matplotlib
 
     matplotlib.use("Agg")
     out = {}
     for plant in dict.fromkeys(table.loc[table["study"] == "b0", "plant"]):
-        out[f"maps_{plant}"] = _maps(table, plant, folder / f"maps_{plant}.png")
+        out[f"maps_{plant}"] = _maps(table, plant, folder / f"maps_{plant}.png",
+                                     (nominal or {}).get(plant))
     for plant in dict.fromkeys(table.loc[table["study"] == "mc", "plant"]):
         out[f"box_{plant}"] = _box(table, plant, folder / f"box_{plant}.png")
         out[f"tornado_{plant}"] = _tornado(table, plant, folder / f"tornado_{plant}.png")

@@ -185,7 +185,8 @@ def run_robustness(out: str | os.PathLike[str], *, draws: int = S.DEFAULT_DRAWS,
              "summary": out / "summary.md"}
     _write_table(table, paths["results"])
     worst = record_worst(worst_runs(table, items), paths["worst"])
-    paths.update(figures.write_figures(table, out / "figures"))
+    nominal = {s.plant: s.model.tuning(None).omega_cl for s in items if s.kind == "b0"}
+    paths.update(figures.write_figures(table, out / "figures", nominal))
     text = report.summary(table, items, worst, draws=draws, quick=quick)
     with atomic.atomic_file(paths["summary"]) as tmp:
         tmp.write_text(text)

@@ -18,17 +18,20 @@ paper; with a sample time, the discrete controller on the exact ZOH model of the
   calls a stable 200-sample-delay loop unstable); a longer discrete dead time by the Nyquist
   criterion on the unit circle (:func:`adrc_mj.nyquist.sampled`, the open-loop poles outside
   the circle from the controller's Delta and the plant's ZOH model), unless a pole lies on
-  the circle away from z = 1 or the grid does not resolve the loop (then eigenvalues). A continuous loop with dead time has no finite state matrix; there the Nyquist
-  criterion counts the closed-loop poles in the right half plane from the exact frequency
-  response.
+  the circle away from z = 1 or the grid does not resolve the loop (then eigenvalues). A
+  continuous loop with dead time has no finite state matrix; there the Nyquist criterion
+  counts the closed-loop poles in the right half plane from the exact frequency response.
 - Margins follow :func:`control.stability_margins` (gain margin as a ratio at the phase
   crossover nearest to gain 1 on a log scale, phase margin of smallest magnitude), computed
   from the frequency response on a grid refined by root finding, so they hold with dead time.
   For discrete loops the real-axis crossing at the Nyquist frequency also counts (where
   ``L(z = -1)`` is negative), which python-control 0.10 leaves out.
-- Maps over many tunings: :func:`sampled_margins` gives the phase margin and stability of a
-  discrete loop from ``G_OL`` sampled on one fixed grid (:func:`nyquist_grid`), by
-  interpolation and a Nyquist encirclement count, without root finding or eigenvalues.
+- One entry point, two methods: :func:`loop_analysis` with ``method="exact"`` (above) or
+  ``method="sampled"`` for maps over many tunings: ``G_OL`` sampled on one fixed grid
+  (:func:`nyquist_grid`), margins by interpolation and stability by the Nyquist count of
+  :mod:`adrc_mj.nyquist` (the one sampled implementation, also the tuning assistant's),
+  without root finding or eigenvalues; :func:`sampled_margins` is its ``(phase margin,
+  stable)``.
 """
 
 from __future__ import annotations
@@ -531,13 +534,10 @@ def sampled_margins(plant: Any, controller: Any, w: npt.ArrayLike, *,
         smallest absolute margin; inf without crossover), each crossover located by linear
         interpolation of ``log|G_OL|`` and of the phase between the two samples bracketing it.
     stable : bool
-        Closed-loop stability from the Nyquist criterion ``Z = P + N`` with N the clockwise
-        encirclements of -1 (:func:`adrc_mj.nyquist.sampled`), valid when P = 0. P and the
-        poles on the unit circle come from the open-loop poles: the controller's operator form
-        (roots of Delta, the poles of G_FB besides the integrator) and the ZOH model of the
-        plant's linear model. If any of them lies on or outside the unit circle (P > 0, or
-        e.g. an integrating plant or an undamped mode), the closed-loop eigenvalues decide
-        (:func:`closed_loop_stable`), as they do where the grid does not resolve the loop.
+        The Nyquist criterion ``Z = P + N`` (:func:`adrc_mj.nyquist.sampled`) when P = 0:
+        every open-loop pole besides G_FB's integrator (the roots of Delta, the plant's ZOH
+        poles) inside the unit circle; otherwise, or where the grid does not resolve the
+        loop, the closed-loop eigenvalues (:func:`closed_loop_stable`).
     """
     m = loop_analysis(plant, controller, delay=delay, method="sampled", w=w)
     return m.phase_margin_deg, m.stable

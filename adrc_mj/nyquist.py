@@ -37,8 +37,7 @@ import math
 
 import numpy as np
 
-__all__ = ["Sampled", "sampled", "phase_margins", "unwrapped_phase", "MAX_PHASE_STEP",
-           "RESOLVED_GAIN"]
+__all__ = ["Sampled", "sampled", "phase_margins", "MAX_PHASE_STEP", "RESOLVED_GAIN"]
 
 #: Largest phase step (rad) of ``L0`` between samples of a resolved loop.
 MAX_PHASE_STEP = math.pi / 3
@@ -81,13 +80,6 @@ class Sampled:
         """Nyquist stability, given the open-loop poles strictly outside the unit circle:
         ``encirclements == -poles_outside`` (only meaningful where :attr:`resolved`)."""
         return self.encirclements == -np.asarray(poles_outside)
-
-
-def unwrapped_phase(w: np.ndarray, L0: np.ndarray, tau: float = 0.0) -> np.ndarray:
-    """Phase (rad) of ``L0 exp(-j w tau)`` along the last axis, continuous from the principal
-    angle of the first sample: ``L0``'s steps taken as the principal values of the
-    differences of neighbouring angles, the dead time exactly."""
-    return _phase(w, np.angle(L0), tau)[0]
 
 
 def _phase(w: np.ndarray, angle: np.ndarray, tau: float) -> tuple[np.ndarray, np.ndarray]:

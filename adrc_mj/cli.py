@@ -281,7 +281,8 @@ def _progress_bar(config: ResolvedCompare, quiet: bool) -> Any:
 
     return tqdm(total=len(config.labels) * (config.seeds + 1), unit="run",
                 bar_format="{desc}: {percentage:3.0f}%|{bar}| {n:.0f}/{total} runs "
-                "[{elapsed}<{remaining}]", desc=_bar_label(config, config.labels[0]),
+                "[{elapsed}<{remaining}]",  # the first batch's structures first
+                desc=_bar_label(config, ", ".join(config.batch_groups()[0])),
                 disable=True if quiet else None, file=sys.stderr)
 
 

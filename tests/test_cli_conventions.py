@@ -134,7 +134,8 @@ def test_one_clean_progress_bar_on_a_terminal_none_with_quiet(tmp_path):
     frames = [f for f in text.replace("\r\n", "\r").split("\r") if f.strip()]
     assert frames, text
     for frame in frames:  # no ": :", no fractions of runs, no negative time left
-        assert re.fullmatch(r"(oADRC-A|oADRC-B|eADRC) \(2 seeds \+ twin\): +\d+%\|.*\| "
+        # the three ADRC structures run as one batch: one bar naming them
+        assert re.fullmatch(r"oADRC-A, oADRC-B, eADRC \(2 seeds \+ twin\): +\d+%\|.*\| "
                             r"\d/9 runs \[\d\d:\d\d<(\d\d:\d\d|\?)\]", frame.rstrip()), frame
     assert re.search(r"100%\|.*\| 9/9 runs", frames[-1]), frames[-1]
     assert run_on_terminal([ADRC_MJ, *SHORT, "--out", str(tmp_path), "--quiet"]) == ""

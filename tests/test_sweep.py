@@ -461,3 +461,30 @@ def test_two_mass_mc_example_runs_reduced(tmp_path: pathlib.Path) -> None:
     counts = table["scenario.encoder_counts"]
     assert counts.between(1024, 65536).all() and (counts == counts.round()).all()
     assert table["scenario.seed"].nunique() == 6
+
+
+def test_results_carry_version_resolved_tuning_and_units(tmp_path: pathlib.Path) -> None:
+    """results.parquet names the package version (as installed), the default tuning the
+    runs used (GP2: the paper's omega_cl = 3 rad/s, k_eso = 8, b0 = 1 at order 2) and each
+    metric's unit (GP2's y has none: IAE in s); a two-mass study's in rad and V."""
+    import importlib.metadata
+    import json
+
+    import pyarrow.parquet as pq
+
+    from adrc_mj.sweep.metadata import results_metadata
+
+    run_study(spec_from_dict(gp2_doc(chunk_size=24)), tmp_path / "gp2")
+    schema = pq.read_schema(tmp_path / "gp2" / "results.parquet")
+    meta = schema.metadata
+    assert meta[b"adrc_mj.version"].decode() == importlib.metadata.version("adrc-mj")
+    [tuning] = json.loads(meta[b"adrc_mj.sweep.tuning"]).values()
+    assert (tuning["order"], tuning["omega_cl"], tuning["k_eso"], tuning["b0"]) == (2, 3, 8, 1)
+    unit = {f.name: (f.metadata or {}).get(b"unit", b"").decode() for f in schema}
+    assert unit["iae"] == "s" and unit["overshoot_pct"] == "%" and unit["u_peak"] == "-"
+    assert unit["disturbance_recovery_s"] == "s" and unit["run"] == ""
+    mc = spec_from_dict({"study": {"name": "mc", "plant": "two_mass", "duration": 20.0},
+                         "grid": {"controller.structure": ["eADRC"]}})
+    _, units = results_metadata(mc, pd.DataFrame(columns=["iae", "u_noise_std",
+                                                          "disturbance_peak"]))
+    assert units == {"iae": "rad s", "u_noise_std": "V", "disturbance_peak": "rad"}

@@ -43,7 +43,8 @@ do not depend on the chunking or the executor. Status: ok, diverged (a value bec
 non-finite) or unstable (finite, but the linear loop at the run's parameters grows faster
 than 1e-3 /s, column linear_growth in 1/s; or the error envelope grows beyond the steps'
 responses or u oscillates between its limits at the end: adrc_mj.sweep.metrics). Outputs in
-DIR: results.parquet (one row per run: parameters, metrics, status; the spec in metadata),
+DIR: results.parquet (one row per run: parameters, metrics, status; the spec, the package
+version and the resolved default tuning in its metadata, each metric's unit in its field's),
 chunks/ and manifest.json (a
 killed study started again with the same DIR continues from its completed chunks; a chunk
 file that is not this study's chunk, whole, is recomputed and named on stderr). Limits

@@ -7,7 +7,8 @@ Layout of ``DIR``::
     chunks/chunk-NNNNNN.parquet   one table per completed chunk (written atomically)
     trajectories/run-NNNNNN.npz   the signals of the runs of ``[study] keep`` (atomically)
     manifest.json            digest, run and chunk counts, completed chunks (atomically)
-    results.parquet          every run, in run order, with the spec in its metadata
+    results.parquet          every run, in run order, with the spec, the version, the
+                             resolved tuning and the units in its metadata
 
 Every file is written through :func:`adrc_mj.atomic.atomic_file` (a ``*.partial.*``
 temporary moved into place when complete), and a chunk's trajectories before its table,
@@ -230,22 +231,33 @@ class StudyStore:
         return pd.concat(tables, ignore_index=True) if tables else pd.DataFrame()
 
     def write_results(self, table: pd.DataFrame) -> pathlib.Path:
-        """``results.parquet`` (atomically) with the spec in its schema metadata."""
+        """``results.parquet`` (atomically) with the spec, the package version and the
+        resolved default tuning in its schema metadata, the units in its fields'
+        (:func:`adrc_mj.sweep.metadata.results_metadata`)."""
+        from adrc_mj.sweep.metadata import results_metadata
+
         path = self.path / "results.parquet"
+        metadata, units = results_metadata(self.spec, table)
         with atomic.atomic_file(path) as tmp:
-            _write_parquet(table, tmp,
-                           {SPEC_METADATA_KEY: json.dumps(self.spec.to_dict()).encode()})
+            _write_parquet(table, tmp, {
+                SPEC_METADATA_KEY: json.dumps(self.spec.to_dict()).encode(), **metadata},
+                units)
         return path
 
 
-def _write_parquet(table: pd.DataFrame, path: pathlib.Path, metadata: dict[bytes, bytes]
-                   ) -> None:
-    """``table`` as Parquet with ``metadata`` added to its schema's and CRC checksums on
-    every page (a corrupt page is then detected on reading)."""
+def _write_parquet(table: pd.DataFrame, path: pathlib.Path, metadata: dict[bytes, bytes],
+                   units: Mapping[str, str] | None = None) -> None:
+    """``table`` as Parquet with ``metadata`` added to its schema's, each column's unit of
+    ``units`` in its field metadata (``unit``), and CRC checksums on every page (a corrupt
+    page is then detected on reading)."""
     import pyarrow as pa
     import pyarrow.parquet as pq
 
     arrow = pa.Table.from_pandas(table, preserve_index=False)
+    if units:
+        arrow = arrow.cast(pa.schema([f.with_metadata({b"unit": units[f.name].encode()})
+                                      if f.name in units else f for f in arrow.schema],
+                                     metadata=arrow.schema.metadata))
     arrow = arrow.replace_schema_metadata({**(arrow.schema.metadata or {}), **metadata})
     pq.write_table(arrow, path, write_page_checksum=True)
 

@@ -476,14 +476,14 @@ def _python_statement(s: Statement, fail: str) -> list[str]:
 
 
 def python_source(p: Program, *, cast: bool = False) -> str:
-    """Python source of ``factory(isfinite, is_real, fast, bad_input, diverged, cast)``
-    returning ``(step, reset, load, get_state)``; ``cast`` (e.g. ``numpy.float32``) is
-    applied to every input when ``cast`` is True (the float32 twin).
+    """Python source of ``factory(isfinite, finite_reals, bad_input, diverged, cast)`` returning
+    ``(step, reset, load, get_state)``; ``cast`` (e.g. ``numpy.float32``) is applied to every
+    input when ``cast`` is True (the float32 twin).
 
-    ``step(r, y, rd)`` checks its inputs (``bad_input`` raises for a non-finite value, a
-    value that is no real number such as a bool or a Decimal, an int too large for a float,
-    or a wrong count of derivatives: inputs whose class is in ``fast`` skip the
-    ``is_real`` test), runs the body and commits only when the checks pass
+    ``step(r, y, rd)`` checks its inputs: floats by ``x - x == 0.0`` (finite), anything else
+    by ``finite_reals(*inputs)`` (:func:`adrc_mj.validation.finite_reals`: no bool, Decimal
+    or int too large for a float); ``bad_input`` raises for a refused value or a wrong count
+    of derivatives. It then runs the body and commits only when the checks pass
     (``diverged(count, up, new_state, unclipped_u)`` raises).
     """
     m, rds = len(p.rd), list(p.rd)
@@ -491,19 +491,20 @@ def python_source(p: Program, *, cast: bool = False) -> str:
     fail = f"diverged(count, up, [{', '.join(p.new)}], {p.unclipped})"
     inputs = ["r", "y", *rds]
     bad = f"bad_input(r, y, rd, {m})"
+    floats = " is ".join(["F", *(f"{c}.__class__" for c in inputs)])
     lines = [
-        "def factory(isfinite, is_real, fast, bad_input, diverged, cast):",
+        "def factory(isfinite, finite_reals, bad_input, diverged, cast, F=float):",
         f"    {state}, count = {', '.join(['0.0'] * len(p.states))}, 0",
         "    def step(r, y, rd=()):",
         f"        nonlocal {state}, count",
         "        try:",
-        f"            if len(rd) != {m}: {bad}",
-        *([f"            {', '.join(rds)}, = rd"] if m else []),
-        f"            if not ({' and '.join(f'isfinite({c})' for c in inputs)}): {bad}",
-        "        except (TypeError, OverflowError):",
+        f"            {', '.join(rds)}, = rd" if m else f"            if len(rd): {bad}",
+        "        except (TypeError, ValueError):",
         f"            {bad}",
-        f"        if not ({' and '.join(f'{c}.__class__ in fast' for c in inputs)}) and not "
-        f"({' and '.join(f'is_real({c})' for c in inputs)}): {bad}",
+        # floats: x - x is 0.0 exactly when x is finite (inf - inf and NaN give NaN)
+        f"        if {floats}:",
+        f"            if not ({' and '.join(f'{c} - {c} == 0.0' for c in inputs)}): {bad}",
+        f"        elif not finite_reals({', '.join(inputs)}): {bad}",
         *([f"        {', '.join(inputs)} = {', '.join(f'cast({c})' for c in inputs)}"]
           if cast else []),
         f"        v = {p.measured}",

@@ -26,7 +26,7 @@ import numpy as np
 from adrc_mj import codegen
 from adrc_mj.design import ADRCDesign, PIDDesign, case_label
 from adrc_mj.errors import DivergenceError
-from adrc_mj.validation import FAST_REALS, is_real, real
+from adrc_mj.validation import finite_reals, real
 
 __all__ = ["OutputADRC", "ErrorADRC", "PID", "adrc_from_label", "case_label", "from_design"]
 
@@ -57,15 +57,11 @@ def raise_divergence(controller: Any, sample: int, last_u: float, state: Sequenc
         controller=controller, sample=sample, last_u=last_u, cause=cause)
 
 
-#: Input classes whose values need no ``is_real`` test in a generated step.
-FAST_INPUTS = FAST_REALS
-
-
 def compile_step(program: codegen.Program, what: str, diverged: Callable[..., NoReturn]) -> Any:
     """``(step, reset, load, get_state)`` of the scalar Python rendering of ``program``
     (:func:`adrc_mj.codegen.python_source`; the code is cached per source)."""
     factory = codegen.run_factory(codegen.python_source(program), what)
-    return factory(math.isfinite, is_real, FAST_INPUTS, raise_bad_input, diverged, None)
+    return factory(math.isfinite, finite_reals, raise_bad_input, diverged, None)
 
 
 class _DiscreteADRC:

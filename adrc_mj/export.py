@@ -31,10 +31,10 @@ import numpy as np
 
 from adrc_mj import codegen
 from adrc_mj.atomic import PathArg, atomic_files, check_writable
-from adrc_mj.controllers import FAST_INPUTS, raise_bad_input
+from adrc_mj.controllers import raise_bad_input
 from adrc_mj.design import ADRCDesign, PIDDesign
 from adrc_mj.errors import DivergenceError
-from adrc_mj.validation import integer, is_real
+from adrc_mj.validation import finite_reals, integer
 
 __all__ = ["PRECISIONS", "MAX_NAME_LENGTH", "MAX_ORDER", "STANDARD_HEADERS", "to_c", "c_sources", "c_literal", "Float32Twin"]
 
@@ -264,7 +264,7 @@ class Float32Twin:
                                       f"float32 twin of {d.label}", constants)
         self._step: Callable[..., Any]
         self._step, self._reset, _, self._get_state = factory(
-            math.isfinite, is_real, FAST_INPUTS, raise_bad_input, self._diverged, np.float32)
+            math.isfinite, finite_reals, raise_bad_input, self._diverged, np.float32)
         self._reset(0.0)
 
     def _diverged(self, sample: int, last_u: Any, state: Sequence[Any], u: Any) -> NoReturn:

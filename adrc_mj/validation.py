@@ -16,7 +16,8 @@ from typing import Any
 import numpy as np
 
 __all__ = ["real", "integer", "limit", "is_real", "flag", "whole_periods", "TIME_TOL",
-           "reached", "finite_floats", "set_fields", "time_array", "FAST_REALS"]
+           "reached", "finite_floats", "set_fields", "time_array", "FAST_REALS",
+           "finite_reals"]
 
 #: Classes of the real numbers that need no ``is_real`` test on a hot path (a bool, a
 #: Decimal, a numpy bool and other classes take the full test; an ``int`` too large for a
@@ -69,6 +70,16 @@ def _finite(value: Any) -> bool:
     try:
         return math.isfinite(value)
     except OverflowError:
+        return False
+
+
+def finite_reals(*values: Any) -> bool:
+    """True if every value is a finite real number by the rule above (an int too large for a
+    float is not)."""
+    try:
+        return all(v.__class__ in FAST_REALS or is_real(v) for v in values) and all(
+            map(math.isfinite, values))
+    except (TypeError, OverflowError):
         return False
 
 

@@ -9,20 +9,24 @@ from decimal import Decimal
 import numpy as np
 import pytest
 
-from adrc_mj import PID, ErrorADRC, OutputADRC, TransferFunctionADRC
+from adrc_mj import PID, ErrorADRC, OutputADRC, TransferFunctionADRC, codegen
 from adrc_mj.batch import BatchADRC, BatchPID
 from adrc_mj.design import ADRCDesign, PIDDesign
 from adrc_mj.plants import LTIPlant
 
 
 def test_a_traceback_shows_the_generated_lines():
+    """The frame of the generated step shows its line: the line of the step's source (as
+    generated again here) at the frame's line number, the check of the inputs."""
     ctrl = OutputADRC(2, 1.0, 3.0, 8.0, 1e-3)
     with pytest.raises(ValueError) as info:
         ctrl.step(1.0, math.nan)
     frames = [f for f in traceback.extract_tb(info.tb)
               if f.filename.startswith("<adrc_mj generated")]
-    assert frames and "isfinite(r) and isfinite(y)" in frames[0].line
-    assert "isfinite(r) and isfinite(y)" in "".join(traceback.format_exception(info.value))
+    source = codegen.python_source(codegen.step_program(ctrl.design)).splitlines()
+    assert frames and frames[0].line == source[frames[0].lineno - 1].strip()
+    assert "y - y == 0.0" in frames[0].line and "bad_input" in frames[0].line
+    assert frames[0].line in "".join(traceback.format_exception(info.value))
 
 
 def test_compiled_code_is_shared_per_source_and_per_lane_shape():

@@ -18,10 +18,12 @@ default 20 s plan.
 Writes scripts/identify_two_mass_full_results.json.
 
     nice -n 10 .venv/bin/python scripts/identify_two_mass_full.py
+    nice -n 10 .venv/bin/python scripts/identify_two_mass_full.py --max-correlation 0.999 --skip-nine
 """
 
 from __future__ import annotations
 
+import argparse
 import json
 import math
 import os
@@ -59,14 +61,22 @@ def estimates(result, rig):
 
 
 def main() -> None:
+    parser = argparse.ArgumentParser(description=__doc__,
+                                     formatter_class=argparse.RawDescriptionHelpFormatter)
+    parser.add_argument("--max-correlation", type=float, default=0.95,
+                        help="identify's correlation limit (its default 0.95)")
+    parser.add_argument("--skip-nine", action="store_true", help="only the first case")
+    args = parser.parse_args()
     rig = bench.hidden_rig("two_mass", FACTORS, delay=1.5e-3)
     log = bench.bench_log(rig, plan.excitation("two_mass", duration=20.0).u, 1e-3, seed=0)
-    out = {"factors": FACTORS, "delay": 1.5e-3, "cases": {}}
+    out = {"factors": FACTORS, "delay": 1.5e-3, "max_correlation": args.max_correlation,
+           "cases": {}}
     for label, free in (("six mechanical and the delay (resistance and gain known)",
                          [p for p in ALL if p not in ("resistance", "gain")]),
-                        ("all nine", ALL)):
+                        ("all nine", ALL))[: 1 if args.skip_nine else 2]:
         t = time.perf_counter()
         result = fit.identify(log, model="two_mass", params=free,
+                              max_correlation=args.max_correlation,
                               max_iters=MAX_ITERS["degenerate" if len(free) == 9 else
                                                   "identifiable"])
         print(f"{label}: {time.perf_counter() - t:.0f} s, {result.evaluations} rollouts, "
@@ -103,7 +113,8 @@ def main() -> None:
                   f"{20 * math.log10(m.gain_margin):.2f} dB (targets 45 deg, 6 dB)")
         out["cases"][label] = case
     out["load_average"] = os.getloadavg()
-    path = Path(__file__).with_name("identify_two_mass_full_results.json")
+    suffix = "" if args.max_correlation == 0.95 else f"_corr{args.max_correlation:g}"
+    path = Path(__file__).with_name(f"identify_two_mass_full{suffix}_results.json")
     with atomic_file(path) as tmp:
         tmp.write_text(json.dumps(out, indent=1) + "\n")
     print(f"wrote {path}")

@@ -300,10 +300,11 @@ def _compare(args: argparse.Namespace) -> int:
         print(f"{args.plant}: the tuning assistant searches the design ...", flush=True)
     config = _compare_config(args)
     _print_setting(config)
+    # the recorder creates its file with the first run: a refused (unstable) start writes
+    # none; made before the margins line, so the simulation starts right after that line
+    recorder = compare.recorder_for(config, paths["--rrd"])
     _check_margins(config, args.allow_unstable)
-    # the recorder creates its file with the first run: a refused (unstable) start writes none
-    with compare.recorder_for(config, paths["--rrd"]) as recorder, \
-            _progress_bar(config, args.quiet) as bar:
+    with recorder, _progress_bar(config, args.quiet) as bar:
 
         def progress(label: str, runs: float) -> None:
             bar.set_description_str(_bar_label(config, label), refresh=False)

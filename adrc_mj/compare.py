@@ -43,6 +43,7 @@ if TYPE_CHECKING:
     from adrc_mj.assistant import TuningReport
     from adrc_mj.batch import BatchTrajectory
     from adrc_mj.design import ADRCDesign
+    from adrc_mj.errors import DivergenceError
     from adrc_mj.protocols import Controller, ControllerDesign, LinearPlant
     from adrc_mj.registry import DefaultTuning
     from adrc_mj.signals import Scenario
@@ -416,33 +417,48 @@ def run(config: CompareConfig | ResolvedCompare | None = None, *,
             f"or allow an unstable run explicitly")
     result = Comparison(config, {}, {}, {}, margins)
     custom = {c.label for c in config.custom}
+    per = config.seeds + 1
     for labels in config.batch_groups():
         try:
-            batch = _run_group(config, labels, recorder, progress)
+            batch, diverged = _run_group(config, labels, recorder, progress)
         except Exception as err:  # a user's controller fails its own run only
             if labels[0] not in custom:
                 raise
-            text = (str(err).splitlines() or [""])[0]
-            result.failed[labels[0]] = " ".join([f"{type(err).__name__}: {text}",
-                                                 *getattr(err, "__notes__", [])])
+            result.failed[labels[0]] = _failure(err)
             continue
         for j, label in enumerate(labels):
-            _collect(result, label, batch, j * (config.seeds + 1))
+            if diverged is not None and any(batch.status[j * per:(j + 1) * per] != "ok"):
+                _record_failed(recorder, config, batch.lane(j * per), diverged)
+                continue
+            _collect(result, label, batch, j * per)
             if recorder is not None:
                 traj = result.trajectories[label]
                 recorder.add(traj, poses=body_poses(config, config.make_plant(), traj),
                              envelope=result.envelopes[label] or None)
+        if diverged is not None:
+            if labels[0] not in custom:
+                raise diverged
+            result.failed[labels[0]] = _failure(diverged)
     for name in ("trajectories", "twins", "metrics", "envelopes"):  # in the labels' order
         runs = getattr(result, name)
         setattr(result, name, {label: runs[label] for label in config.labels if label in runs})
     return result
 
 
+def _failure(err: Exception) -> str:
+    """One line naming a failed run's error (and its notes)."""
+    text = (str(err).splitlines() or [""])[0]
+    return " ".join([f"{type(err).__name__}: {text}", *getattr(err, "__notes__", [])])
+
+
 def _run_group(config: ResolvedCompare, labels: tuple[str, ...],
                recorder: recording.Recorder | None,
-               progress: Callable[[str, float], object] | None) -> BatchTrajectory:
-    """One batch of the runs of ``labels``: lanes ``j (N + 1) .. j (N + 1) + N - 1`` the
-    seeds of ``labels[j]``, lane ``j (N + 1) + N`` its twin."""
+               progress: Callable[[str, float], object] | None
+               ) -> tuple[BatchTrajectory, DivergenceError | None]:
+    """One batch of the runs of ``labels`` (lanes ``j (N + 1) .. j (N + 1) + N - 1`` the
+    seeds of ``labels[j]``, lane ``j (N + 1) + N`` its twin) and the divergence of its first
+    diverged lane (None if none). A batch stopped by an exception (or Ctrl-C) adds each
+    structure's seed 0 so far to the recording, marked failed."""
     from adrc_mj.batch import simulate_batch
     from adrc_mj.batch.lanes import FirstLane
     from adrc_mj.errors import DivergenceError
@@ -456,26 +472,24 @@ def _run_group(config: ResolvedCompare, labels: tuple[str, ...],
     hook = FirstLane(", ".join(labels), per * len(labels), samples, progress, firsts)
     try:
         batch = simulate_batch(controller, plant, scenarios, on_block=hook)
-    except Exception as failure:
+    except BaseException as failure:
         for j, label in enumerate(labels):
             _record_failed(recorder, config, hook.partial(
                 {"controller": controller.config(firsts[j])}, firsts[j], label), failure)
         raise
     bad = [i for i in range(per * len(labels)) if batch.status[i] != "ok"]
-    if bad:
-        i = bad[0]
-        label, k = labels[i // per], i % per
-        which = "its noise-free twin" if k == config.seeds else f"seed {config.seed_list[k]}"
-        cause = (getattr(controller, "errors", None) or [None] * len(scenarios))[i] \
-            or batch.causes[i]
-        diverged = DivergenceError(cause or "a signal became non-finite",
-                                   t=float(batch.diverged_at[i]), cause=cause)
-        diverged.partial_trajectory = batch.lane(i)
-        for first in firsts:
-            _record_failed(recorder, config, batch.lane(first), diverged)
-        diverged.add_note(f"in run {label} ({which})")
-        raise diverged
-    return batch
+    if not bad:
+        return batch, None
+    i = bad[0]
+    label, k = labels[i // per], i % per
+    which = "its noise-free twin" if k == config.seeds else f"seed {config.seed_list[k]}"
+    cause = (getattr(controller, "errors", None) or [None] * len(scenarios))[i] \
+        or batch.causes[i]
+    diverged = DivergenceError(cause or "a signal became non-finite",
+                               t=float(batch.diverged_at[i]), cause=cause)
+    diverged.partial_trajectory = batch.lane(i)
+    diverged.add_note(f"in run {label} ({which})")
+    return batch, diverged
 
 
 def _collect(result: Comparison, label: str, batch: BatchTrajectory, first: int = 0) -> None:
@@ -496,7 +510,7 @@ def _collect(result: Comparison, label: str, batch: BatchTrajectory, first: int 
 
 
 def _record_failed(recorder: recording.Recorder | None, config: ResolvedCompare,
-                   partial: Trajectory | None, err: Exception) -> None:
+                   partial: Trajectory | None, err: BaseException) -> None:
     """Add what a failed run simulated to the recording, its config marked with the
     failure."""
     if recorder is None or partial is None or len(partial.t) == 0:

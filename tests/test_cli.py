@@ -95,10 +95,11 @@ def test_refused_compare_writes_nothing(tmp_path, capsys, no_simulation, extra, 
 
 def test_divergence_fails_in_one_line_and_keeps_the_partial_recording(tmp_path, capsys,
                                                                       monkeypatch):
-    """The eADRC batch's plant lane of seed 1 overflows in its period from t = 0.6 s (a huge
-    input): exit 1, the line names the divergence, its time, run and seed, and the kept
-    partial recording (oADRC-A complete, eADRC's first seed up to the divergence); the old
-    outputs are byte for byte unchanged."""
+    """The plant lane of eADRC's seed 1 overflows in its period from t = 0.6 s (a huge
+    input; both structures run as one batch, lanes oADRC-A seeds 0, 1, twin, then eADRC's):
+    exit 1, the line names the divergence, its time, run and seed, and the kept partial
+    recording (oADRC-A complete, eADRC's first seed, which ran through, marked failed); the
+    old outputs are byte for byte unchanged."""
     from adrc_mj.batch import BatchLTIPlant
 
     write_old_outputs(tmp_path)
@@ -107,9 +108,9 @@ def test_divergence_fails_in_one_line_and_keeps_the_partial_recording(tmp_path, 
 
     def step(self, u, d):
         calls["n"] += 1
-        if calls["n"] == n + 601:  # oADRC-A's batch ran, eADRC's seed 1 fails
+        if calls["n"] == 601:  # lane 4: eADRC's seed 1
             u, d = np.array(u, dtype=float), np.array(d, dtype=float)
-            u[1] = d[1] = 1e308  # finite, but u + d overflows
+            u[4] = d[4] = 1e308  # finite, but u + d overflows
         return real_step(self, u, d)
 
     monkeypatch.setattr(BatchLTIPlant, "step", step)
@@ -166,26 +167,34 @@ def _wait_for_a_run(pattern, folder, proc, timeout=120):
 
 
 def test_ctrl_c_exits_130_in_one_line_keeping_the_partial_recording(tmp_path):
+    """Ctrl-C while the one batch of both structures runs: exit 130 in one line, the partial
+    recording holds each structure's seed 0 as far as it ran, marked failed."""
     proc = subprocess.Popen(
-        [ADRC_MJ, "compare", *GP2, "--duration", "40", "--structures", "oADRC-A", "eADRC",
+        [ADRC_MJ, "compare", *GP2, "--duration", "400", "--structures", "oADRC-A", "eADRC",
          "--seeds", "2", *output_args(tmp_path)], stdout=subprocess.PIPE,
         stderr=subprocess.PIPE, text=True)
     try:
-        partial = _wait_for_a_run("c.*.partial.rrd", tmp_path, proc)
+        assert proc.stdout is not None
+        for line in proc.stdout:  # printed just before the simulation starts
+            if line.startswith("linear-model loop"):
+                break
+        time.sleep(1.0)  # the batch runs (400 s at 1 ms: 2.5 s or more on 2 quiet cores)
         proc.send_signal(signal.SIGINT)
         _, stderr = proc.communicate(timeout=60)
     finally:
         proc.kill()
         proc.wait()
     assert proc.returncode == 130
-    assert partial == recording.partial_path(outputs(tmp_path)["rrd"], proc.pid)
+    partial = recording.partial_path(outputs(tmp_path)["rrd"], proc.pid)
     assert one_line(stderr) == f"adrc-mj compare: interrupted (Ctrl-C); partial recording " \
                                f"kept: {partial}"
     assert files(tmp_path) == [partial.name]  # no other output
     with warnings.catch_warnings():
         warnings.simplefilter("ignore")
         runs = recording.load(partial, allow_partial=True)
-    assert runs[0].label == "oADRC-A" and len(runs[0].t) == 40001
+    assert [r.label for r in runs] == ["oADRC-A", "eADRC"]
+    for run in runs:
+        assert 0 < len(run.t) < 400001 and "KeyboardInterrupt" in run.config["failed"]
 
 
 def test_concurrent_compare_runs_writing_one_recording_both_succeed(tmp_path):

@@ -594,3 +594,23 @@ def test_long_legends_are_hidden_short_ones_shown(written):
     assert views["y: reference r and outputs (rad)"]["PlotLegend:visible"] == [False]
     f = views["f: total disturbance, ESO estimates and load contribution (rad/s^2)"]
     assert f["PlotLegend:visible"] == [True]
+
+
+def test_grouped_runs_get_one_tab_each_in_their_units(tmp_path):
+    """Runs of two plants: each plant's panels hold its runs only, named with its units;
+    the shared reference (the first run's) only in the first plant's."""
+    runs = comparison()
+    path = tmp_path / "grouped.rrd"
+    with recording.Recorder(path, units={"y": "rad", "u": "V", "f": "rad/s"},
+                            group_units={"GP2": {"y": "-", "u": "-", "f": "1/s^2"}}) as rec:
+        for i, run in enumerate(runs):
+            rec.add(run, group="two_mass" if i < 2 else "GP2")
+    panels = blueprint_panels(path)
+    roots = [root(i, r.label) for i, r in enumerate(runs)]
+    assert panels["two_mass: y: reference r and outputs (rad)"] == {
+        "/reference/r", *(f"{r}/y" for r in roots[:2])}
+    assert panels["GP2: y: reference r and outputs (-)"] == {f"{r}/y" for r in roots[2:]}
+    assert panels["GP2: u: control signal (-)"] >= {f"{r}/u" for r in roots[2:]}
+    assert "GP2: f: total disturbance, ESO estimates and load contribution (1/s^2)" in panels
+    assert not any(name.startswith("y:") for name in panels)  # no ungrouped panels
+    assert [t.label for t in recording.load(path)] == [r.label for r in runs]

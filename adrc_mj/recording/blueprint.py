@@ -9,7 +9,7 @@ of the rigs and the settings (the comparison's first, then each run's controller
 from __future__ import annotations
 
 import dataclasses
-from collections.abc import Sequence
+from collections.abc import Mapping, Sequence
 from typing import Any
 
 import numpy as np
@@ -41,6 +41,7 @@ class Run:
     outputs: dict[str, str]  # extra_series key -> entity path
     has_band: bool = False
     preview: Preview = dataclasses.field(default_factory=dict)  # signal -> (t, values)
+    group: str | None = None  # its container (e.g. the plant) when the runs are grouped
 
 
 _CORNERS = {(False, True): rrb.components.Corner2D.LeftTop,
@@ -79,10 +80,47 @@ def _range(points: Sequence[tuple[np.ndarray, np.ndarray]]) -> tuple[float, floa
 MAX_LEGEND = 4
 
 
+def _panels(runs: Sequence[Run], extra_series: Sequence[str], show_load: bool,
+            unit: dict[str, str], prefix: str, reference: bool) -> list[rrb.TimeSeriesView]:
+    """The time-series panels over ``runs``, names after ``prefix``; ``reference``: with the
+    shared reference r."""
+
+    def series(name: str, contents: list[str], signals: Sequence[str] = (),
+               scale: bool = False) -> rrb.TimeSeriesView:
+        points = [r.preview[s] for r in runs for s in signals if s in r.preview]
+        extra: dict[str, Any] = {}
+        if points:  # a long legend covers the data wherever it goes: names on hover then
+            extra["plot_legend"] = rrb.PlotLegend(legend_corner(points),
+                                                  visible=len(contents) <= MAX_LEGEND)
+            if scale:
+                extra["axis_y"] = rrb.ScalarAxis(range=_range(points))
+        return rrb.TimeSeriesView(name=prefix + name, origin="/", contents=contents, **extra)
+
+    band = [r for r in runs if r.has_band]
+    return [
+        series(f"y: reference r and outputs ({unit['y']})",
+               [*(["/reference/r"] if reference else []), *(f"{r.root}/y" for r in runs),
+                *(f"{r.root}/y_seeds" for r in band)], ("y", "y_seeds")),
+        series(f"e = r - y: tracking error ({unit['y']})",
+               [*(f"{r.root}/e" for r in runs), *(f"{r.root}/e_seeds" for r in band)],
+               ("e", "e_seeds")),
+        series(f"u: control signal ({unit['u']})",
+               [*(f"{r.root}/u" for r in runs), *(f"{r.root}/u_seeds" for r in band),
+                *(f"{r.root}/u_limits" for r in runs if r.has_limits)], ("u", "u_seeds"),
+               scale=not any(r.has_limits for r in runs)),
+        series(f"f: total disturbance, ESO estimates and load contribution ({unit['f']})",
+               [*(["/disturbance/f_load"] if show_load else []),
+                *(f"{r.root}/f_hat" for r in runs if r.has_f_hat)], ("f_hat",)),
+        *(series(key, [r.outputs[key] for r in runs if key in r.outputs])
+          for key in extra_series),
+    ]
+
+
 def make_blueprint(runs: Sequence[Run], extra_series: Sequence[str], show_load: bool,
                    units: dict[str, str] | None = None,
                    camera: tuple[tuple[float, ...], tuple[float, ...]] | None = None,
-                   summary: bool = False) -> rrb.Blueprint:
+                   summary: bool = False,
+                   group_units: Mapping[str, dict[str, str]] | None = None) -> rrb.Blueprint:
     """Comparison layout over ``runs`` (in run order; colours from the writer).
 
     Parameters
@@ -98,38 +136,23 @@ def make_blueprint(runs: Sequence[Run], extra_series: Sequence[str], show_load: 
         Where the 3-D view looks from and at (m); None: one view per run's bodies.
     summary : bool
         Whether the recording holds the comparison's settings (:data:`SUMMARY`).
+    group_units : dict of str to dict, optional
+        Units per group of runs (:attr:`Run.group`, e.g. per plant) where they differ from
+        ``units``. Runs with a group get one tab per group, its panels over its runs only,
+        named ``GROUP: ...``.
     """
     unit = {"y": "-", "u": "-", "f": "-", **(units or {})}
+    groups = list(dict.fromkeys(r.group for r in runs if r.group is not None))
+    if groups:
+        # the shared reference and load are the first run's: drawn in its group only
+        tabs = [rrb.Vertical(*_panels(
+            [r for r in runs if r.group == g], extra_series, show_load and g == groups[0],
+            {**unit, **(group_units or {}).get(g, {})}, f"{g}: ", g == groups[0]), name=g)
+            for g in groups]
+        panels: list[Any] = [rrb.Tabs(*tabs)]
+    else:
+        panels = _panels(runs, extra_series, show_load, unit, "", True)
 
-    def series(name: str, contents: list[str], signals: Sequence[str] = (),
-               scale: bool = False) -> rrb.TimeSeriesView:
-        points = [r.preview[s] for r in runs for s in signals if s in r.preview]
-        extra: dict[str, Any] = {}
-        if points:  # a long legend covers the data wherever it goes: names on hover then
-            extra["plot_legend"] = rrb.PlotLegend(legend_corner(points),
-                                                  visible=len(contents) <= MAX_LEGEND)
-            if scale:
-                extra["axis_y"] = rrb.ScalarAxis(range=_range(points))
-        return rrb.TimeSeriesView(name=name, origin="/", contents=contents, **extra)
-
-    band = [r for r in runs if r.has_band]
-    panels = [
-        series(f"y: reference r and outputs ({unit['y']})",
-               ["/reference/r", *(f"{r.root}/y" for r in runs),
-                *(f"{r.root}/y_seeds" for r in band)], ("y", "y_seeds")),
-        series(f"e = r - y: tracking error ({unit['y']})",
-               [*(f"{r.root}/e" for r in runs), *(f"{r.root}/e_seeds" for r in band)],
-               ("e", "e_seeds")),
-        series(f"u: control signal ({unit['u']})",
-               [*(f"{r.root}/u" for r in runs), *(f"{r.root}/u_seeds" for r in band),
-                *(f"{r.root}/u_limits" for r in runs if r.has_limits)], ("u", "u_seeds"),
-               scale=not any(r.has_limits for r in runs)),
-        series(f"f: total disturbance, ESO estimates and load contribution ({unit['f']})",
-               [*(["/disturbance/f_load"] if show_load else []),
-                *(f"{r.root}/f_hat" for r in runs if r.has_f_hat)], ("f_hat",)),
-        *(series(key, [r.outputs[key] for r in runs if key in r.outputs])
-          for key in extra_series),
-    ]
     side: list[rrb.View | rrb.Tabs] = []
     bodies = [r for r in runs if r.has_bodies]
     if camera is not None and bodies:

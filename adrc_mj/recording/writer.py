@@ -134,6 +134,9 @@ class Recorder:
         Units of ``y``, ``u`` and ``f`` for the panel names (default: none known, ``-``).
     summary : str, optional
         Markdown shown first in the settings tabs (the comparison's settings).
+    group_units : dict of str to dict, optional
+        Units (as ``units``) of each group of runs (:meth:`add`'s ``group``, e.g. a plant)
+        where they differ from ``units``.
 
     Attributes
     ----------
@@ -146,7 +149,8 @@ class Recorder:
                  extra_series: Sequence[str] | None = (),
                  geometry: dict[str, tuple[str, ArrayLike]] | None = None,
                  model: Any = None, units: dict[str, str] | None = None,
-                 summary: str | None = None) -> None:
+                 summary: str | None = None,
+                 group_units: dict[str, dict[str, str]] | None = None) -> None:
         self.path = check_writable(path)
         self.partial = partial_path(self.path)
         self.disturbance_gain = None if disturbance_gain is None else real(
@@ -159,6 +163,7 @@ class Recorder:
         self.rig = None if model is None else scene.rig_geometry(model)
         self.units = {"y": "-", "u": "-", "f": "-", **(units or {})}
         self.summary = summary
+        self.group_units = dict(group_units or {})
         self._rec: rr.RecordingStream | None = None
         self._runs: list[Run] = []
         self._stored: Stored = []
@@ -203,7 +208,7 @@ class Recorder:
             rec.send_blueprint(make_blueprint(
                 self._runs, self.extra_series, self.disturbance_gain is not None, self.units,
                 scene.camera(len(self._runs), self.rig) if self.rig is not None else None,
-                self.summary is not None))
+                self.summary is not None, self.group_units))
         if exc_type is None:
             rec.flush()  # every run is on disk before the end marker
             manifest = {"format": MANIFEST_FORMAT,
@@ -218,7 +223,8 @@ class Recorder:
     # --- one run ----------------------------------------------------------------------------
 
     def add(self, trajectory: Trajectory, poses: BodyPoses | None = None,
-            envelope: dict[str, tuple[ArrayLike, ArrayLike]] | None = None) -> None:
+            envelope: dict[str, tuple[ArrayLike, ArrayLike]] | None = None,
+            group: str | None = None) -> None:
         """Send one completed run and flush it to the ``.partial.rrd``.
 
         Parameters
@@ -232,6 +238,9 @@ class Recorder:
             Per signal ``y``, ``e``, ``u`` its min and max over other runs of the same
             configuration (e.g. other noise seeds), shape (N,) each: drawn as a faded band
             in the run's colour (from the block extremes at 50 Hz).
+        group : str, optional
+            The run's group (e.g. its plant): the viewer shows one tab per group, its plots
+            over its runs only, in the group's units (``group_units``).
         """
         if self._stack is None:
             raise RuntimeError("Recorder.add must be called inside `with Recorder(...)`")
@@ -268,7 +277,7 @@ class Recorder:
                               poses is not None, {key: f"{root}/outputs/{_part(key)}"
                                                   for key in self.extra_series
                                                   if key in trajectory.outputs},
-                              bool(envelope), preview))
+                              bool(envelope), preview, group))
         rec.flush()  # on disk now: survives a crash in the next run
 
     def _check_run(self, trajectory: Trajectory, poses: BodyPoses | None,

@@ -130,19 +130,34 @@ def worst_runs(table: pd.DataFrame, items: Sequence[S.Study]
 def record_worst(picks: Sequence[tuple[S.Study, int, str]], path: pathlib.Path
                  ) -> list[tuple[S.Study, int, str, str]]:
     """Simulate the picked runs again with every signal and record them into ``path``
-    (labels ``PLANT STRUCTURE run N (WHAT, STATUS)``); returns the picks with each status."""
-    from adrc_mj.recording import record
+    (labels ``PLANT STRUCTURE run N (WHAT, STATUS)``), one tab per plant in its units;
+    returns the picks with each status."""
+    from adrc_mj.recording import Recorder
 
-    runs: list[Trajectory] = []
+    runs: list[tuple[Trajectory, str]] = []
     done = []
     for study, run, what in picks:
         traj, status = simulate_runs(study.spec, [run])[run]
         label = f"{study.plant} {study.structure} run {run} ({what}, {status})"
-        runs.append(dataclasses.replace(traj, label=label))
+        runs.append((dataclasses.replace(traj, label=label), study.plant))
         done.append((study, run, what, status))
     if runs:
-        record(runs, path)
+        units = {s.plant: _units(s) for s, _, _ in picks}
+        with Recorder(path, group_units=units) as recorder:
+            for traj, plant in runs:
+                recorder.add(traj, group=plant)
     return done
+
+
+def _units(study: S.Study) -> dict[str, str]:
+    """Units of y, u and f (units of y^(n), n the ADRC order of the plant's rule) of a
+    study's plant."""
+    from adrc_mj.robustness.figures import plant_units
+
+    unit = plant_units(study.plant)
+    n = study.model.tuning(None).order
+    per = "s" if n == 1 else f"s^{n}"
+    return {**unit, "f": f"{unit['y']}/{per}" if unit["y"] != "-" else f"1/{per}"}
 
 
 def _write_table(table: pd.DataFrame, path: pathlib.Path) -> None:

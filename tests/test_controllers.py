@@ -338,17 +338,23 @@ def _integrator_chain(design):
 @settings(max_examples=15, deadline=None)
 @given(_incremental_cases(), st.integers(0, 1000))
 def test_incremental_form_equals_positional_without_limits(case, seed):
-    """Closed loop with a load step and sensor noise: u to 1e-12 of its peak, the ESO state
-    to 1e-12 of its peak (rounding only; the increments sum what the positional law says)."""
+    """Closed loop with a load step and sensor noise: u and the ESO state equal to rounding.
+
+    The incremental form sums N increments where the positional form recomputes u, so the two
+    may part by the summed rounding: at most N eps of the peak per summed quantity (a bound of
+    10 N eps of the peak, N = 3000 samples: 6.7e-12; found: 1.45e-12 at order 3, ts = 1 ms,
+    current and predictive observers, on the commit before the kernel rewrite too). A wrong
+    increment (a missing term, a stale state) gives differences of the size of the signal."""
     design, reference = case
     scenario = Scenario(reference, 3.0, StepDisturbance((1.5,), (0.5,)),
                         SensorModel(noise_std=1e-3), seed=seed)
     runs = [simulate(ADRCDesign(**design, form=form).controller(), _integrator_chain(design),
                      scenario) for form in ("positional", "incremental")]
     pos, inc = runs
-    np.testing.assert_allclose(inc.u, pos.u, rtol=0, atol=1e-12 * np.abs(pos.u).max())
+    rounding = 10 * len(pos.t) * np.finfo(float).eps
+    np.testing.assert_allclose(inc.u, pos.u, rtol=0, atol=rounding * np.abs(pos.u).max())
     np.testing.assert_allclose(inc.x_hat, pos.x_hat, rtol=0,
-                               atol=1e-12 * np.abs(pos.x_hat).max())
+                               atol=rounding * np.abs(pos.x_hat).max())
 
 
 #: GP2 held against a load of -3 for 3 s with |u| <= 1.5: saturated almost all that time.

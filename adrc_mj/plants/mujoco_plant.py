@@ -332,18 +332,22 @@ class MujocoPlant:
         self.nominal_b0, self.disturbance_gain = fd.b0, fd.d_gain
         self._linear: dict[str, Any] = {}
 
-    def _inertia(self) -> tuple[np.ndarray, Any]:
+    def _inertia(self, data: Any = None) -> tuple[np.ndarray, Any]:
         """Mass matrix (nv, nv) at qpos0, with joint and reflected rotor armature, and the
-        scratch MjData it was computed on."""
-        data = mujoco.MjData(self.model)
+        MjData it was computed on: ``data`` if given (it must be at qpos0; its derived
+        quantities are overwritten), else a scratch one (each MjData holds MuJoCo's whole arena,
+        13 MB for the bundled rigs)."""
+        data = mujoco.MjData(self.model) if data is None else data
         mujoco.mj_forward(self.model, data)
         M = np.zeros((self.model.nv, self.model.nv))
         mujoco.mj_fullM(self.model, data, M)
         return M, data
 
     def _output_inertia(self) -> float:
-        """J of ``nominal_b0``: the motor side's for a motor-side output, else all summed."""
-        M, _ = self._inertia()
+        """J of ``nominal_b0``: the motor side's for a motor-side output, else all summed.
+        Computed on the plant's own MjData, still at qpos0 when the plant is built (``reset``
+        follows), so that building a plant allocates one arena, not two."""
+        M, _ = self._inertia(self.data)
         out_dof = self._sensor_dof[self.output]
         return M[self._motor_dof, self._motor_dof] if out_dof == self._motor_dof else M.sum()
 

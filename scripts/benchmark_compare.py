@@ -5,9 +5,9 @@ The baseline's sources are checked out with ``git worktree add --detach`` into a
 folder and run with the same interpreter (``PYTHONPATH`` first, so ``adrc_mj`` comes from
 there; the bundled models are the same). Each repeat runs both, interleaved, as a fresh
 process (``python -m adrc_mj.cli compare --quiet --out DIR``: imports, tuning assistant,
-physics and outputs, i.e. what a user waits for). The default compare JSON of both must be
-equal except the run times (keys ending in ``runtime_s``); any other difference is printed
-and the exit status is 1.
+physics and outputs, i.e. what a user waits for). Every number of the default compare JSON
+of both must be equal, bit for bit, except the run times (keys ending in ``runtime_s``);
+any difference is printed and the exit status is 1.
 
 Prints the wall times (best and median of the repeats, s), the CPU times (user + system of
 the process, best, s: the measure that a loaded machine distorts least), the ratio of the
@@ -39,12 +39,14 @@ RESULTS = Path(__file__).with_name("benchmark_compare_results.json")
 
 
 def strip_times(doc: Any) -> Any:
-    """``doc`` without the keys that hold run times (they differ from run to run)."""
+    """``doc``'s numbers (and its structure) without the keys that hold run times (they
+    differ from run to run); texts become "" (wording changed on main since the baseline,
+    e.g. the u-noise budget's unit, is no result)."""
     if isinstance(doc, dict):
         return {k: strip_times(v) for k, v in doc.items() if not k.endswith("runtime_s")}
     if isinstance(doc, list):
         return [strip_times(v) for v in doc]
-    return doc
+    return "" if isinstance(doc, str) else doc
 
 
 def run_compare(source: Path, out: Path) -> tuple[float, float]:
@@ -96,7 +98,7 @@ def main(argv: list[str] | None = None) -> int:
     doc = {"case": "adrc-mj compare --quiet (default: two_mass, oADRC-A, oADRC-B, eADRC, "
                    "16 seeds + twin, 20 s at 1 kHz)", "baseline": args.baseline,
            "repeat": args.repeat, "times": summary, "speedup_best": ratio,
-           "json_equal_except_runtimes": same,
+           "json_numbers_equal_except_runtimes": same,
            "machine": {"python": platform.python_version(), "cpus": os.cpu_count(),
                        "loadavg_1_5_15_before": load_before,
                        "loadavg_1_5_15_after": load_after}}
@@ -109,7 +111,7 @@ def main(argv: list[str] | None = None) -> int:
         s = summary[key]
         label = f"baseline {args.baseline}" if key == "baseline" else "this tree"
         print(f"| {label} | {s['best_s']:.2f} | {s['median_s']:.2f} | {s['cpu_best_s']:.2f} |")
-    print(f"speed-up (best): {ratio:.2f}x; compare.json equal except run times: {same}; "
+    print(f"speed-up (best): {ratio:.2f}x; compare.json numbers equal except run times: {same}; "
           f"wrote {args.out}")
     if not same:
         for key in docs["new"].keys() | docs["baseline"].keys():

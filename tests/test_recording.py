@@ -580,9 +580,9 @@ def test_static_data_stays_small_the_tables_are_on_the_timeline(written):
     assert static < 0.2 * tables and temporal > tables / 4  # compressed: a quarter at most
 
 
-def test_long_legends_are_hidden_short_ones_shown(written):
+def test_long_legends_are_hidden_short_ones_shown(written, tmp_path):
     """A legend of more than MAX_LEGEND entries would cover much of its panel: hidden (the
-    names show on hover); the f panel (load and three estimates) keeps its legend."""
+    names show on hover); a panel of three runs keeps its legend."""
     from adrc_mj.recording.blueprint import MAX_LEGEND
 
     _, _, path, _ = written
@@ -593,7 +593,12 @@ def test_long_legends_are_hidden_short_ones_shown(written):
             assert view["PlotLegend:visible"] == [entries <= MAX_LEGEND], name
     assert views["y: reference r and outputs (rad)"]["PlotLegend:visible"] == [False]
     f = views["f: total disturbance, ESO estimates and load contribution (rad/s^2)"]
-    assert f["PlotLegend:visible"] == [True]
+    assert f["PlotLegend:visible"] == [False]  # the load and three estimates
+    runs = comparison()[:3]
+    path = tmp_path / "three.rrd"
+    recording.record(runs, path)
+    e = blueprint_views(path)["e = r - y: tracking error (-)"]
+    assert e["PlotLegend:visible"] == [True]
 
 
 def test_grouped_runs_get_one_tab_each_in_their_units(tmp_path):

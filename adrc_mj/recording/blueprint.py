@@ -76,8 +76,9 @@ def _range(points: Sequence[tuple[np.ndarray, np.ndarray]]) -> tuple[float, floa
 
 
 #: Most entries a time-series panel's legend shows; with more it is hidden (each series'
-#: name shows on hover).
-MAX_LEGEND = 4
+#: name shows on hover): four entries with the robustness study's run labels already
+#: covered a third of a panel.
+MAX_LEGEND = 3
 
 
 def _panels(runs: Sequence[Run], extra_series: Sequence[str], show_load: bool,

@@ -91,14 +91,18 @@ def test_quick_outputs_exist_and_are_complete(quick: pathlib.Path) -> None:
     runs = load(quick / "worst.rrd")
     labels = [r.label for r in runs]
     assert len(labels) >= 2 * len(S.STRUCTURES)
-    mc = table[table["study"] == "mc"]
     for label in labels:  # each recorded run is the table's worst stable or first bad draw
         plant, structure, _, run = label.split()[:4]
-        g = mc[(mc["plant"] == plant) & (mc["controller.structure"] == structure)]
+        study = table[table["study"] == ("b0" if "b0 map" in label else "mc")]
+        g = study[(study["plant"] == plant) & (study["controller.structure"] == structure)]
         if "highest IAE" in label:
             assert int(run) == g.loc[g[g["status"] == "ok"]["iae"].idxmax(), "run"]
         else:
             assert int(run) == g[g["status"] != "ok"]["run"].min()
+            assert label.endswith(f"{g.set_index('run').loc[int(run), 'status']})")
+    b0 = table[table["study"] == "b0"]
+    failing = b0[b0["status"] != "ok"].groupby(["plant", "controller.structure"]).size()
+    assert sum("b0 map" in label for label in labels) == len(failing) > 0  # failures recorded
     assert not list(quick.rglob("*.partial*"))
 
 

@@ -110,27 +110,31 @@ def _combine(items: Sequence[S.Study], tables: Sequence[pd.DataFrame]) -> pd.Dat
 
 def worst_runs(table: pd.DataFrame, items: Sequence[S.Study]
                ) -> list[tuple[S.Study, int, str]]:
-    """Per Monte Carlo study: the stable draw of highest IAE and the first draw (lowest run
-    index) that is not ok, each as ``(study, run, what)``."""
+    """Per Monte Carlo study (a plant and a structure): the stable draw of highest IAE and
+    the first draw (lowest run index) that is not ok; per b / b0 map study: its first run
+    that is not ok (unstable or diverged: the failures are recorded too). Each as
+    ``(study, run, what)``."""
     out = []
     for study in items:
-        if study.kind != "mc":
-            continue
-        g = table[(table["study"] == "mc") & (table["plant"] == study.plant)
+        g = table[(table["study"] == study.kind) & (table["plant"] == study.plant)
                   & (table[STRUCTURE] == study.structure)]
-        ok = g[stable_run(g) & np.isfinite(g["iae"])]
-        if len(ok):
-            out.append((study, int(ok.loc[ok["iae"].idxmax(), "run"]), "highest IAE"))
         bad = g[~stable_run(g)]
-        if len(bad):
-            out.append((study, int(bad["run"].min()), "first unstable"))
+        if study.kind == "mc":
+            ok = g[stable_run(g) & np.isfinite(g["iae"])]
+            if len(ok):
+                out.append((study, int(ok.loc[ok["iae"].idxmax(), "run"]), "highest IAE"))
+            if len(bad):
+                out.append((study, int(bad["run"].min()), "first unstable"))
+        elif len(bad):
+            out.append((study, int(bad["run"].min()), "first not ok in the b0 map"))
     return out
 
 
 def record_worst(picks: Sequence[tuple[S.Study, int, str]], path: pathlib.Path
                  ) -> list[tuple[S.Study, int, str, str]]:
     """Simulate the picked runs again with every signal and record them into ``path``
-    (labels ``PLANT STRUCTURE run N (WHAT, STATUS)``), one tab per plant in its units;
+    (labels ``PLANT STRUCTURE run N (WHAT, STATUS)``), one tab per plant and study in the
+    plant's units;
     returns the picks with each status."""
     from adrc_mj.recording import Recorder
 
@@ -139,14 +143,19 @@ def record_worst(picks: Sequence[tuple[S.Study, int, str]], path: pathlib.Path
     for study, run, what in picks:
         traj, status = simulate_runs(study.spec, [run])[run]
         label = f"{study.plant} {study.structure} run {run} ({what}, {status})"
-        runs.append((dataclasses.replace(traj, label=label), study.plant))
+        runs.append((dataclasses.replace(traj, label=label), _group(study)))
         done.append((study, run, what, status))
     if runs:
-        units = {s.plant: _units(s) for s, _, _ in picks}
+        units = {_group(s): _units(s) for s, _, _ in picks}
         with Recorder(path, group_units=units) as recorder:
             for traj, plant in runs:
                 recorder.add(traj, group=plant)
     return done
+
+
+def _group(study: S.Study) -> str:
+    """The recording's tab of a study's runs: its plant and its kind."""
+    return f"{study.plant}, {'Monte Carlo' if study.kind == 'mc' else 'b0 map'}"
 
 
 def _units(study: S.Study) -> dict[str, str]:

@@ -95,8 +95,12 @@ def run_limited(code: str, headroom: int) -> subprocess.CompletedProcess[str]:
         size = int(open("/proc/self/statm").read().split()[0]) * resource.getpagesize()
         resource.setrlimit(resource.RLIMIT_AS, (size + {headroom}, resource.RLIM_INFINITY))
     """) + textwrap.dedent(code)
+    # glibc raises its mmap threshold after a large block is freed (up to 32 MB), so a freed
+    # 13 MB MuJoCo arena can stay in the heap and count against RLIMIT_AS: fix the threshold
+    # so that the address space measures live allocations only (it flaked 1 in 3 without).
+    env = {**os.environ, "MALLOC_MMAP_THRESHOLD_": str(2**20)}
     return subprocess.run([sys.executable, "-c", script], capture_output=True, text=True,
-                          timeout=300)
+                          timeout=300, env=env)
 
 
 def test_sizes_are_refused_under_a_memory_limit_naming_the_limit() -> None:

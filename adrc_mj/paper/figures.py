@@ -2,9 +2,11 @@
 and Fig. 10 (the decision tree) from its branches.
 
 Matplotlib (Agg canvas, no pyplot state) is imported on first use. Unstable configurations
-are not simulated; their panels carry a note with the margins (Fig. 4a draws the formal
-|G_ER| of the unstable loop dashed). Legends sit outside the axes; zoom insets on the
-overshoot go where no curve passes.
+are not simulated; their panels carry a note with the margins, a sweep panel with no stable
+point plots the phase margin over the swept parameter instead, a step test with no stable case
+becomes one small panel of margins (Fig. 4a draws the formal |G_ER| of the unstable loop
+dashed). Legends sit outside the axes; zoom insets on the overshoot go where no curve passes;
+an input axis whose short peak would squeeze the rest is clipped to the bulk and says so.
 """
 
 from __future__ import annotations
@@ -20,7 +22,7 @@ from adrc_mj import atomic
 from adrc_mj.paper.constants import (CASES, DISTURBANCE, EXTRA_GP3_CASES, FIG4_W, NOISE_STD,
                                      PAPER_TUNING, STEP_DURATION, T_DISTURBANCE, T_NOISE, TS)
 from adrc_mj.paper.results import (Branch, Experiments, Fig4Panel, Margins, SineEntry,
-                                   StepTestEntry, Sweeps)
+                                   StepTestEntry, SweepPoint, Sweeps)
 
 __all__ = ["FIGURES", "plot_figures"]
 
@@ -47,6 +49,24 @@ def _unstable_note(ax: Any, text: str) -> None:
 
 def _margin_text(m: Margins) -> str:
     return f"GM = {m.gain_margin:.3g}, PM = {m.phase_margin_deg:.1f} deg"
+
+
+def _margins_panel(ax: Any, varied: str, values: Sequence[float],
+                   entries: Sequence[SweepPoint], color: str) -> None:
+    """Instead of responses that were not simulated: the phase margin of each unstable point
+    over ``varied`` against the stability limit 0 deg, each point labelled with its gain
+    margin."""
+    pm = [e.margins.phase_margin_deg for e in entries]
+    ax.plot(values, pm, "o-", color=color)
+    ax.axhline(0.0, color="darkred", ls=":", lw=1)
+    for v, p, e in zip(values, pm, entries):
+        ax.annotate(f"GM {e.margins.gain_margin:.2g}", (v, p), textcoords="offset points",
+                    xytext=(3, 4), fontsize=6, color="dimgrey")
+    ax.set_ylim(min(min(pm) * 1.15, -10.0), max(max(pm), 0.0) + 20.0)
+    ax.text(0.02, 0.03, "PM < 0 deg: closed loop unstable\nGM: gain margin (ratio)",
+            transform=ax.transAxes, ha="left", va="bottom", fontsize=7, color="darkred")
+    ax.set_xlabel(f"{varied} (rad/s)" if varied == "omega_cl" else f"{varied} (-)")
+    ax.set_ylabel("phase margin (deg)")
 
 
 def _legend_outside(ax: Any, **kw: Any) -> None:
@@ -145,7 +165,8 @@ def _plot_sweeps(sweeps: Sweeps, path: Path, title: str) -> None:
         for col, label in enumerate(CASES):
             ax = axes[row][col]
             cmap = colormaps[_CMAPS[label]]
-            ax.plot(sweep.reference.t, sweep.reference.r, "k--", lw=1, label="r")
+            if any(e.curve is not None for e in sweep.cases[label]):
+                ax.plot(sweep.reference.t, sweep.reference.r, "k--", lw=1, label="r")
             unstable = []
             curves = []
             for i, entry in enumerate(sweep.cases[label]):
@@ -161,41 +182,81 @@ def _plot_sweeps(sweeps: Sweeps, path: Path, title: str) -> None:
             if unstable and curves:  # in the title, where no inset can cover it
                 note = f"\nunstable, not simulated: {varied} = {', '.join(unstable)}"
             elif unstable:
-                _unstable_note(ax, f"unstable, not simulated:\n{varied} = {', '.join(unstable)}")
+                _margins_panel(ax, varied, values, sweep.cases[label], _COLORS[label])
+                note = "\nunstable at every value, not simulated: its margins"
             ax.set_title(f"{label}, {sweep.fixed_name} = {sweep.fixed:g}{note}", fontsize=8,
                          color="darkred" if unstable else "black")
-            ax.set_xlabel("t (s)")
-            ax.set_ylabel("y (-)")
+            if curves:
+                ax.set_xlabel("t (s)")
+                ax.set_ylabel("y (-)")
             ax.grid(True, alpha=0.3)
             if curves and row == 0:  # the paper's (a) panels are zoomed on the overshoot
                 _zoom_inset(ax, curves)
-            if col == len(CASES) - 1:  # one legend per row: the shades of every panel
+            if col == len(CASES) - 1 and curves:  # one legend per row: the shades of every panel
                 _legend_outside(ax)
     fig.suptitle(title, fontsize=10)
     fig.savefig(path, dpi=100)
 
 
+def _plot_unstable_step_test(cases: Mapping[str, StepTestEntry], path: Path,
+                             title: str) -> None:
+    """Fig. 7/8 when no case is stable: one small panel with each case's margins."""
+    fig, axes = _figure(1, 1, (9.0, 1.9), left=0.02, right=0.98, bottom=0.02, top=0.72)
+    ax = axes[0][0]
+    ax.axis("off")
+    c0 = next(iter(cases.values())).config
+    rows = [f"{label:9s} gain margin {e.margins.gain_margin:.3g} (ratio) at w_pc = "
+            f"{e.margins.w_pc:.3g} rad/s, phase margin {e.margins.phase_margin_deg:.1f} deg "
+            f"at w_gc = {e.margins.w_gc:.3g} rad/s" for label, e in cases.items()]
+    ax.text(0.02, 0.92, "UNSTABLE closed loop for every case: not simulated, no y or u to "
+            "draw.\nStability margins of each loop (phase margin < 0 deg: unstable):\n"
+            + "\n".join(rows), transform=ax.transAxes, va="top", family="monospace",
+            fontsize=8, color="darkred", bbox={"facecolor": "mistyrose", "edgecolor": "darkred"})
+    ax.set_title(f"{c0.plant}, omega_CL = {c0.omega_cl} rad/s, k_ESO = {c0.k_eso}", fontsize=9)
+    fig.suptitle(title, fontsize=10)
+    fig.savefig(path, dpi=100)
+
+
+def _clip_to_bulk(ax: Any, t: Any, us: Mapping[str, Any]) -> None:
+    """Zoom ``ax`` on the bulk (0.5-99.5 percentiles) of the inputs ``us`` (label: u) when a
+    short peak would more than double the range; the clipped peak stated in the axes."""
+    u = np.concatenate(list(us.values()))
+    lo, hi = np.percentile(u, [0.5, 99.5])
+    pad = 0.15 * (hi - lo)
+    if u.max() - u.min() <= 2.0 * (hi - lo + 2 * pad):
+        return
+    ax.set_ylim(lo - pad, hi + pad)
+    label = max(us, key=lambda k: float(np.max(np.abs(us[k]))))
+    i = int(np.argmax(np.abs(us[label])))
+    ax.text(0.99, 0.97, f"u axis clipped to [{lo - pad:.3g}, {hi + pad:.3g}]; peak u = "
+            f"{us[label][i]:.3g} ({label}, t = {t[i]:.2f} s)", transform=ax.transAxes,
+            ha="right", va="top", fontsize=7, color="darkred",
+            bbox={"facecolor": "white", "edgecolor": "darkred", "alpha": 0.9})
+
+
 def _plot_step_test(cases: Mapping[str, StepTestEntry], path: Path, title: str) -> None:
+    curves = {label: e.curve for label, e in cases.items() if e.curve is not None}
+    if not curves:
+        _plot_unstable_step_test(cases, path, title)
+        return
     fig, axes = _figure(3, 1, (9.0, 9.0), left=0.09, right=0.83, bottom=0.06, top=0.93)
     (ax_y,), (ax_u,), (ax_z,) = axes
     unstable = [label for label, e in cases.items() if not e.stable]
-    curves = {label: e.curve for label, e in cases.items() if e.curve is not None}
     for label, c in curves.items():
         ax_y.plot(c.t, c.y, color=_COLORS[label], lw=1, label=label)
         for ax in (ax_u, ax_z):
             ax.plot(c.t, c.u, color=_COLORS[label], lw=0.8, label=label)
-    if curves:
-        first = next(iter(curves.values()))
-        ax_y.plot(first.t, first.r, "k--", lw=1, label="r")
-        t = np.asarray(first.t)
-        late = np.concatenate([np.asarray(c.u)[t >= 0.5 * T_DISTURBANCE]
-                               for c in curves.values()])
-        pad = 0.1 * (late.max() - late.min())
-        ax_z.set_ylim(late.min() - pad, late.max() + pad)
-        ax_y.set_xlim(0.0, STEP_DURATION)  # before the inset looks for a free corner
-        step = t < T_DISTURBANCE  # the zoom on the overshoot of the reference step
-        _zoom_inset(ax_y, [(t[step], np.asarray(c.y)[step], {"color": _COLORS[label], "lw": 1})
-                           for label, c in curves.items()])
+    first = next(iter(curves.values()))
+    ax_y.plot(first.t, first.r, "k--", lw=1, label="r")
+    t = np.asarray(first.t)
+    _clip_to_bulk(ax_u, t, {label: np.asarray(c.u) for label, c in curves.items()})
+    late = np.concatenate([np.asarray(c.u)[t >= 0.5 * T_DISTURBANCE] for c in curves.values()])
+    pad = 0.1 * (late.max() - late.min())
+    ax_z.set_ylim(late.min() - pad, late.max() + pad)
+    ax_y.set_xlim(0.0, STEP_DURATION)  # before the inset looks for a free corner
+    step = t < T_DISTURBANCE  # the zoom on the overshoot of the reference step
+    _zoom_inset(ax_y, [(t[step], np.asarray(c.y)[step], {"color": _COLORS[label], "lw": 1})
+                       for label, c in curves.items()])
     if unstable:
         m = cases[unstable[0]].margins
         for ax in (ax_y, ax_u, ax_z):
@@ -214,8 +275,7 @@ def _plot_step_test(cases: Mapping[str, StepTestEntry], path: Path, title: str) 
         ax.set_xlabel("t (s)")
         ax.set_ylabel(ylabel)
         ax.grid(True, alpha=0.3)
-        if curves:
-            _legend_outside(ax)
+        _legend_outside(ax)
     fig.suptitle(title, fontsize=10)
     fig.savefig(path, dpi=100)
 
@@ -263,6 +323,18 @@ def _marks(x: Experiments, plant: str) -> list[tuple[str, str, list[tuple[float,
     return out
 
 
+def _label_points(cs: Any, k: Any) -> list[tuple[float, float]]:
+    """One label point per contour line of ``cs``: its vertex nearest to k_ESO = 8 % of the
+    ``k`` range up, where the lines of a narrow band still lie apart."""
+    k_at = float(np.min(k)) + 0.08 * float(np.ptp(k))
+    points = []
+    for segs in cs.allsegs:
+        xy = np.concatenate([s for s in segs if len(s)]) if any(len(s) for s in segs) else None
+        if xy is not None:
+            points.append(tuple(xy[int(np.argmin(np.abs(xy[:, 1] - k_at)))]))
+    return points
+
+
 def _plot_map(x: Experiments, path: Path, title: str) -> None:
     fig, axes = _figure(1, 2, (13.0, 6.0), left=0.05, right=0.97, bottom=0.24, top=0.9)
     for ax, plant in zip(axes[0], ("GP1", "GP2")):
@@ -281,7 +353,7 @@ def _plot_map(x: Experiments, path: Path, title: str) -> None:
         if np.isfinite(pm_stable).sum() > 3 and min(pm_stable.shape) > 1:
             cs = ax.contour(wc, k, pm_stable, levels=[15, 30, 45, 60, 75], colors="white",
                             linewidths=0.8)
-            ax.clabel(cs, fmt="%g deg", fontsize=7)
+            ax.clabel(cs, fmt="%g deg", fontsize=7, manual=_label_points(cs, k))
         for name, marker, pts in _marks(x, plant):
             xs, ys = zip(*pts)
             ax.plot(xs, ys, marker, ms=8 if marker == "*" else 5, mfc="none" if marker == "o"

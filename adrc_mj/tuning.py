@@ -48,7 +48,7 @@ def controller_gains(order: int, omega_cl: float) -> np.ndarray:
     n = integer("order", order, 1)
     w = real("omega_cl", omega_cl, positive=True)
     # eqn:ADRC_CT_SS_Controller_K_OutputBased
-    return _binomial_gains("omega_cl", w, [math.comb(n, i - 1) for i in range(1, n + 1)],
+    return _binomial_gains("omega_cl", w, n, [math.comb(n, i - 1) for i in range(1, n + 1)],
                            [n - i + 1 for i in range(1, n + 1)])
 
 
@@ -72,7 +72,7 @@ def observer_gains(order: int, omega_cl: float, k_eso: float) -> np.ndarray:
     n = integer("order", order, 1)
     w_eso = _observer_bandwidth(omega_cl, k_eso)
     # eqn:ADRC_CT_SS_Observer_L_OutputBased
-    return _binomial_gains("k_eso * omega_cl", w_eso,
+    return _binomial_gains("k_eso * omega_cl", w_eso, n,
                            [math.comb(n + 1, i) for i in range(1, n + 2)], range(1, n + 2))
 
 
@@ -85,15 +85,17 @@ def _observer_bandwidth(omega_cl: float, k_eso: float) -> float:
     return w_eso
 
 
-def _binomial_gains(name: str, w: float, coefs: Iterable[int],
+def _binomial_gains(name: str, w: float, order: int, coefs: Iterable[int],
                     powers: Iterable[int]) -> np.ndarray:
-    """``coefs * w^powers`` as an ndarray; a ValueError naming ``name`` if they overflow."""
+    """``coefs * w^powers`` as an ndarray; a ValueError naming ``order`` and ``name`` if they
+    overflow (the binomial coefficients grow with the order as ``w^p`` grows with w)."""
     try:
         gains = np.array([c * w**p for c, p in zip(coefs, powers)])
-    except OverflowError:  # raised by a float power, where a product gives inf
+    except OverflowError:  # raised by a float power or an int too large for a float
         gains = np.array([math.inf])
     if not np.all(np.isfinite(gains)):
-        raise ValueError(f"{name} = {w!r} is too large: the gains overflow")
+        raise ValueError(f"order = {order} with {name} = {w!r}: the gains C(n, i) {name}^i "
+                         f"overflow; lower the order or {name}")
     return gains
 
 

@@ -169,3 +169,16 @@ def test_pid_feedback_terms_are_the_steps_impulse_response():
     ctrl = d.controller()
     got = [ctrl.step(0.0, -e) for e in impulse]
     np.testing.assert_allclose(got, want, rtol=1e-12, atol=1e-12)
+
+
+@pytest.mark.parametrize(("args", "blamed"), [
+    ((1000, 1.0, 3.0, 8.0, 1e-3), r"order = 1000 with omega_cl = 3.0"),   # C(1000, 500) ~ 3e299
+    ((2, 1.0, 1e200, 8.0, 1e-3), r"order = 2 with omega_cl = 1e\+200"),   # omega_cl^2 = inf
+    ((1, 1.0, 1e160, 1e160, 1e-3), r"order = 1 with k_eso \* omega_cl = inf|k_eso \* omega_cl "
+                                   r"must be finite"),
+])
+def test_overflowing_gains_name_the_order_beside_the_bandwidth(args, blamed):
+    """Issue 19 item 20: an order whose binomial coefficients overflow (math.comb(1000, 500)
+    is about 2.7e299, times 3^500) was reported as "omega_cl = 3.0 is too large"."""
+    with pytest.raises(ValueError, match=blamed):
+        ADRCDesign(*args)

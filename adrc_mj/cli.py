@@ -387,7 +387,7 @@ def _tune(args: argparse.Namespace) -> int:
 
     from adrc_mj import assistant
     from adrc_mj.signals import SensorModel
-    from adrc_mj.user_model import tune_signed, user_model
+    from adrc_mj.user_model import user_model
 
     spec = MODELS[args.plant] if args.model is None else user_model(
         args.model, output=args.output or "", actuator=args.actuator,
@@ -406,8 +406,8 @@ def _tune(args: argparse.Namespace) -> int:
             bar.total = total
             bar.update(done - bar.n)
 
-        report = tune_signed(plant, args.order, targets=targets, sensor=sensor,
-                             progress=progress)
+        report = assistant.tune(plant, args.order, targets=targets, sensor=sensor,
+                                progress=progress)
     print(f"plant {spec.name} ({plant.output if hasattr(plant, 'output') else 'y'}), targets: "
           f"{report.describe_targets()}")
     if args.model is not None:

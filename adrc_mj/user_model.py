@@ -5,12 +5,9 @@ JOINT[:angle|:speed]``.
 MujocoPlant`'s rig path: file, actuator, joints, coupling, passive stability) and returns a
 :class:`UserModelSpec`: a :class:`adrc_mj.registry.ModelSpec` whose plant is that rig, whose
 tuning is the tuning assistant's on the FD linear model (:mod:`adrc_mj.plants.linearize`),
-and whose default scenario is scaled to the rig's actuator.
-
-The assistant takes b0 as a magnitude (``|(j w)^n G(j w)|``); a rig whose input pushes the
-output the negative way (a cart pushing a pole, ``nominal_b0 < 0``) is tuned on ``-G`` and
-its b0 given the sign back: the loop of ``-G`` with ``b0`` is the loop of ``G`` with
-``-b0``, margins and all.
+and whose default scenario is scaled to the rig's actuator. A rig whose input pushes the
+output the negative way (a cart pushing a pole, ``nominal_b0 < 0``) needs nothing special:
+the assistant takes b0's sign from the plant's high-frequency gain.
 """
 
 from __future__ import annotations
@@ -22,47 +19,10 @@ from pathlib import Path
 from typing import Any
 
 from adrc_mj.protocols import LinearPlant
-from adrc_mj.registry import AssistantRule, DefaultTuning, ModelSpec, ScenarioSpec
+from adrc_mj.registry import AssistantRule, ModelSpec, ScenarioSpec
 
-__all__ = ["UserModelSpec", "SignedAssistantRule", "user_model", "tune_signed",
-           "add_model_options", "model_options", "rig_options", "chirp_line"]
-
-
-class _Negated:
-    """``plant`` with its linear model negated (for the assistant)."""
-
-    def __init__(self, plant: Any) -> None:  # a MujocoPlant rig (linear_model(input))
-        self._plant = plant
-
-    def __getattr__(self, name: str) -> Any:
-        return getattr(self._plant, name)
-
-    def linear_model(self, input: str = "u") -> Any:
-        return -self._plant.linear_model(input)
-
-
-def tune_signed(plant: LinearPlant, order: int | None = None, **targets: Any) -> Any:
-    """:func:`adrc_mj.assistant.tune` for a plant of either sign of b0 (module docstring)."""
-    from adrc_mj import assistant
-
-    if float(getattr(plant, "nominal_b0", 1.0)) >= 0.0:
-        return assistant.tune(plant, order, **targets)
-    report = assistant.tune(_Negated(plant), order, **targets)
-    return dataclasses.replace(report, b0=-report.b0)
-
-
-@dataclasses.dataclass(frozen=True)
-class SignedAssistantRule(AssistantRule):
-    """:class:`adrc_mj.registry.AssistantRule` for a rig of either sign of b0 (see the
-    module docstring)."""
-
-    def __call__(self, plant: LinearPlant, order: int | None = None) -> DefaultTuning:
-        if float(plant.nominal_b0) >= 0.0:
-            return super().__call__(plant, order)
-        t = super().__call__(_Negated(plant), order)
-        report = None if t.report is None else dataclasses.replace(t.report, b0=-t.report.b0)
-        return dataclasses.replace(t, b0=-t.b0, report=report,
-                                   rule=f"{t.rule}; on -G (the rig's b0 is negative)")
+__all__ = ["UserModelSpec", "user_model", "add_model_options", "model_options", "rig_options",
+           "chirp_line"]
 
 
 @dataclasses.dataclass(frozen=True)
@@ -148,7 +108,7 @@ def user_model(file: str | os.PathLike[str], *, output: str, actuator: str | int
     if not os.path.isfile(path):
         raise ValueError(f"model must be an MJCF file, {path!r} does not exist")
     spec = UserModelSpec(name=path, kind="mujoco", file=path, layout="rig", outputs=(output,),
-                         default_output=output, tuning=SignedAssistantRule(),
+                         default_output=output, tuning=AssistantRule(),
                          scenario=ScenarioSpec(1.0, (0.0,), (0.0,), 0.1, (), (), 0.0, 0.0,
                                                0.0), actuator=actuator,
                          load_joint=load_joint, allow_unstable=allow_unstable)

@@ -170,3 +170,19 @@ def test_sweep_cli_takes_a_rig_instead_of_the_spec_model(tmp_path, capsys):
     assert len(table) == 1 and table["status"].iloc[0] == "ok"
     assert cli.main([*argv[:3], str(tmp_path / "out2"), *argv[4:]]) != 0
     assert "--output must name the rig's" in capsys.readouterr().err
+
+
+def test_a_rig_driven_the_negative_way_gets_the_mirrored_design(tmp_path):
+    """Reversing the motor's gear mirrors the loop (u -> -u): the same tuning with -b0 is the
+    same closed loop, so the assistant must return it (its b0 takes the sign of the plant's
+    high-frequency gain; no negated copy of the plant is needed)."""
+    text = Path(REACHER).read_text()
+    flipped = tmp_path / "reacher_reversed.xml"
+    flipped.write_text(text.replace('gear="200.0" joint="joint0"', 'gear="-200.0" joint="joint0"'))
+    designs = []
+    for path in (REACHER, str(flipped)):
+        spec = user_model(path, output="joint0", actuator=0, ts=0.01)
+        t = spec.tuning(spec.make_plant("joint0", 0.01))
+        designs.append((t.order, t.omega_cl, t.k_eso, t.b0))
+    (n, w, k, b0), (n2, w2, k2, b02) = designs
+    assert (n2, w2, k2) == (n, w, k) and b0 > 0 and b02 == pytest.approx(-b0, rel=1e-9)

@@ -213,18 +213,12 @@ class ResolvedCompare:
         return dataclasses.asdict(m)
 
     def windows(self) -> dict[str, Any]:
-        """Metric windows (s): the first reference step up to the next event, the first load
-        step up to the next event, and the noisy part of the run."""
-        s = self.setting
-        noisy = s.noise_std > 0 and s.noise_start < s.duration
-        events = sorted({*s.step_times, *s.load_times, s.duration,
-                         *((s.noise_start,) if noisy and s.noise_start > 0 else ())})
-        first_step = s.step_times[0]
-        step_end = next(t for t in events if t > first_step)
-        t_d = s.load_times[0] if s.load_times else None
-        d_end = next(t for t in events if t > t_d) if t_d is not None else None
-        return dict(step=(first_step, step_end), t_disturbance=t_d, disturbance_end=d_end,
-                    noise=(max(s.noise_start, 0.0), s.duration) if noisy else None)
+        """Metric windows (s, :meth:`adrc_mj.registry.ScenarioSpec.windows`): the first
+        reference step up to the next event, the first load step up to the next event, and
+        the noisy part of the run."""
+        w = self.setting.windows()
+        return dict(step=w.step, t_disturbance=w.t_disturbance,
+                    disturbance_end=w.disturbance_end, noise=w.noise)
 
     def to_dict(self) -> dict[str, Any]:
         """The resolved values with the fields of :class:`CompareConfig`, the tuning's source
@@ -355,19 +349,10 @@ class Comparison:
     failed: dict[str, str] = dataclasses.field(default_factory=dict)
 
 
-#: Recovery band after a load step, as a fraction of the peak deviation: 10 %, since a 2 %
-#: band of a small peak lies below the encoder's quantization step.
-RECOVERY_BAND = 0.1
-
-
 def _metrics(config: ResolvedCompare, traj: Trajectory, twin: Trajectory) -> dict[str, Any]:
-    from adrc_mj import metrics
+    from adrc_mj.metrics import RECOVERY_BAND, windowed_summary
 
-    w = config.windows()
-    return metrics.summary(traj, t_step_window=w["step"], t_disturbance=w["t_disturbance"],
-                           twin=twin if w["noise"] else None, noise_window=w["noise"],
-                           disturbance_window_end=w["disturbance_end"],
-                           recovery_band=RECOVERY_BAND)
+    return windowed_summary(traj, config.setting.windows(), twin, recovery_band=RECOVERY_BAND)
 
 
 def run(config: CompareConfig | ResolvedCompare | None = None, *,

@@ -12,20 +12,76 @@ the signal is still outside the band at the end of the window.
 
 from __future__ import annotations
 
+import dataclasses
 import math
+from collections.abc import Iterable
 from typing import Any, NamedTuple, Protocol
 
 import numpy as np
 from numpy.typing import ArrayLike
 
 __all__ = ["iae", "ise", "itae", "overshoot_pct", "settling_time", "u_peak",
-           "total_variation", "rise_time", "disturbance_peak", "recovery_time", "u_noise_std", "high_pass",
-           "summary", "U_NOISE_CORNER_HZ", "U_NOISE_DEFINITION"]
+           "total_variation", "rise_time", "disturbance_peak", "recovery_time", "u_noise_std",
+           "u_tail_std", "high_pass", "summary", "U_NOISE_CORNER_HZ", "U_NOISE_DEFINITION",
+           "U_TAIL_DEFINITION", "SETTLING_BAND", "windowed_summary",
+           "RECOVERY_BAND", "Windows", "windows", "time_tol", "has_step", "overshoot_of",
+           "settled_time"]
 
 _TIME_TOL = 1e-9  # relative tolerance when matching window edges to sample times
 
 #: A window ``(t0, t1)`` in s, or None for the whole run.
 Window = tuple[float, float] | None
+
+#: Settling band (fraction of the reference step) of :func:`settling_time`.
+SETTLING_BAND = 0.02
+#: Recovery band after a load step (fraction of the peak deviation) of compare, sweep and
+#: robustness: 10 %, since a 2 % band of a small peak lies below the encoder's quantization
+#: step (the paper's noise-free LTI runs keep :func:`recovery_time`'s 2 %).
+RECOVERY_BAND = 0.1
+
+
+@dataclasses.dataclass(frozen=True)
+class Windows:
+    """The metric windows of one run (s), from its scenario's events (:func:`windows`).
+
+    Attributes
+    ----------
+    step : (float, float)
+        From the first reference step to the next event.
+    t_disturbance, disturbance_end : float or None
+        The first load step and the next event after it; None without a load step.
+    tail : (float, float) or None
+        From the last event (reference or load step, noise start) to the run's end: the
+        window of the streaming ``u_tail_std`` and of the sweep's instability rule.
+    noise : (float, float) or None
+        The noisy part of the run, the window of :func:`u_noise_std` against the noise-free
+        twin; None without noise.
+    """
+
+    step: tuple[float, float]
+    t_disturbance: float | None
+    disturbance_end: float | None
+    tail: tuple[float, float] | None = None
+    noise: tuple[float, float] | None = None
+
+
+def windows(duration: float, step_times: Iterable[float], load_times: Iterable[float],
+            noise_std: float, noise_start: float) -> Windows:
+    """The windows of a scenario (s): events are the reference steps ``step_times`` (at least
+    one), the load steps ``load_times``, the noise start (when ``noise_std > 0`` and noise
+    starts before ``duration``) and the end ``duration``."""
+    steps, loads = tuple(step_times), tuple(load_times)
+    noisy = noise_std > 0 and noise_start < duration
+    events = sorted({*steps, *loads, duration,
+                     *((noise_start,) if noisy and noise_start > 0 else ())})
+    first = steps[0]
+    step = (first, next(t for t in events if t > first))
+    tail = (events[-2], duration)
+    noise = (max(noise_start, 0.0), duration) if noisy else None
+    if not loads:
+        return Windows(step, None, None, tail, noise)
+    t_d = loads[0]
+    return Windows(step, t_d, next(t for t in events if t > t_d), tail, noise)
 
 
 class Run(Protocol):
@@ -59,8 +115,37 @@ class _Window(NamedTuple):
     t0: float
 
 
+def time_tol(t_end: float) -> float:
+    """Tolerance (s) within which a window edge matches a sample time, for a run ending at
+    ``t_end`` (s)."""
+    return _TIME_TOL * max(1.0, abs(float(t_end)))
+
+
 def _time_tol(t: np.ndarray) -> float:
-    return _TIME_TOL * max(1.0, abs(float(t[-1])))
+    return time_tol(float(t[-1]))
+
+
+def has_step(step: Any, r_abs_max: Any) -> Any:
+    """Whether a reference change ``step`` counts as a step: ``|step| > 1e-12 max(1,
+    max |r|)`` (scalars or arrays, elementwise)."""
+    return np.abs(step) > 1e-12 * np.maximum(1.0, r_abs_max)
+
+
+def overshoot_of(step: Any, y_max: Any, y_min: Any, r_final: Any) -> Any:
+    """Overshoot (%) from the extrema of ``y`` over the window, the reference step and the
+    final reference (scalars or arrays): the excursion past ``r_final`` in the step's
+    direction in % of ``|step|``, 0 if none (:func:`overshoot_pct`)."""
+    excess = np.where(step > 0, y_max - r_final, r_final - y_min)
+    return np.maximum(0.0, excess) / np.abs(step) * 100.0
+
+
+def settled_time(last_out: Any, last: Any, t_after: Any, t_start: Any) -> Any:
+    """Time from ``t_start`` after which a signal stays inside its band, from the index of its
+    last sample outside the band ``last_out`` (-1: none; gives 0.0), the index of the
+    window's last sample ``last`` (``last_out == last``: never settles, inf) and the time
+    ``t_after`` of the sample after ``last_out`` (scalars or arrays)."""
+    return np.where(last_out < 0, 0.0, np.where(last_out == last, math.inf,
+                                                t_after - t_start))
 
 
 def _windowed(traj: Run, window: Any) -> _Window:
@@ -99,17 +184,15 @@ def _settled_after(t: np.ndarray, deviation: np.ndarray, limit: float,
                   t_start: float) -> float:
     """Time from ``t_start`` after which ``deviation <= limit`` holds to the end (inf if never)."""
     outside = np.flatnonzero(deviation > limit)
-    if outside.size == 0:
-        return 0.0
-    if outside[-1] == t.size - 1:
-        return math.inf
-    return float(t[outside[-1] + 1] - t_start)
+    last_out = int(outside[-1]) if outside.size else -1
+    t_after = float(t[min(last_out + 1, t.size - 1)])
+    return float(settled_time(last_out, t.size - 1, t_after, t_start))
 
 
 def _reference_step(w: _Window, window: Window) -> float:
     """Reference change over the window, ValueError if there is none."""
     step = float(w.r[-1] - w.r[0])
-    if abs(step) <= 1e-12 * max(1.0, float(np.max(np.abs(w.r)))):
+    if not has_step(step, float(np.max(np.abs(w.r)))):
         raise ValueError(f"the reference has no step in window {window!r}: "
                          f"r goes from {w.r[0]} to {w.r[-1]}")
     return step
@@ -143,11 +226,10 @@ def overshoot_pct(traj: Run, window: Window = None) -> float:
     """
     w = _windowed(traj, window)
     step = _reference_step(w, window)
-    excess = float(np.max(math.copysign(1.0, step) * (w.y - w.r[-1])))
-    return max(0.0, excess) / abs(step) * 100.0
+    return float(overshoot_of(step, float(np.max(w.y)), float(np.min(w.y)), w.r[-1]))
 
 
-def settling_time(traj: Run, window: Window = None, band: float = 0.02) -> float:
+def settling_time(traj: Run, window: Window = None, band: float = SETTLING_BAND) -> float:
     """Settling time (s) from the window start into ``|y - r_final| <= band |step|``.
 
     ``r_final`` and ``step`` are as in :func:`overshoot_pct`. Returns the time of the first
@@ -226,14 +308,19 @@ def recovery_time(traj: Run, t_d: float, window_end: float | None = None,
 #: Corner frequency (Hz) of the high-pass of :func:`u_noise_std`: differences slower than
 #: this (an offset between two rest points, the end of a slow recovery) are not noise.
 U_NOISE_CORNER_HZ = 1.0
+_HIGH_PASS_TEXT = (
+    f"with its least-squares line over the window taken out, then high-passed by a "
+    f"second-order Butterworth filter at {U_NOISE_CORNER_HZ:g} Hz (scipy.signal.butter; "
+    f"lfilter forward from the window's first sample, the filter at rest on it)")
 #: The definition of :func:`u_noise_std`, for the outputs that report it.
 U_NOISE_DEFINITION = (
-    f"population std, over the window, of d = u minus u of the noise-free twin run (u "
-    f"itself where no twin is run: the sweep's tail window) with its least-squares line "
-    f"over the window taken out, then high-passed by a second-order Butterworth filter at "
-    f"{U_NOISE_CORNER_HZ:g} Hz (scipy.signal.butter; lfilter forward from the window's "
-    f"first sample, the filter at rest on it): a constant or drifting offset between the "
-    f"runs contributes nothing, a step of the offset only its transient")
+    f"population std, over the window, of d = u minus u of the noise-free twin run "
+    f"{_HIGH_PASS_TEXT}: a constant or drifting offset between the runs contributes nothing, "
+    f"a step of the offset only its transient")
+#: The definition of :func:`u_tail_std` (no twin run), for the outputs that report it.
+U_TAIL_DEFINITION = (
+    f"population std, over the window, of u {_HIGH_PASS_TEXT}: the fast part of u, noise "
+    f"and any fast deterministic part alike (no noise-free twin is run)")
 
 
 def high_pass(ts: float, corner_hz: float = U_NOISE_CORNER_HZ) -> tuple[np.ndarray,
@@ -249,23 +336,32 @@ def high_pass(ts: float, corner_hz: float = U_NOISE_CORNER_HZ) -> tuple[np.ndarr
     return np.asarray(b, dtype=float), np.asarray(a, dtype=float)
 
 
-def u_noise_std(traj: Run, twin: Run | None = None, window: Window = None, *,
+def _high_passed_std(t: np.ndarray, s: np.ndarray, corner_hz: float) -> float:
+    """``std(lfilter(b, a, s - s[0] - alpha (t - t[0])))`` (ddof=0), ``alpha`` the slope of the
+    least-squares line through ``s``, ``(b, a)`` of :func:`high_pass` (zero initial state)."""
+    from scipy import signal
+
+    tau = t - t[0]
+    alpha = float(np.polyfit(tau, s, 1)[0])
+    b, a = high_pass(float(tau[-1]) / (tau.size - 1), corner_hz)
+    return float(np.std(signal.lfilter(b, a, s - s[0] - alpha * tau)))
+
+
+def u_noise_std(traj: Run, twin: Run, window: Window = None, *,
                 corner_hz: float = U_NOISE_CORNER_HZ) -> float:
     """Noise-induced standard deviation of ``u`` (:data:`U_NOISE_DEFINITION`).
 
-    Over the window's samples, ``s = u - twin.u`` (``u`` without a twin),
-    ``d = s - (s[0] + alpha (t - t[0]))`` with ``alpha`` the slope of the least-squares line
-    through ``s``, ``h = lfilter(b, a, d)`` (:func:`high_pass`, zero initial state), and the
-    result is ``std(h)`` (ddof=0).
+    Over the window's samples, ``s = u - twin.u``, ``d = s - (s[0] + alpha (t - t[0]))``
+    with ``alpha`` the slope of the least-squares line through ``s``,
+    ``h = lfilter(b, a, d)`` (:func:`high_pass`, zero initial state), and the result is
+    ``std(h)`` (ddof=0).
 
     Parameters
     ----------
     traj : Trajectory-like
         Run with measurement noise.
-    twin : Trajectory-like or None
-        Noise-free run of the same scenario, on the same time grid; None: the deterministic
-        part of u over the window is taken to be slow (a line and what the high-pass
-        removes).
+    twin : Trajectory-like
+        Noise-free run of the same scenario, on the same time grid.
     window : (float, float) or None
         Window in s (None: whole run).
     corner_hz : float
@@ -274,23 +370,25 @@ def u_noise_std(traj: Run, twin: Run | None = None, window: Window = None, *,
     Returns
     -------
     float
+        In units of u.
     """
-    from scipy import signal
-
     w = _windowed(traj, window)
-    s = w.u
-    if twin is not None:
-        t, t_twin = np.asarray(traj.t, dtype=float), np.asarray(twin.t, dtype=float)
-        if t.shape != t_twin.shape or not np.allclose(t, t_twin, rtol=0.0,
-                                                      atol=_time_tol(t)):
-            raise ValueError(f"twin must have the same time grid as traj, got {t_twin.size} "
-                             f"samples on [{t_twin[0]}, {t_twin[-1]}] s vs {t.size} samples "
-                             f"on [{t[0]}, {t[-1]}] s")
-        s = s - _windowed(twin, window).u
-    tau = w.t - w.t[0]
-    alpha = float(np.polyfit(tau, s, 1)[0])
-    b, a = high_pass(float(tau[-1]) / (tau.size - 1), corner_hz)
-    return float(np.std(signal.lfilter(b, a, s - s[0] - alpha * tau)))
+    t, t_twin = np.asarray(traj.t, dtype=float), np.asarray(twin.t, dtype=float)
+    if t.shape != t_twin.shape or not np.allclose(t, t_twin, rtol=0.0, atol=_time_tol(t)):
+        raise ValueError(f"twin must have the same time grid as traj, got {t_twin.size} "
+                         f"samples on [{t_twin[0]}, {t_twin[-1]}] s vs {t.size} samples "
+                         f"on [{t[0]}, {t[-1]}] s")
+    return _high_passed_std(w.t, w.u - _windowed(twin, window).u, corner_hz)
+
+
+def u_tail_std(traj: Run, window: Window = None, *,
+               corner_hz: float = U_NOISE_CORNER_HZ) -> float:
+    """Standard deviation of the fast part of ``u`` without a twin run
+    (:data:`U_TAIL_DEFINITION`): :func:`u_noise_std`'s recursion on ``s = u`` itself (the
+    deterministic part of u over the window taken to be slow: a line and what the high-pass
+    removes), in units of u. The sweep's tail metric (:mod:`adrc_mj.sweep.metrics`)."""
+    w = _windowed(traj, window)
+    return _high_passed_std(w.t, w.u, corner_hz)
 
 
 def summary(traj: Run, *, t_step_window: tuple[float, float], t_disturbance: float | None = None,
@@ -324,7 +422,7 @@ def summary(traj: Run, *, t_step_window: tuple[float, float], t_disturbance: flo
         settling_time_s are None when the reference does not step in ``t_step_window``.
     """
     w = _windowed(traj, t_step_window)
-    stepped = abs(w.r[-1] - w.r[0]) > 1e-12 * max(1.0, float(np.max(np.abs(w.r))))
+    stepped = has_step(float(w.r[-1] - w.r[0]), float(np.max(np.abs(w.r))))
     return {
         "iae": iae(traj, t_step_window),
         "ise": ise(traj, t_step_window),
@@ -340,3 +438,14 @@ def summary(traj: Run, *, t_step_window: tuple[float, float], t_disturbance: flo
                                    if t_disturbance is not None else None),
         "u_noise_std": u_noise_std(traj, twin, noise_window) if twin is not None else None,
     }
+
+
+def windowed_summary(traj: Run, w: Windows, twin: Run | None = None, *,
+                     recovery_band: float = 0.02) -> dict[str, float | None]:
+    """:func:`summary` over the windows ``w`` (:func:`windows`): the step window, the first
+    load step up to its window's end, and ``u_noise_std`` against ``twin`` over the noisy
+    part (None without noise or twin)."""
+    noisy = w.noise is not None and twin is not None
+    return summary(traj, t_step_window=w.step, t_disturbance=w.t_disturbance,
+                   twin=twin if noisy else None, noise_window=w.noise if noisy else None,
+                   disturbance_window_end=w.disturbance_end, recovery_band=recovery_band)

@@ -39,6 +39,7 @@ from pathlib import Path
 from typing import TYPE_CHECKING, Any, Protocol
 
 from adrc_mj import assistant
+from adrc_mj.metrics import Windows, windows
 from adrc_mj.signals import FilteredSteps, Scenario, SensorModel, StepDisturbance
 from adrc_mj.validation import integer, real
 
@@ -374,6 +375,11 @@ class ScenarioSpec:
             sensor=SensorModel(noise_std=self.noise_std, noise_start=self.noise_start,
                                resolution=self.resolution),
             seed=seed)
+
+    def windows(self) -> Windows:
+        """The metric windows of this scenario (:func:`adrc_mj.metrics.windows`)."""
+        return windows(self.duration, self.step_times, self.load_times, self.noise_std,
+                       self.noise_start)
 
 
 def _mujoco_scenario(load: float) -> ScenarioSpec:

@@ -22,18 +22,24 @@ checkout; put first on ``PYTHONPATH``), into the folder OUT:
   ``cc -O2 -ffp-contract=off`` and run on a fixed 400-sample input sequence closed over a
   discrete integrator plant; its u per sample (C99 hex floats) in ``u.txt``.
 
-``compare`` prints the maximum absolute difference of every numeric value in every file
+``compare [--rename OLD=NEW ...] [--text PATTERN ...]`` prints the maximum absolute
+difference of every numeric value in every file
 (JSON leaves, CSV and Parquet columns, C outputs) and exits 0 only if every file exists in
 both folders, has the same structure (keys, columns, row counts, strings) and every maximum
 difference is 0.0 (NaN equal to NaN, inf to inf of the same sign). Excluded, and named in
 the output: run times and timestamps (the JSON keys matching :data:`EXCLUDED`), and the
 Parquet schema metadata; the generated C source text is reported as same or different, not
-counted.
+counted. A renamed quantity is declared with ``--rename [GLOB:]OLD=NEW`` (a JSON key or Parquet
+column OLD of the baseline is compared with NEW of the new set, in the files whose relative
+path matches GLOB (fnmatch; default every file): its values must still be equal), a reworded definition with ``--text PATTERN`` (a regular expression: string leaves
+whose key matches may differ; each such difference is printed, not counted); both are
+printed in the output.
 """
 
 from __future__ import annotations
 
 import argparse
+import fnmatch
 import json
 import math
 import os
@@ -221,15 +227,26 @@ def _json_leaves(o: Any, path: str = "") -> Iterator[tuple[str, Any]]:
         yield path, o
 
 
-def _compare_leaves(a: dict[str, Any], b: dict[str, Any]) -> tuple[float, list[str]]:
+def _renamed(key: str, renames: dict[str, str]) -> str:
+    """``key`` with each renamed JSON key segment (``/OLD``) or Parquet column (``OLD[``)."""
+    for old, new in renames.items():
+        key = re.sub(rf"(?:(?<=/)|^){re.escape(old)}(?=/|\[|$)", new, key)
+    return key
+
+
+def _compare_leaves(a: dict[str, Any], b: dict[str, Any], renames: dict[str, str],
+                    texts: list[re.Pattern[str]]) -> tuple[float, list[str]]:
     worst, problems = 0.0, []
+    a = {_renamed(key, renames): value for key, value in a.items()}
     for key in sorted(set(a) | set(b)):
         if key not in a or key not in b:
             problems.append(f"{key}: only in {'baseline' if key in a else 'new'}")
             continue
         d = _number_diff(a[key], b[key])
         if d is None:
-            if a[key] != b[key]:
+            if a[key] != b[key] and any(p.search(key) for p in texts):
+                print(f"text     {key}: reworded (--text)")
+            elif a[key] != b[key]:
                 problems.append(f"{key}: {a[key]!r} != {b[key]!r}"[:200])
         elif d > worst or math.isnan(d):
             worst = d
@@ -269,21 +286,41 @@ def _c_output(path: Path) -> dict[str, Any]:
 READERS = {".json": _json, ".csv": _csv, ".parquet": _parquet, ".txt": _c_output}
 
 
-def compare(base: Path, new: Path) -> int:
-    """Print the maximum difference per file; 0 if all are 0.0 and the structures agree."""
+def _renames_of(rel: Path, renames: list[str]) -> dict[str, str]:
+    """The ``OLD -> NEW`` of the ``[GLOB:]OLD=NEW`` declarations that apply to file ``rel``."""
+    out = {}
+    for declared in renames:
+        glob, _, pair = declared.rpartition(":")
+        old, new = pair.split("=", 1)
+        if not glob or fnmatch.fnmatch(str(rel), glob):
+            out[old] = new
+    return out
+
+
+def compare(base: Path, new: Path, renames: list[str] | None = None,
+            texts: list[str] | None = None) -> int:
+    """Print the maximum difference per file; 0 if all are 0.0 and the structures agree
+    (after the declared ``renames`` OLD -> NEW; string leaves matching ``texts`` may
+    differ)."""
+    renames, patterns = renames or [], [re.compile(t) for t in texts or []]
     files = sorted({p.relative_to(base) for p in base.rglob("*") if p.suffix in READERS} |
                    {p.relative_to(new) for p in new.rglob("*") if p.suffix in READERS})
     files = [f for f in files if "chunks" not in f.parts and f.name != "study.json"]
     bad = 0
     print(f"excluded: JSON keys matching {EXCLUDED.pattern!r} (run times, timestamps); "
           "Parquet schema metadata; sweep chunk files and study.json (bookkeeping)")
+    for declared in renames:
+        print(f"renamed: {declared!r} (baseline OLD compared with new NEW, --rename)")
+    for text in texts or []:
+        print(f"reworded: string leaves whose key matches {text!r} may differ (--text)")
     for rel in files:
         a, b = base / rel, new / rel
         if not (a.exists() and b.exists()):
             print(f"MISSING  {rel}: only in {'baseline' if a.exists() else 'new'}")
             bad += 1
             continue
-        worst, problems = _compare_leaves(READERS[rel.suffix](a), READERS[rel.suffix](b))
+        worst, problems = _compare_leaves(READERS[rel.suffix](a), READERS[rel.suffix](b),
+                                          _renames_of(rel, renames), patterns)
         ok = worst == 0.0 and not problems
         bad += not ok
         print(f"{'ok' if ok else 'DIFFERS':8} {rel}: max |difference| = {worst!r}"
@@ -308,11 +345,16 @@ def main() -> int:
     c = sub.add_parser("compare", help="compare two folders written by generate")
     c.add_argument("baseline", type=Path)
     c.add_argument("new", type=Path)
+    c.add_argument("--rename", action="append", default=[], metavar="[GLOB:]OLD=NEW",
+                   help="a JSON key or Parquet column renamed from OLD to NEW in the files "
+                        "matching GLOB (repeatable)")
+    c.add_argument("--text", action="append", default=[], metavar="PATTERN",
+                   help="regular expression of keys whose strings may differ (repeatable)")
     args = parser.parse_args()
     if args.command == "generate":
         generate(args.out.resolve(), args.source.resolve(), args.full)
         return 0
-    return compare(args.baseline, args.new)
+    return compare(args.baseline, args.new, args.rename, args.text)
 
 
 if __name__ == "__main__":

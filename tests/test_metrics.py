@@ -291,6 +291,38 @@ def test_window_edges_match_float_sample_times():
     assert metrics.iae(traj, (3.0, 7.0)) == pytest.approx(4.0, rel=1e-12)
 
 
+@pytest.mark.parametrize("events, want", [
+    # (duration, steps, loads, noise std, noise start): the events listed by hand
+    ((20.0, (0.0, 10.0), (5.0, 15.0), 1e-3, 0.0),  # the MuJoCo models' scenario
+     metrics.Windows((0.0, 5.0), 5.0, 10.0, (15.0, 20.0), (0.0, 20.0))),
+    ((20.0, (0.0,), (10.0,), 0.01, 15.0),  # the paper's Figs. 7-8
+     metrics.Windows((0.0, 10.0), 10.0, 15.0, (15.0, 20.0), (15.0, 20.0))),
+    ((3.0, (0.5,), (), 0.0, 1.0),  # no load, no noise: the tail from the only step
+     metrics.Windows((0.5, 3.0), None, None, (0.5, 3.0), None)),
+    ((3.0, (0.0,), (1.5,), 0.01, 5.0),  # noise starting after the end is no event
+     metrics.Windows((0.0, 1.5), 1.5, 3.0, (1.5, 3.0), None)),
+])
+def test_windows_from_the_events(events, want):
+    assert metrics.windows(*events) == want
+
+
+def test_overshoot_and_settling_from_extrema_equal_the_sample_definitions():
+    """The reductions the streaming metrics share (extrema, last sample outside the band)
+    give the whole-array metrics bit for bit, for a step up and a step down."""
+    t = grid(5.0)
+    for level in (1.0, -2.0):
+        r, y = first_order(t, 1.0)
+        y = level * (y + 0.3 * np.exp(-t) * np.sin(7 * t) * (t >= 1.0))
+        traj = make_traj(t, level * r, y)
+        w = (0.5, 5.0)
+        inside = (t >= 0.5 - 1e-9)
+        step = level * 1.0
+        by_hand = max(0.0, float(np.max(np.sign(step) * (y[inside] - level)))) / abs(step) * 100
+        assert metrics.overshoot_pct(traj, w) == by_hand
+        out = np.flatnonzero(np.abs(y[inside] - level) > 0.02 * abs(step))
+        assert metrics.settling_time(traj, w) == t[inside][out[-1] + 1] - 0.5
+
+
 def test_mismatched_signal_lengths_rejected():
     traj = SimpleNamespace(t=np.arange(5.0), r=np.ones(5), y=np.ones(4), u=np.ones(5))
     with pytest.raises(ValueError, match="same length|one length"):

@@ -21,7 +21,8 @@ import scipy.signal
 
 from adrc_mj.robustness import cli
 from adrc_mj.robustness import studies as S
-from adrc_mj.sweep.metrics import StreamingMetrics, Windows
+from adrc_mj.metrics import Windows
+from adrc_mj.sweep.metrics import StreamingMetrics
 
 TS = 1e-3
 
@@ -239,7 +240,7 @@ def _blocks(t: np.ndarray, e: np.ndarray, u: np.ndarray, size: int = 100) -> lis
 
 def test_rule_and_tail_metrics_on_synthetic_signals() -> None:
     """Lanes: a decaying transient with noise (ok), a growing oscillation (unstable), an
-    oscillation between the limits (unstable), u held at one limit (ok). u_noise_std against
+    oscillation between the limits (unstable), u held at one limit (ok). u_tail_std against
     numpy's least-squares line."""
     t = np.arange(3001) * TS
     rng = np.random.default_rng(1)
@@ -265,12 +266,12 @@ def test_rule_and_tail_metrics_on_synthetic_signals() -> None:
         d = scipy.signal.detrend(u[i, tail])
         sos = scipy.signal.butter(2, 1.0, btype="highpass", fs=1 / TS, output="sos")
         want = np.std(scipy.signal.sosfilt(sos, d - d[0]))
-        assert got["u_noise_std"][i] == pytest.approx(want, rel=1e-7, abs=1e-12)
+        assert got["u_tail_std"][i] == pytest.approx(want, rel=1e-7, abs=1e-12)
     mid = 2.625
     first, second = tail & (t < mid), t >= mid
     want = np.abs(e[1, second]).max() / np.abs(e[1, first]).max()
     assert got["tail_growth"][1] == pytest.approx(want, rel=1e-12)
-    assert got["u_noise_std"][0] == pytest.approx(0.01, rel=0.15)
+    assert got["u_tail_std"][0] == pytest.approx(0.01, rel=0.15)
 
 
 # --- statistics ---------------------------------------------------------------------------------

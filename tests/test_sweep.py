@@ -26,7 +26,8 @@ from adrc_mj.simulate import simulate
 from adrc_mj.sweep import (check_spec, evaluate_chunk, load_spec, read_results, run_study,
                            spec_from_dict)
 from adrc_mj.sweep import execute, runner
-from adrc_mj.sweep.metrics import StreamingMetrics, Windows, reference_at
+from adrc_mj.metrics import RECOVERY_BAND, Windows
+from adrc_mj.sweep.metrics import StreamingMetrics, reference_at
 
 ROOT = pathlib.Path(__file__).resolve().parents[1]
 GP2 = ((1.0,), (1.0, 2.0, 1.0))
@@ -58,7 +59,7 @@ def assert_bitwise(a: pd.DataFrame, b: pd.DataFrame) -> None:
 
 def summary_of(lane: Any, w: Windows) -> dict[str, Any]:
     return metrics.summary(lane, t_step_window=w.step, t_disturbance=w.t_disturbance,
-                           disturbance_window_end=w.disturbance_end, recovery_band=0.1)
+                           disturbance_window_end=w.disturbance_end, recovery_band=RECOVERY_BAND)
 
 
 @pytest.mark.parametrize("block", [7, 1000, 4096])
@@ -101,8 +102,8 @@ def test_streaming_metrics_equal_the_metrics_of_the_kept_trajectories(block: int
                                                math.isnan(expected)), (i, key)
     for i in (1, 4):  # the tail's u noise std: adrc_mj.metrics' without a twin
         w = cases[i][3].tail
-        want_std = metrics.u_noise_std(traj.lane(i), None, w)
-        assert got["u_noise_std"][i] == pytest.approx(want_std, rel=1e-9), i
+        want_std = metrics.u_tail_std(traj.lane(i), w)
+        assert got["u_tail_std"][i] == pytest.approx(want_std, rel=1e-9), i
     assert all(math.isnan(v[5]) for v in got.values())
     # no reference step: no overshoot; no load: only the step's residual transient after 10 s
     assert math.isnan(got["overshoot_pct"][3]) and 0.0 < got["disturbance_peak"][2] < 1e-6
@@ -393,7 +394,7 @@ def noise_std_by_definition(s: np.ndarray, ts: float = 0.001) -> float:
 
 def test_event_times_tail_metrics_and_unstable_status_on_kept_runs() -> None:
     """GP2 for 3 s with the load moved to 1.5 s and the noise from 2.25 s: the kept signals
-    show the events there; u_noise_std, tail_growth are numpy's on the kept u and e; the
+    show the events there; u_tail_std, tail_growth are numpy's on the kept u and e; the
     loop beyond its gain margin (b/b0 = 10 > 6.3) is 'unstable', the nominal one 'ok'."""
     doc = {"study": {"name": "tail", "plant": "GP2", "duration": 3.0, "ts": 0.001,
                      "keep": [0, 1]},
@@ -407,10 +408,10 @@ def test_event_times_tail_metrics_and_unstable_status_on_kept_runs() -> None:
         assert t[np.flatnonzero(z["d"])[0]] == pytest.approx(1.5)
         assert np.all(z["y_meas"][t < 2.25 - 1e-9] == z["y"][t < 2.25 - 1e-9])
         tail = t >= 2.25 - 1e-9
-        assert row["u_noise_std"] == pytest.approx(noise_std_by_definition(u[tail]), rel=1e-9)
+        assert row["u_tail_std"] == pytest.approx(noise_std_by_definition(u[tail]), rel=1e-9)
         run_like = SimpleNamespace(t=t, r=z["r"], y=z["y"], u=u)
-        assert row["u_noise_std"] == pytest.approx(
-            metrics.u_noise_std(run_like, None, (2.25, 3.0)), rel=1e-9)
+        assert row["u_tail_std"] == pytest.approx(
+            metrics.u_tail_std(run_like, (2.25, 3.0)), rel=1e-9)
         halves = np.abs(e[tail & (t < 2.625 - 1e-9)]).max(), np.abs(e[t >= 2.625 - 1e-9]).max()
         assert row["tail_growth"] == pytest.approx(halves[1] / halves[0], rel=1e-12)
     plant = LTIPlant(*GP2, ts=0.001)
@@ -485,6 +486,6 @@ def test_results_carry_version_resolved_tuning_and_units(tmp_path: pathlib.Path)
     assert unit["disturbance_recovery_s"] == "s" and unit["run"] == ""
     mc = spec_from_dict({"study": {"name": "mc", "plant": "two_mass", "duration": 20.0},
                          "grid": {"controller.structure": ["eADRC"]}})
-    _, units = results_metadata(mc, pd.DataFrame(columns=["iae", "u_noise_std",
+    _, units = results_metadata(mc, pd.DataFrame(columns=["iae", "u_tail_std",
                                                           "disturbance_peak"]))
-    assert units == {"iae": "rad s", "u_noise_std": "V", "disturbance_peak": "rad"}
+    assert units == {"iae": "rad s", "u_tail_std": "V", "disturbance_peak": "rad"}

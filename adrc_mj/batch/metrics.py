@@ -87,7 +87,7 @@ def overshoot_pct(batch: Any, window: tuple[float, float] | None = None) -> np.n
 
 
 def settling_time(batch: Any, window: tuple[float, float] | None = None,
-                  band: float = 0.02) -> np.ndarray:
+                  band: float = scalar.SETTLING_BAND) -> np.ndarray:
     """:func:`adrc_mj.metrics.settling_time` per lane, shape (N,)."""
     return _per_lane(scalar.settling_time, batch, window, band)
 

@@ -21,7 +21,7 @@ from adrc_mj.signals import FilteredStep, Scenario, SensorModel, Sine, StepDistu
 __all__ = ["PAPER", "TS", "B0", "OBSERVER", "PM_MIN_DEG", "OMEGA_STEP", "CASES", "GP3_CASES",
            "EXTRA_GP3_CASES", "PAPER_TUNING", "STRUCTURE_TUNINGS", "FILTER_ORDER",
            "SWEEP_DURATION", "SWEEP_TAU", "STEP_DURATION", "STEP_TAU", "T_DISTURBANCE",
-           "DISTURBANCE", "T_NOISE", "NOISE_STD", "SEED", "SINE_DURATION", "SINE_OMEGA",
+           "DISTURBANCE", "T_NOISE", "NOISE_STD", "STEP_WINDOWS", "SEED", "SINE_DURATION", "SINE_OMEGA",
            "SINE_PERIODS", "FIG4_W", "CURVE_STEP_S", "SWEEP_METRICS", "STEP_TEST_METRICS",
            "SUPERPOSITION_KEYS", "METRIC_DEFINITIONS", "SweepGrid", "Grid",
            "GRIDS", "sweep_scenario", "step_test_scenario", "sine_scenario", "FAMILY_PLANTS",
@@ -77,6 +77,9 @@ STEP_DURATION, STEP_TAU = PAPER_SCENARIO.duration, PAPER_SCENARIO.step_tau
 (T_DISTURBANCE,), (DISTURBANCE,) = PAPER_SCENARIO.load_times, PAPER_SCENARIO.loads
 #: Measurement noise from 15 s (sect. 3.2, given); Gaussian, std 0.01 (assumed).
 T_NOISE, NOISE_STD = PAPER_SCENARIO.noise_start, PAPER_SCENARIO.noise_std
+#: The metric windows of Figs. 7-8 (:func:`adrc_mj.metrics.windows`): step 0-10 s, disturbance
+#: 10-15 s, noise 15-20 s.
+STEP_WINDOWS = PAPER_SCENARIO.windows()
 #: Seed of the measurement noise (assumed).
 SEED = 0
 #: Fig. 11: r = sin t (appendix, given); 30 s (assumed, the figure's axis).

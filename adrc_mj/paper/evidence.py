@@ -17,7 +17,7 @@ from adrc_mj import analysis, metrics, transfer
 from adrc_mj.design import parse_label
 from adrc_mj.paper.constants import (B0, CASES, CT_ATOL, CT_RTOL, CT_STEP, FAMILY_PLANTS,
                                      ORDER_TEST_TUNING, SINE_OMEGA, STEP_TEST_METRICS,
-                                     STRUCTURE_TUNINGS, T_DISTURBANCE, T_NOISE, TS,
+                                     STEP_WINDOWS, STRUCTURE_TUNINGS, TS,
                                      order_test_scenario, step_test_scenario)
 from adrc_mj.paper.continuous import simulate_continuous
 from adrc_mj.paper.evidence_results import (ContinuousConfig, ContinuousRuns, LiteralEvidence,
@@ -61,10 +61,9 @@ def _continuous_runs(jobs: Sequence[Job], pool: Executor | None) -> list[Any]:
 
 def _step_metrics(traj: Any) -> dict[str, float]:
     """The noise-free step-test metrics of one run (0-10 s, 10-15 s)."""
-    s = metrics.summary(traj, t_step_window=(0.0, T_DISTURBANCE), t_disturbance=T_DISTURBANCE,
-                        disturbance_window_end=T_NOISE)
+    s = metrics.windowed_summary(traj, STEP_WINDOWS)
     out = {k: measured(s[k]) for k in STEP_KEYS if k != "control_energy"}
-    return {**out, "control_energy": control_energy(traj, (0.0, T_DISTURBANCE))}
+    return {**out, "control_energy": control_energy(traj, STEP_WINDOWS.step)}
 
 
 def _sine_metrics(traj: Any) -> dict[str, float]:

@@ -23,8 +23,8 @@ import numpy as np
 from adrc_mj import analysis, metrics
 from adrc_mj.paper.constants import (CASES, CURVE_STEP_S, EXTRA_GP3_CASES, FAMILY_PLANTS,
                                      GP3_CASES, OMEGA_STEP, ORDER_TEST_TUNING, PAPER_TUNING,
-                                     PM_MIN_DEG, SINE_OMEGA, STEP_DURATION, STEP_TEST_METRICS,
-                                     SWEEP_DURATION, T_DISTURBANCE, T_NOISE, TS, Grid,
+                                     PM_MIN_DEG, SINE_OMEGA, STEP_TEST_METRICS, STEP_WINDOWS,
+                                     SWEEP_DURATION, TS, Grid,
                                      order_test_scenario, sine_scenario, step_test_scenario,
                                      sweep_scenario)
 from adrc_mj.paper.evidence import (continuous_sines, continuous_step_tests, literal_evidence,
@@ -120,15 +120,12 @@ def run_step_test(plant: str, label: str, omega_cl: float, k_eso: float,
     if not m.stable:
         return StepTestEntry(cfg, m, m.stable)
     runs = runs or step_test_runs(plant, label, omega_cl, k_eso)
-    summary = metrics.summary(runs["full"], t_step_window=(0.0, T_DISTURBANCE),
-                              t_disturbance=T_DISTURBANCE, twin=runs["twin"],
-                              noise_window=(T_NOISE, STEP_DURATION),
-                              disturbance_window_end=T_NOISE)
+    summary = metrics.windowed_summary(runs["full"], STEP_WINDOWS, runs["twin"])
     curve = TrackingCurve(*(_decimated(runs["full"], "step_test", s) for s in "tyur"))
     return StepTestEntry(cfg, m, m.stable, **{k: summary[k] for k in STEP_TEST_METRICS},
-                         control_energy=control_energy(runs["twin"], (0.0, T_DISTURBANCE)),
+                         control_energy=control_energy(runs["twin"], STEP_WINDOWS.step),
                          curve=curve,
-                         rise_time_s=metrics.rise_time(runs["full"], (0.0, T_DISTURBANCE)))
+                         rise_time_s=metrics.rise_time(runs["full"], STEP_WINDOWS.step))
 
 
 def run_sine(plant: str, label: str, omega_cl: float, k_eso: float) -> SineEntry:

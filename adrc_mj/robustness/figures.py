@@ -27,7 +27,7 @@ __all__ = ["write_figures", "LABELS", "metric_label", "plant_units"]
 #: Axis labels of the metrics, ``{y}`` and ``{u}`` the plant's units (:func:`metric_label`).
 LABELS = {"iae": "IAE of the step ({y} s)", "overshoot_pct": "overshoot (%)",
           "disturbance_peak": "load-step peak deviation ({y})", "disturbance_recovery_s":
-          "recovery time (s)", "u_noise_std": "std of u from noise, tail, 1 Hz high-pass ({u})",
+          "recovery time (s)", "u_tail_std": "std of u, tail, 1 Hz high-pass ({u})",
           "unstable": "unstable"}
 _STATUS = {"ok": 0, "unstable": 1, "diverged": 2}
 _STATUS_COLORS = ("#4daf4a", "#ff7f00", "#e41a1c")

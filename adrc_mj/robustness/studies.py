@@ -53,7 +53,7 @@ DURATION = 3.0
 #: The 3 s scenario: the model's reference step at 0 s, its first load step moved to 1.5 s,
 #: the model's sensor noise from 2.25 s (GP2: std 0.01 at the plant output; MuJoCo: std 2e-4
 #: rad and a 4096-count encoder from the start). Windows: step 0-1.5 s, load 1.5-2.25 s,
-#: tail (u_noise_std, instability rule) 2.25-3 s.
+#: tail (u_tail_std, instability rule) 2.25-3 s.
 SCENARIO: dict[str, float] = {"scenario.load_time": 1.5, "scenario.noise_start": 2.25}
 #: Monte Carlo ranges (uniform, times the model's nominal value): load inertia +-50 %, shaft
 #: stiffness +-30 % (two-mass only), Coulomb friction 0..3x, motor resistance +-20 %.

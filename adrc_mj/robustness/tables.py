@@ -27,7 +27,7 @@ __all__ = ["RATIO", "OMEGA", "STRUCTURE", "PERFORMANCE", "PARAMETERS", "stable_r
 RATIO, OMEGA, STRUCTURE = "plant.gain_ratio", "controller.omega_cl", "controller.structure"
 #: The performance metrics the study reports (columns of the table).
 PERFORMANCE = ("iae", "overshoot_pct", "disturbance_peak", "disturbance_recovery_s",
-               "u_noise_std")
+               "u_tail_std")
 #: The Monte Carlo parameters (columns ``draw.<name>``).
 PARAMETERS = ("load_inertia", "shaft_stiffness", "friction", "resistance", "encoder_counts",
               "noise_std")

@@ -20,7 +20,7 @@ from adrc_mj import registry
 from adrc_mj.design import ADRCDesign, PIDDesign
 from adrc_mj.registry import DefaultTuning, ModelSpec, ScenarioSpec
 from adrc_mj.signals import Scenario
-from adrc_mj.sweep.metrics import Windows, windows
+from adrc_mj.metrics import Windows
 from adrc_mj.sweep.spec import PID_GAINS
 from adrc_mj.validation import integer, real
 
@@ -327,7 +327,7 @@ def resolve(model: StudyModel, values: Mapping[str, Any], duration: float) -> La
     ratio = real("plant.gain_ratio", values.get("plant.gain_ratio", 1.0), positive=True)
     return Lane(run=int(values["run"]), values=dict(values), controller=controller,
                 gain_ratio=ratio, mjcf=mjcf_of(model, values),
-                scenario=setting.scenario(order, seed), windows=windows(setting))
+                scenario=setting.scenario(order, seed), windows=setting.windows())
 
 
 class GainPlant:

@@ -33,7 +33,7 @@ def column_units(y: str, u: str) -> dict[str, str]:
     iae = "s" if y == "-" else f"{y} s"
     return {"iae": iae, "overshoot_pct": "%", "settling_time_s": "s", "u_peak": u,
             "total_variation_u": u, "disturbance_peak": y, "disturbance_recovery_s": "s",
-            "u_noise_std": u, "tail_growth": "1", "tail_excess": "1", "tail_saturation": "1",
+            "u_tail_std": u, "tail_growth": "1", "tail_excess": "1", "tail_saturation": "1",
             "diverged_at": "s", "controller.omega_cl": "rad/s"}
 
 

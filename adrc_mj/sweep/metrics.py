@@ -4,8 +4,11 @@
 it sees every :class:`adrc_mj.batch.BatchBlock` once and keeps a few numbers per lane
 (running sums, extrema, the last sample outside a band), never the ``(N, T)`` signals. At the
 end each lane gets what :func:`adrc_mj.metrics.summary` gives on its full trajectory, with the
-same windows (the same sample selection, :func:`adrc_mj.metrics._time_tol`), bands and
-definitions: IAE and TV(u) as the same sums taken block by block (each pair of neighbouring
+same windows (:func:`adrc_mj.metrics.windows`, the same sample selection,
+:func:`adrc_mj.metrics.time_tol`), bands (:data:`adrc_mj.metrics.SETTLING_BAND`,
+:data:`adrc_mj.metrics.RECOVERY_BAND`) and definitions (the step test
+:func:`adrc_mj.metrics.has_step`, :func:`adrc_mj.metrics.overshoot_of` on the window's
+extrema, :func:`adrc_mj.metrics.settled_time` on the last sample outside the band): IAE and TV(u) as the same sums taken block by block (each pair of neighbouring
 samples once, also across block edges: equal to 1e-12 relative, the order of the additions
 differs), the extrema, band tests and times exactly.
 
@@ -23,10 +26,11 @@ value (settling: ``|y - r_final| <= band |step|``) and the peak deviation after 
 The tail window runs from the scenario's last event (reference or load step, noise start) to
 the end. Over it:
 
-* ``u_noise_std``: :func:`adrc_mj.metrics.u_noise_std` without a twin run (the definition
-  :data:`adrc_mj.metrics.U_NOISE_DEFINITION`): the std of u, its least-squares line taken
+* ``u_tail_std``: :func:`adrc_mj.metrics.u_tail_std` (the definition
+  :data:`adrc_mj.metrics.U_TAIL_DEFINITION`): the std of u, its least-squares line taken
   out, high-passed at :data:`adrc_mj.metrics.U_NOISE_CORNER_HZ` (run block by block with
-  the filter's state carried: the same recursion as one pass).
+  the filter's state carried: the same recursion as one pass; no noise-free twin is run, so
+  this is not :func:`adrc_mj.metrics.u_noise_std`).
 * ``tail_growth``: ``max |e|`` over the second half of the tail over ``max |e|`` over its
   first half (e = r - y, the true output).
 * ``tail_excess``: ``max |e|`` over the second half of the tail over ``max |e|`` before the
@@ -59,7 +63,7 @@ whole run. A finite lane is ``unstable`` if
 Rules 2 and 3 are the verdict on what the linear model leaves out (friction, quantisation,
 the actuator limits); a run without a linear model has only them. A bounded oscillation
 inside the limits (e.g. a friction limit cycle) stays ``ok``; its ``tail_growth`` near 1
-and its ``u_noise_std`` show it.
+and its ``u_tail_std`` show it.
 """
 
 from __future__ import annotations
@@ -73,18 +77,18 @@ from numpy.typing import ArrayLike
 
 from adrc_mj import metrics as scalar
 from adrc_mj.batch import BatchBlock
-from adrc_mj.registry import ScenarioSpec
+from adrc_mj.metrics import RECOVERY_BAND, SETTLING_BAND, Windows, has_step, overshoot_of
+from adrc_mj.metrics import settled_time
 from adrc_mj.signals import Reference
 from adrc_mj.sweep.linear import GROWTH_LIMIT
 
-__all__ = ["METRICS", "RECOVERY_BAND", "SETTLING_BAND", "GROWTH_FACTOR", "SATURATION_SHARE",
-           "Windows", "windows", "reference_at", "StreamingMetrics", "tail_unstable",
-           "tail_resolution", "verdict"]
+__all__ = ["METRICS", "GROWTH_FACTOR", "SATURATION_SHARE", "reference_at",
+           "StreamingMetrics", "tail_unstable", "tail_resolution", "verdict"]
 
 #: Metric columns of a sweep's table: the keys of ``adrc-mj compare``'s table, then those of
-#: the tail window (``u_noise_std`` and the two numbers of the instability rule).
+#: the tail window (``u_tail_std`` and the numbers of the instability rule).
 METRICS = ("iae", "overshoot_pct", "settling_time_s", "u_peak", "total_variation_u",
-           "disturbance_peak", "disturbance_recovery_s", "u_noise_std", "tail_growth",
+           "disturbance_peak", "disturbance_recovery_s", "u_tail_std", "tail_growth",
            "tail_excess", "tail_saturation")
 #: Instability rule: the error envelope grows by more than this factor from the first to the
 #: second half of the tail window (and ends above every error before the tail) ...
@@ -93,50 +97,6 @@ GROWTH_FACTOR = 2.0
 #: of its samples (a saturated oscillation; a loop held at one limit by too weak an actuator
 #: is not unstable).
 SATURATION_SHARE = 0.05
-#: Settling band (fraction of the step), as :func:`adrc_mj.metrics.settling_time`'s default.
-SETTLING_BAND = 0.02
-#: Recovery band after a load step (fraction of the peak deviation), as ``adrc-mj compare``
-#: (``adrc_mj.compare.RECOVERY_BAND``: a 2 % band of a small peak lies below an encoder count).
-RECOVERY_BAND = 0.1
-
-
-@dataclasses.dataclass(frozen=True)
-class Windows:
-    """The metric windows of one run (s), as ``adrc-mj compare`` takes them.
-
-    Attributes
-    ----------
-    step : (float, float)
-        From the first reference step to the next event.
-    t_disturbance, disturbance_end : float
-        The first load step and the next event after it; NaN without a load step.
-    tail : (float, float) or None
-        From the last event (reference or load step, noise start) to the run's end: the
-        window of ``u_noise_std`` and of the instability rule; None: no tail metrics.
-    """
-
-    step: tuple[float, float]
-    t_disturbance: float
-    disturbance_end: float
-    tail: tuple[float, float] | None = None
-
-
-def windows(setting: ScenarioSpec) -> Windows:
-    """The windows of a scenario: events are the reference and load steps, the noise start
-    (when there is noise) and the end (as :meth:`adrc_mj.compare.ResolvedCompare.windows`)."""
-    s = setting
-    noisy = s.noise_std > 0 and s.noise_start < s.duration
-    events = sorted({*s.step_times, *s.load_times, s.duration,
-                     *((s.noise_start,) if noisy and s.noise_start > 0 else ())})
-    first = s.step_times[0]
-    step = (first, next(t for t in events if t > first))
-    tail = (events[-2], s.duration)
-    if not s.load_times:
-        return Windows(step, math.nan, math.nan, tail)
-    t_d = s.load_times[0]
-    return Windows(step, t_d, next(t for t in events if t > t_d), tail)
-
-
 def reference_at(reference: Reference, m: int, k: int, ts: float, n_samples: int,
                  block: int) -> float:
     """``r[k]`` as :func:`adrc_mj.batch.simulate_batch` feeds it: the reference evaluated
@@ -222,11 +182,9 @@ def _pairs(pair: np.ndarray, values: np.ndarray, prev: np.ndarray) -> tuple[np.n
 
 def _settled(last_out: np.ndarray, last_in: np.ndarray, ts: float,
              t_start: np.ndarray) -> np.ndarray:
-    """:func:`adrc_mj.metrics._settled_after` from the last sample outside the band: 0.0 if
-    none, inf if it is the window's last, else the time of the sample after it minus
-    ``t_start``."""
-    after = (last_out + 1) * ts - t_start
-    return np.where(last_out < 0, 0.0, np.where(last_out == last_in, math.inf, after))
+    """:func:`adrc_mj.metrics.settled_time` from the last sample outside the band (the sample
+    after it at ``(last_out + 1) ts``)."""
+    return np.asarray(settled_time(last_out, last_in, (last_out + 1) * ts, t_start))
 
 
 class _StepMetrics:
@@ -275,10 +233,9 @@ class _StepMetrics:
             raise RuntimeError(f"lane {i}: the reference at the step window's end is "
                                f"{self.r_last[i]!r}, predicted {self.r_final[i]!r}")
         step = self.r_last - self.r0
-        stepped = valid & (np.abs(step) > 1e-12 * np.maximum(1.0, self.r_abs))
+        stepped = valid & has_step(step, self.r_abs)
         with np.errstate(invalid="ignore", divide="ignore"):
-            excess = np.where(step > 0, self.y_max - self.r_last, self.r_last - self.y_min)
-            overshoot = np.maximum(0.0, excess) / np.abs(step) * 100.0
+            overshoot = overshoot_of(step, self.y_max, self.y_min, self.r_last)
         settling = _settled(self.last_out, self.span.last, self.ts, self.t0)
         nan = math.nan
         return {"iae": np.where(valid, self.iae2 / 2.0, nan),
@@ -324,9 +281,9 @@ class _LoadMetrics:
 
 class _TailMetrics:
     """Over each lane's tail window: the peak |e| of its two halves, the samples with the
-    plant input at each limit, and the sums that give :func:`adrc_mj.metrics.u_noise_std`
-    without a twin. With ``v = u - u0`` and ``tau = t - t0`` (u0, t0 at the tail's first
-    sample) the high-pass is linear, so ``h = HP(v - alpha tau) = g - alpha r`` with
+    plant input at each limit, and the sums that give :func:`adrc_mj.metrics.u_tail_std`.
+    With ``v = u - u0`` and ``tau = t - t0`` (u0, t0 at the tail's first sample) the
+    high-pass is linear, so ``h = HP(v - alpha tau) = g - alpha r`` with
     ``g = HP(v)``, ``r = HP(tau)`` filtered as the blocks come (state carried, the filter at
     rest before the tail: zeros keep it there exactly) and ``alpha`` the least-squares slope
     known at the end; ``std(h)`` follows from the sums of g, g^2, g r, r, r^2."""
@@ -383,7 +340,7 @@ class _TailMetrics:
                                        np.where(self.peaks[2] > 0, math.inf, 1.0))
                               for a in (self.peaks[1], self.peaks[0]))
             share = self.saturated.min(axis=0) / n
-        return {"u_noise_std": np.where(valid, np.sqrt(var), math.nan),
+        return {"u_tail_std": np.where(valid, np.sqrt(var), math.nan),
                 "tail_growth": np.where(valid, growth, math.nan),
                 "tail_excess": np.where(valid, excess, math.nan),
                 "tail_saturation": np.where(valid, share, math.nan)}
@@ -395,7 +352,7 @@ class StreamingMetrics:
     Parameters
     ----------
     lane_windows : sequence of Windows
-        Each lane's windows (:func:`windows`).
+        Each lane's windows (:func:`adrc_mj.metrics.windows`).
     r_final : array_like (N,)
         Each lane's reference at its step window's last sample (:func:`reference_at`).
     ts : float
@@ -412,11 +369,12 @@ class StreamingMetrics:
 
     def __init__(self, lane_windows: Sequence[Windows], r_final: Sequence[float], ts: float,
                  n_samples: int, u_limits: tuple[ArrayLike, ArrayLike] | None = None) -> None:
-        tol = scalar._time_tol(np.array([(n_samples - 1) * ts]))
+        tol = scalar.time_tol((n_samples - 1) * ts)
         step0 = np.array([w.step[0] for w in lane_windows])
         step1 = np.array([w.step[1] for w in lane_windows])
-        t_d = np.array([w.t_disturbance for w in lane_windows])
-        d_end = np.array([w.disturbance_end for w in lane_windows])
+        t_d, d_end = (np.array([math.nan if getattr(w, name) is None else getattr(w, name)
+                                for w in lane_windows], dtype=float)
+                      for name in ("t_disturbance", "disturbance_end"))
         tail = np.array([w.tail or (math.inf, math.inf) for w in lane_windows], dtype=float)
         n = len(lane_windows)
         lo, hi = u_limits if u_limits is not None else (-math.inf, math.inf)
@@ -431,7 +389,7 @@ class StreamingMetrics:
     @staticmethod
     def window_end(w: Windows, ts: float, n_samples: int) -> int:
         """The index of the step window's last sample (as the metrics select it)."""
-        tol = scalar._time_tol(np.array([(n_samples - 1) * ts]))
+        tol = scalar.time_tol((n_samples - 1) * ts)
         t = np.arange(n_samples) * ts
         return int(np.flatnonzero(t <= w.step[1] + tol)[-1])
 

@@ -50,14 +50,14 @@ bench: $(STAMP)
 	$(VENV)/bin/python scripts/benchmark_compare.py
 
 # Not part of `make test`: the rl extra (stable-baselines3, torch) and the SAC training, which
-# overwrites scripts/sac_two_mass.npz and its curve (28 min of wall time at most).
+# overwrites scripts/sac_two_mass.npz and its curve (29 min of wall time at most).
 RL_STAMP := $(VENV)/.installed-rl
 $(RL_STAMP): $(STAMP)
 	$(VENV)/bin/python $(PIP_INSTALL) -c constraints.txt -e ".[test,distributed,rl]"
 	touch $(RL_STAMP)
 
 rl-train: $(RL_STAMP)
-	nice -n 15 $(VENV)/bin/python scripts/train_sac.py --minutes 28
+	nice -n 10 $(VENV)/bin/python scripts/train_sac.py --minutes 29
 
 rl-test: $(RL_STAMP)
 	$(VENV)/bin/python -m pytest -q tests_rl

@@ -29,7 +29,7 @@ import numpy as np
 from adrc_mj.features import REF_DERIVATIVES, ObservationSpec, ScalarFeatures
 from adrc_mj.validation import limit, real
 
-__all__ = ["MLPPolicy", "MLPController"]
+__all__ = ["MLPPolicy", "MLPController", "policy_factory"]
 
 
 class MLPPolicy:
@@ -166,6 +166,12 @@ class MLPController:
         The observation it was trained on; default from ``policy.meta["features"]``.
     u_min, u_max : float
         The voltage range that actions [-1, 1] map to (V), linearly (the env's ctrlrange).
+    ts : float, optional
+        The period (s) it is stepped at; default the policy's ``control_dt``. A shorter one
+        must divide ``control_dt`` (whole multiple within 1e-9): the policy then acts on
+        every ``control_dt / ts``-th sample (the first at k = 0) and the voltage is held in
+        between, so a plant sampled at ``ts`` sees the same loop as one at ``control_dt``
+        (the sweeps and robustness studies run at the model's 1 ms).
     label : str
     """
 
@@ -173,7 +179,7 @@ class MLPController:
 
     def __init__(self, policy: MLPPolicy | str | os.PathLike[str], *,
                  features: ObservationSpec | None = None, u_min: float = -10.0,
-                 u_max: float = 10.0, label: str = "SAC") -> None:
+                 u_max: float = 10.0, ts: float | None = None, label: str = "SAC") -> None:
         self.policy = policy if isinstance(policy, MLPPolicy) else MLPPolicy.load(policy)
         if features is None:
             if "features" not in self.policy.meta:
@@ -183,7 +189,14 @@ class MLPController:
             raise ValueError(f"features give {features.size} observations, the policy takes "
                              f"{self.policy.n_obs}")
         self.features = features
-        self.ts = features.control_dt
+        self.ts = features.control_dt if ts is None else real("ts", ts, positive=True)
+        hold = features.control_dt / self.ts
+        self.hold = round(hold)
+        if self.hold < 1 or not math.isclose(hold, self.hold, rel_tol=1e-9):
+            raise ValueError(f"ts must divide the policy's control_dt = "
+                             f"{features.control_dt:g} s (a whole number of periods), got "
+                             f"ts = {ts!r} s")
+        self._k, self._u = 0, 0.0
         self.u_min, self.u_max = limit("u_min", u_min), limit("u_max", u_max)
         if not self.u_min < self.u_max:
             raise ValueError(f"u_min must be < u_max, got {u_min!r}, {u_max!r}")
@@ -198,17 +211,38 @@ class MLPController:
 
     def reset(self, y0: float = 0.0) -> None:
         self._memory.reset()
+        self._k, self._u = 0, 0.0
 
     def step(self, r: float, y: float, rd: Sequence[float] = ()) -> float:
-        """Voltage u[k] (V) from reference r, measurement y and ``rd = (r', r'')``."""
+        """Voltage u[k] (V) from reference r, measurement y and ``rd = (r', r'')`` (held
+        between the policy's samples, see ``ts``)."""
+        k, self._k = self._k, self._k + 1
+        if k % self.hold:
+            return self._u
         obs = self._memory.observe(r, rd[0], rd[1], y)
         # as in the env: float32 observation and action
         a = float(np.float32(self.policy.act1(obs)))
         self._memory.a_prev = a
-        return self.u_min + (a + 1.0) * 0.5 * (self.u_max - self.u_min)
+        self._u = self.u_min + (a + 1.0) * 0.5 * (self.u_max - self.u_min)
+        return self._u
 
     def config(self) -> dict[str, Any]:
         """Plain-data description: the features, the limits and the policy's meta."""
         return {"controller": "MLPController", "label": self.label,
                 "features": self.features.config(), "u_min": self.u_min, "u_max": self.u_max,
+                "ts": self.ts,
                 "policy": {k: v for k, v in self.policy.meta.items() if k != "curve"}}
+
+
+def policy_factory(policy: MLPPolicy | str | os.PathLike[str], label: str = "SAC"
+                   ) -> Any:
+    """A controller factory (:mod:`adrc_mj.custom`'s protocol, ``factory(info)``) of the
+    policy: an :class:`MLPController` at the plant's ``ts`` (holding its action over the
+    policy's control period) on the plant's voltage range, for ``adrc-mj compare
+    --controller``, sweeps and the robustness comparison of :mod:`adrc_mj.baseline`."""
+    loaded = policy if isinstance(policy, MLPPolicy) else MLPPolicy.load(policy)
+
+    def factory(info: Any) -> MLPController:
+        return MLPController(loaded, u_min=info.u_min, u_max=info.u_max, ts=info.ts,
+                             label=label)
+    return factory

@@ -2,16 +2,22 @@
 
 Needs the ``rl`` extra (``make rl-train`` installs it and runs this). The env draws the
 reference steps, the load steps and an Ornstein-Uhlenbeck load anew each episode and adds
-encoder noise; gymnasium's ``NormalizeObservation`` scales the observations (its statistics
-are frozen and exported with the weights), SB3's ``Monitor`` logs the episodes. Seeds are
-fixed (``--seed``). Training stops at ``--steps`` or at ``--minutes`` of wall time, whichever
-comes first; the step count reached is written into the ``.npz``'s meta.
+encoder noise; its observation is already scaled (:mod:`adrc_mj.features`), SB3's
+``Monitor`` logs the episodes. Seeds are fixed (``--seed``). Training stops at ``--steps``
+or at ``--minutes`` of wall time, whichever comes first.
+
+Every ``validation.every`` steps the deterministic actor (exported to numpy) runs one
+episode on each validation seed (the training distribution, seeds never used in training)
+and, for information only, :mod:`adrc_mj.baseline`'s compare scenario (seed 0); the
+snapshot of the best validation return is exported (its step count in the meta, beside
+the steps trained, the configuration, wall time, load and the whole curve).
 
 Outputs: ``--out`` (``.npz``, :class:`adrc_mj.mlp.MLPPolicy`), ``--curve`` (PNG of the
-episode returns), both written atomically. The export is checked against SB3's
-``predict(deterministic=True)`` on 2000 observations (largest difference printed).
+episode returns, the validation returns and the compare IAE), both written atomically. The
+export is checked against SB3's ``predict(deterministic=True)`` on 2000 observations
+(largest difference printed).
 
-    nice -n 15 .venv/bin/python scripts/train_sac.py --minutes 28
+    nice -n 10 .venv/bin/python scripts/train_sac.py --minutes 29
 """
 
 from __future__ import annotations
@@ -35,29 +41,74 @@ HERE = Path(__file__).resolve().parent
 
 def parse_args() -> argparse.Namespace:
     p = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
-    p.add_argument("--steps", type=int, default=300_000, help="most env steps (default 300000)")
+    p.add_argument("--steps", type=int, default=400_000, help="most env steps (default 400000)")
     p.add_argument("--minutes", type=float, default=28.0, help="wall-time limit (min)")
     p.add_argument("--seed", type=int, default=0)
+    p.add_argument("--set", action="append", default=[], metavar="KEY=JSON",
+                   help="override one CONFIG entry, e.g. --set 'net_arch=[128, 128]'")
     p.add_argument("--out", default=str(HERE / "sac_two_mass.npz"))
     p.add_argument("--curve", default=str(HERE / "sac_two_mass_curve.png"))
     return p.parse_args()
 
 
-#: Training configuration (written into the .npz meta).
-CONFIG = {
-    "env": "adrc_mj/TwoMass-v1", "env_kwargs": {"noise_std": 2e-4, "du_weight": 0.1},
-    "algorithm": "SAC", "net_arch": [64, 64], "learning_rate": 1e-3, "buffer_size": 200_000,
-    "batch_size": 64, "learning_starts": 1_000, "gamma": 0.98, "tau": 0.01,
-    "train_freq": 1, "gradient_steps": 1, "wrappers": ["NormalizeObservation", "Monitor"],
+def configure(overrides: list[str]) -> dict:
+    """CONFIG with ``KEY=JSON`` overrides (top-level keys only, each one known)."""
+    config = json.loads(json.dumps(CONFIG))
+    for item in overrides:
+        key, sep, value = item.partition("=")
+        if not sep or key not in config:
+            raise ValueError(f"--set must be KEY=JSON with KEY one of {sorted(config)}, "
+                             f"got {item!r}")
+        config[key] = json.loads(value)
+    return config
+
+
+#: Training configuration (written into the .npz meta; ``--set KEY=JSON`` overrides one entry).
+#: Against the first committed run (88,933 steps, IAE 48 on compare's scenario): no
+#: ``NormalizeObservation`` (the v1 observation is already scaled to order 1, and the
+#: wrapper's running statistics drift under an off-policy replay buffer: old samples stay
+#: normalised by old statistics); gamma 0.99 (a 1 s horizon at control_dt 10 ms, the load
+#: step's recovery time; 0.98 saw 0.5 s); batch 256; 5000 uniform random steps before
+#: learning; episodes of 6 s (two reference steps and a load step each, levels held longer).
+CONFIG: dict = {
+    "env": "adrc_mj/TwoMass-v1",
+    "env_kwargs": {"noise_std": 2e-4, "du_weight": 0.1, "duration": 6.0,
+                   "reference": {"windows": [[0.0, 1.0], [3.0, 4.0]], "levels": [-1.0, 1.0],
+                                 "tau": 0.2},
+                   "load": {"count": 2, "times": [1.0, 5.5], "torques": [-0.05, 0.05],
+                            "ou_std": 0.01, "ou_tau": 0.2}},
+    "algorithm": "SAC", "net_arch": [64, 64], "learning_rate": 1e-3, "buffer_size": 300_000,
+    "batch_size": 256, "learning_starts": 5_000, "gamma": 0.99, "tau": 0.01,
+    "train_freq": 1, "gradient_steps": 1, "normalize": False,
+    "validation": {"every": 10_000, "seeds": [10_000, 10_001, 10_002, 10_003, 10_004]},
 }
 
 
-def make_env(seed: int):  # type: ignore[no-untyped-def]
+def env_kwargs(config: dict) -> dict:
+    """The env's keyword arguments of ``config`` (reference and load as their objects)."""
+    from adrc_mj.envs.learning import EpisodeLoad, RandomReference
+
+    kwargs = dict(config["env_kwargs"])
+    if "reference" in kwargs:
+        ref = kwargs["reference"]
+        kwargs["reference"] = RandomReference(tuple(map(tuple, ref["windows"])),
+                                              tuple(ref["levels"]), ref["tau"])
+    if "load" in kwargs:
+        load = {k: tuple(v) if isinstance(v, list) else v for k, v in kwargs["load"].items()}
+        kwargs["load"] = EpisodeLoad(**load)
+    return kwargs
+
+
+def make_env(seed: int, config: dict | None = None):  # type: ignore[no-untyped-def]
+    """The training env: the v1 env, ``NormalizeObservation`` if ``config["normalize"]``,
+    SB3's ``Monitor``; reset with ``seed``."""
     import gymnasium as gym
     from stable_baselines3.common.monitor import Monitor
 
-    env = gym.make(CONFIG["env"], **CONFIG["env_kwargs"])
-    env = gym.wrappers.NormalizeObservation(env)
+    config = CONFIG if config is None else config
+    env = gym.make(config["env"], **env_kwargs(config))
+    if config["normalize"]:
+        env = gym.wrappers.NormalizeObservation(env)
     env = Monitor(env)
     env.reset(seed=seed)
     env.action_space.seed(seed)
@@ -65,13 +116,16 @@ def make_env(seed: int):  # type: ignore[no-untyped-def]
 
 
 def export(model, norm, steps: int, meta: dict) -> MLPPolicy:  # type: ignore[no-untyped-def]
-    """The SB3 actor (latent_pi ReLU layers, mu, tanh) and the frozen normalisation."""
+    """The SB3 actor (latent_pi ReLU layers, mu, tanh) and the frozen normalisation
+    (``norm`` None: none)."""
     import torch
 
     actor = model.policy.actor
     linears = [m for m in actor.latent_pi if isinstance(m, torch.nn.Linear)] + [actor.mu]
     weights = [(m.weight.detach().cpu().numpy().T.astype(float),
                 m.bias.detach().cpu().numpy().astype(float)) for m in linears]
+    if norm is None:
+        return MLPPolicy(weights, meta={**meta, "steps": steps})
     rms = norm.obs_rms
     return MLPPolicy(weights, obs_mean=np.asarray(rms.mean, dtype=float),
                      obs_var=np.asarray(rms.var, dtype=float), obs_epsilon=float(norm.epsilon),
@@ -85,25 +139,70 @@ def check_export(model, policy, seed: int) -> float:  # type: ignore[no-untyped-
     return float(np.max(np.abs(policy.actor(x.astype(float)) - sb3)))
 
 
-def plot_curve(path: str, steps: list[int], returns: list[float], title: str) -> None:
+def validate(policy: MLPPolicy, env, seeds: list[int]) -> float:  # type: ignore[no-untyped-def]
+    """Mean return of the deterministic policy (numpy) over one episode per seed of the
+    training distribution (seeds not used in training)."""
+    total = 0.0
+    for seed in seeds:
+        obs, _ = env.reset(seed=seed)
+        done = False
+        while not done:
+            a = np.float32(policy(obs.astype(float)))
+            obs, reward, terminated, truncated, _ = env.step(a)
+            total += float(reward)
+            done = terminated or truncated
+    return total / len(seeds)
+
+
+def compare_iae(policy: MLPPolicy) -> float:
+    """IAE (rad s) of the policy on :mod:`adrc_mj.baseline`'s ``compare default`` scenario,
+    seed 0 (inf if it diverges): information only, never used to choose a policy."""
+    from adrc_mj import baseline, metrics
+    from adrc_mj.errors import DivergenceError
+    from adrc_mj.mlp import MLPController
+    from adrc_mj.simulate import simulate
+
+    config = baseline._config()
+    plant = config.model.make_plant(config.output, baseline.SAC_DT)
+    controller = MLPController(policy, u_min=plant.u_min, u_max=plant.u_max)
+    try:
+        return metrics.iae(simulate(controller, plant, baseline.scenario("compare default", 0,
+                                                                         config)))
+    except DivergenceError:
+        return float("inf")
+
+
+def plot_curve(path: str, curve: dict, title: str) -> None:
+    """Episode returns (training, stochastic), validation returns (deterministic) and the
+    compare-scenario IAE against env steps."""
     import matplotlib
 
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
 
-    fig, ax = plt.subplots(figsize=(7, 3.6))
-    ax.plot(steps, returns, ".", ms=3, alpha=0.4, label="episode return")
+    steps, returns = curve["steps"], curve["returns"]
+    fig, (ax, ax_iae) = plt.subplots(2, 1, figsize=(7.5, 6), sharex=True)
+    ax.plot(steps, returns, ".", ms=3, alpha=0.35, label="training episode return")
     if len(returns) >= 10:
         k = 10
         ax.plot(steps[k - 1:], np.convolve(returns, np.ones(k) / k, "valid"),
-                label=f"mean of {k} episodes")
-    ax.set_xlabel("env steps")
+                label=f"mean of {k} training episodes")
+    v = curve["validation"]
+    ax.plot(v["steps"], v["returns"], "o-", ms=4, color="k",
+            label=f"validation (deterministic, {len(CONFIG['validation']['seeds'])} episodes)")
     ax.set_ylabel("episode return (symlog)")
     ax.set_title(title, fontsize=9)
     ax.set_yscale("symlog", linthresh=100.0)  # terminated episodes carry their penalty
-    ax.set_ylim(min(returns) * 1.1, 0)
+    ax.set_ylim(min(min(returns), min(v["returns"], default=0)) * 1.1, 0)
     ax.grid(alpha=0.3)
-    ax.legend(loc="lower right")
+    ax.legend(loc="lower right", fontsize=8)
+    iae = np.array(v["compare_iae"], dtype=float)
+    ax_iae.semilogy(v["steps"], np.where(np.isfinite(iae), iae, np.nan), "s-", ms=4,
+                    color="tab:red", label="SAC, compare default seed 0 (20 s)")
+    ax_iae.set_ylabel("IAE (rad s)")
+    ax_iae.set_xlabel("env steps")
+    ax_iae.grid(alpha=0.3, which="both")
+    ax_iae.legend(loc="upper right", fontsize=8)
     fig.tight_layout()
     with atomic_file(path) as tmp:
         fig.savefig(tmp, format="png", dpi=110)
@@ -112,59 +211,76 @@ def plot_curve(path: str, steps: list[int], returns: list[float], title: str) ->
 
 def main() -> None:
     args = parse_args()
+    config = configure(args.set)
+    CONFIG.update(config)
     import torch
     from stable_baselines3 import SAC
     from stable_baselines3.common.callbacks import BaseCallback
 
+    if config["normalize"]:
+        raise ValueError("normalize must be false for a training run: the validation runs "
+                         "the exported policy on raw (already scaled) observations")
     torch.set_num_threads(1)
     load = os.getloadavg()
-    env = make_env(args.seed)
+    env = make_env(args.seed, config)
+    val_env = make_env(args.seed + 1, config)
     model = SAC("MlpPolicy", env, seed=args.seed, device="cpu", verbose=0,
-                policy_kwargs={"net_arch": CONFIG["net_arch"]},
-                **{k: CONFIG[k] for k in ("learning_rate", "buffer_size", "batch_size",
+                policy_kwargs={"net_arch": config["net_arch"]},
+                **{k: config[k] for k in ("learning_rate", "buffer_size", "batch_size",
                                           "learning_starts", "gamma", "tau", "train_freq",
                                           "gradient_steps")})
-    curve_steps: list[int] = []
-    curve: list[float] = []
+    curve: dict = {"steps": [], "returns": [],
+                   "validation": {"steps": [], "returns": [], "compare_iae": []}}
+    best: dict = {"return": -np.inf}
     start = time.monotonic()
+
+    def validation_point() -> None:
+        policy = export(model, None, int(model.num_timesteps),
+                        {"features": env.unwrapped.features.config()})
+        ret = validate(policy, val_env, config["validation"]["seeds"])
+        iae = compare_iae(policy)
+        v = curve["validation"]
+        v["steps"].append(int(model.num_timesteps))
+        v["returns"].append(round(ret, 3))
+        v["compare_iae"].append(iae)
+        if ret > best["return"]:
+            best.update({"return": ret, "policy": policy, "steps": int(model.num_timesteps)})
+        print(f"{model.num_timesteps} steps, {time.monotonic() - start:.0f} s: validation "
+              f"return {ret:.1f}, compare-default IAE {iae:.3f} rad s, last 20 training "
+              f"episodes {np.mean(curve['returns'][-20:]):.1f}", flush=True)
 
     class Log(BaseCallback):  # type: ignore[misc]
         def _on_step(self) -> bool:
             for info in self.locals.get("infos", []):
                 if "episode" in info:
-                    curve_steps.append(self.num_timesteps)
-                    curve.append(float(info["episode"]["r"]))
-                    if len(curve) % 20 == 0:
-                        print(f"{self.num_timesteps} steps, {time.monotonic() - start:.0f} s: "
-                              f"mean return of the last 20 episodes "
-                              f"{np.mean(curve[-20:]):.1f}", flush=True)
+                    curve["steps"].append(self.num_timesteps)
+                    curve["returns"].append(round(float(info["episode"]["r"]), 3))
+            if self.num_timesteps % config["validation"]["every"] == 0:
+                validation_point()
             return time.monotonic() - start < args.minutes * 60
 
     model.learn(total_timesteps=args.steps, callback=Log())
     wall = time.monotonic() - start
+    validation_point()
     model.save(Path(args.out).with_suffix(".sb3.zip"))  # the full SB3 model, not committed
-    norm = env.get_wrapper_attr("obs_rms"), env.get_wrapper_attr("epsilon")
-    features = env.unwrapped.features.config()
-    meta = {"config": CONFIG, "seed": args.seed, "wall_s": round(wall, 1),
+    meta = {"config": config, "seed": args.seed, "wall_s": round(wall, 1),
+            "steps_trained": int(model.num_timesteps), "steps_of_exported": best["steps"],
+            "exported": "the snapshot of the best validation return",
             "load_at_start": [round(v, 2) for v in load], "load_at_end":
-            [round(v, 2) for v in os.getloadavg()], "episodes": len(curve),
-            "features": features, "torch": torch.__version__,
-            "curve": {"steps": curve_steps, "returns": [round(r, 3) for r in curve]},
-            "nproc": os.cpu_count(), "uptime": subprocess.run(
+            [round(v, 2) for v in os.getloadavg()], "episodes": len(curve["returns"]),
+            "features": env.unwrapped.features.config(), "torch": torch.__version__,
+            "curve": curve, "nproc": os.cpu_count(), "uptime": subprocess.run(
                 ["uptime"], capture_output=True, text=True).stdout.strip()}
-
-    class _Norm:
-        obs_rms, epsilon = norm
-
-    policy = export(model, _Norm, int(model.num_timesteps), meta)
-    diff = check_export(model, policy, args.seed)
-    policy.meta["export_max_abs_diff"] = diff
+    final = export(model, None, int(model.num_timesteps), {})
+    diff = check_export(model, final, args.seed)  # the last actor is the one SB3 holds
+    policy: MLPPolicy = best["policy"]
+    policy.meta.update(meta, export_max_abs_diff=diff, steps=best["steps"])
     policy.save(args.out)
-    plot_curve(args.curve, curve_steps, curve,
+    plot_curve(args.curve, curve,
                f"SAC on TwoMass-v1: {model.num_timesteps} steps in {wall / 60:.1f} min "
-               f"(seed {args.seed}, load {load[0]:.1f} at start)")
+               f"(seed {args.seed}, load {load[0]:.1f} at start); exported: {best['steps']}")
     print(json.dumps({k: meta[k] for k in ("seed", "wall_s", "episodes", "load_at_start",
-                                           "load_at_end")}))
+                                           "load_at_end", "steps_of_exported")}))
     print(f"steps {model.num_timesteps}, export max |numpy - SB3 predict| = {diff:.2e}, "
           f"wrote {args.out} and {args.curve}")
 

@@ -188,3 +188,68 @@ def test_mlp_as_env_policy_and_as_controller_give_the_same_run():
                     env.unwrapped.scenario)
     assert np.allclose(traj.u[:100], u_env, rtol=0, atol=1e-9)
     assert np.ptp(traj.u) > 0.1
+
+
+def _small_policy(seed=4):
+    rng = np.random.default_rng(seed)
+    sizes = [7, 8, 1]
+    return MLPPolicy([(0.3 * rng.normal(size=(a, b)), 0.1 * rng.normal(size=b))
+                      for a, b in zip(sizes, sizes[1:])],
+                     meta={"features": ObservationSpec(0.01, time_scale=0.2).config()})
+
+
+def test_held_controller_at_1ms_is_the_10ms_loop():
+    """A 10 ms policy stepped at 1 ms (acting every 10th sample, holding u) on a 1 ms plant
+    runs the loop of the same policy at 10 ms on a 10 ms plant: the same mj_step sequence."""
+    from adrc_mj.plants.mujoco_plant import MujocoPlant
+    from adrc_mj.signals import FilteredSteps, Scenario, SensorModel, StepDisturbance
+
+    policy = _small_policy()
+    sc = Scenario(FilteredSteps((0.0, 0.6), (0.5, -0.3), 0.2, 2), 1.0,
+                  StepDisturbance((0.4,), (0.03,)), SensorModel(noise_std=0.0))
+    slow = simulate(MLPController(policy), MujocoPlant("two_mass", output="load_angle",
+                                                        control_dt=0.01), sc)
+    fast = simulate(MLPController(policy, ts=1e-3),
+                    MujocoPlant("two_mass", output="load_angle", control_dt=1e-3), sc)
+    assert np.ptp(slow.u) > 0.1
+    assert np.allclose(fast.u[::10], slow.u, rtol=0, atol=1e-12)
+    assert np.allclose(fast.y[::10], slow.y, rtol=0, atol=1e-12)
+    blocks = fast.u[:1000].reshape(100, 10)
+    assert np.all(blocks == blocks[:, :1])  # held within each 10 ms
+    with pytest.raises(ValueError, match="ts must divide the policy's control_dt"):
+        MLPController(policy, ts=3e-3)
+
+
+def test_sac_in_the_robustness_lanes_is_the_held_controller_on_the_varied_plant():
+    """The SAC lanes of baseline.run_robustness (the sweep's custom-controller path at 1 ms,
+    gain ratio and MJCF overrides of the study) against simulate() of the held controller on
+    a MujocoPlant with the same overrides and the gain applied by hand."""
+    from adrc_mj import baseline, metrics
+    from adrc_mj.batch.mujoco import BatchMujocoPlant
+    from adrc_mj.robustness import studies as rs
+    from adrc_mj.sweep import runner
+
+    policy = _small_policy(5)
+    study = next(s for s in rs.studies(2) if s.kind == "mc" and s.plant == "two_mass")
+    lanes = baseline._sac_lanes(baseline._study_lanes(study)[:1], study.model, policy)
+    got, status = runner.run_lanes(study.model, lanes, study.spec.duration)
+    lane = lanes[0]
+    assert lane.mjcf and lane.scenario.reference.filter_order == 2
+
+    class Gain:  # the amplifier error, by hand
+        def __init__(self, c, g):
+            self.c, self.g, self.ts, self.ref_derivatives = c, g, c.ts, c.ref_derivatives
+            self.state = None
+
+        def reset(self, y0=0.0):
+            self.c.reset(y0)
+
+        def step(self, r, y, rd=()):
+            return self.g * self.c.step(r, y, rd)
+
+    plant = BatchMujocoPlant("two_mass", output="load_angle", params=[lane.mjcf],
+                             control_dt=1e-3).lane_plant(0)
+    traj = simulate(Gain(MLPController(policy, ts=1e-3), lane.gain_ratio), plant,
+                    lane.scenario)
+    assert status[0] == "ok"
+    assert math.isclose(got["iae"][0], metrics.iae(traj, lane.windows.step), rel_tol=1e-6)

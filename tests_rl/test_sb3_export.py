@@ -22,7 +22,7 @@ def test_export_equals_sb3_predict(tmp_path):
     from stable_baselines3 import SAC
 
     script = train_script()
-    env = script.make_env(seed=1)
+    env = script.make_env(seed=1, config={**script.CONFIG, "normalize": True})
     model = SAC("MlpPolicy", env, seed=1, device="cpu", learning_starts=50, batch_size=32,
                 policy_kwargs={"net_arch": [32, 32]})
     model.learn(total_timesteps=150)  # weights moved away from their initialisation
@@ -49,3 +49,5 @@ def test_committed_policy_records_its_training():
     meta = policy.meta
     assert meta["steps"] > 0 and meta["config"]["algorithm"] == "SAC"
     assert meta["export_max_abs_diff"] < 1e-6 and meta["wall_s"] <= 30 * 60
+    assert meta["steps"] == meta["steps_of_exported"] <= meta["steps_trained"]
+    assert meta["steps"] in meta["curve"]["validation"]["steps"]

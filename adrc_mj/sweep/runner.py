@@ -34,7 +34,7 @@ if TYPE_CHECKING:
     import pandas as pd
 
 __all__ = ["check_spec", "evaluate_chunk", "run_chunk", "simulate_runs", "ChunkResult",
-           "columns", "linear_growths"]
+           "columns", "linear_growths", "run_lanes"]
 
 #: Samples per block of the batch runs (the streaming metrics' unit).
 BLOCK = ClosedLoop.BLOCK
@@ -259,6 +259,16 @@ def _run_group(model: build.StudyModel, lanes: Sequence[build.Lane], n_samples: 
                           on_block=acc.update, block=BLOCK)
     return ({**acc.result(traj.status), "linear_growth": growth},
             acc.status(traj.status, growth), traj)
+
+
+def run_lanes(model: build.StudyModel, lanes: Sequence[build.Lane], duration: float
+              ) -> tuple[dict[str, np.ndarray], np.ndarray]:
+    """Metrics (:data:`~adrc_mj.sweep.metrics.METRICS` and ``linear_growth``, each (N,))
+    and verdicts (N,) of resolved lanes of one controller kind, run together for
+    ``duration`` (s) as a chunk runs them: a study's lanes changed by the caller (another
+    reference, another controller) keep the study's metrics and verdict rule."""
+    metrics, status, _ = _run_group(model, lanes, round(duration / model.ts) + 1, keep=False)
+    return metrics, status
 
 
 def _trajectory_arrays(traj: BatchTrajectory, i: int) -> dict[str, np.ndarray]:

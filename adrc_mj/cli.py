@@ -17,7 +17,7 @@ import sys
 from pathlib import Path
 from typing import TYPE_CHECKING, Any
 
-from adrc_mj import export_cli
+from adrc_mj import export_cli, scenario_text
 from adrc_mj.cliformat import HelpFormatter, VersionAction, add_quiet, as_typed
 from adrc_mj.identification import cli as identify_cli
 from adrc_mj.children import run_in_group as run_viewer
@@ -96,9 +96,31 @@ def _add_compare(sub: argparse._SubParsersAction[argparse.ArgumentParser]) -> No
                    help="reference steps as time (s):level (output unit) pairs, e.g. 0:1,10:0")
     p.add_argument("--step-tau", type=float, default=None,
                    help="time constant of the reference filter 1/(tau s + 1)^n (s)")
-    p.add_argument("--loads", default=None, metavar="T:TORQUE,...",
-                   help="load steps as time (s):increment pairs (N m on MuJoCo plants, units "
-                   "of u at the input of LTI plants), e.g. 5:0.05,15:-0.05; '' for none")
+    p.add_argument("--loads", action="append", default=None, metavar="FORM",
+                   help="the load d (N m on the load joint of MuJoCo plants, units of u at the "
+                   "input of LTI plants; the unit 'd' below), repeatable: the forms given add "
+                   "up and replace the plant's own load steps ('' for no load). Forms: "
+                   "T:X,T:X,.. steps of increment X (d) at time T (s), e.g. 5:0.05,15:-0.05; "
+                   "ou:std=S,tau=TAU[,mean=M,dt=DT] Ornstein-Uhlenbeck load of stationary std S "
+                   "(d), correlation time TAU (s), mean M (d), own sample grid DT (s); "
+                   "sine:freq=F,amp=A[,harmonics=H,phase=P,offset=O] offset + sum A_i sin(2 pi "
+                   "H_i F t + P_i), F in Hz, A in d, P in rad, lists as a/b/c (harmonics "
+                   "1/2/.. if not given); ramp:slope=S[,start=T0,end=T1] rising at S (d/s) from T0 "
+                   "(s), held from T1 (s); random-steps:rate=R,levels=LO..HI[,start=T0] steps "
+                   "at Poisson times of rate R (1/s) to levels uniform in LO..HI (d); "
+                   "cogging:amp=A,per_rev=N[,harmonics=H,phase=P,output=NAME] sum A_i sin(H_i "
+                   "N theta + P_i) with theta the angle output NAME (rad; the motor angle if "
+                   "not given). Random forms draw from the run's seed. Example: --loads "
+                   "5:0.05,15:-0.05 --loads ou:std=0.02,tau=0.2")
+    p.add_argument("--sensor", action="append", default=[], metavar="FAULT",
+                   help="sensor faults, repeatable: outliers:rate=R,std=S single-sample spikes "
+                   "N(0, S^2) (output unit) at Poisson rate R (1/s); dropouts:rate=R,length=L "
+                   "the sensor holds its last value for L (s), starting at rate R (1/s)")
+    p.add_argument("--plant-change", action="append", default=[], metavar="NAME=VALUE@T",
+                   help="change a plant parameter at time T (s) for the rest of the run, "
+                   "repeatable (MuJoCo plants): load_inertia (kg m^2), friction (N m, "
+                   "Coulomb, motor joint), motor_damping (N m s/rad); VALUE absolute or "
+                   "xFACTOR times the model's value, e.g. load_inertia=x2@2.5")
     p.add_argument("--noise-std", type=float, default=None,
                    help="std of the Gaussian sensor noise (output unit)")
     p.add_argument("--noise-start", type=float, default=None, help="noise starts here (s)")
@@ -162,6 +184,27 @@ def _pairs(text: str | None, name: str) -> tuple[tuple[float, ...] | None,
     return tuple(times), tuple(values)
 
 
+def _loads(args: argparse.Namespace) -> tuple[Any, Any, Any]:
+    """``(load_times, loads, models)`` of the ``--loads`` values (None each: the model's)."""
+    if args.loads is None:
+        return None, None, None
+    from adrc_mj.registry import MODELS
+
+    outputs = getattr(MODELS.get(args.plant), "outputs", ())
+    angle = next((o for o in ("motor_angle", "angle") if o in outputs), "angle")
+    times: list[float] = []
+    levels: list[float] = []
+    models = []
+    for text in args.loads:
+        term = scenario_text.load_term(text, "--loads", angle_output=angle)
+        if isinstance(term, tuple):
+            times += term[0]
+            levels += term[1]
+        else:
+            models.append(term)
+    return tuple(times), tuple(levels), tuple(models)
+
+
 def _as_typed(err: ValueError, args: argparse.Namespace) -> ValueError:
     """``err`` with the run length named as its option and the way out where the tuning rule
     found no tuning (:func:`main` names the leading parameter as typed)."""
@@ -190,7 +233,9 @@ def _resolve_compare(args: argparse.Namespace) -> ResolvedCompare:
     from adrc_mj.design import case_label
 
     step_times, step_levels = _pairs(args.steps, "--steps")
-    load_times, loads = _pairs(args.loads, "--loads")
+    load_times, loads, models = _loads(args)
+    faults = scenario_text.sensor_faults(args.sensor)
+    changes = tuple(scenario_text.plant_change(text) for text in args.plant_change)
     resolution = args.resolution
     if args.encoder_counts is not None:
         resolution = 2 * math.pi / integer("--encoder-counts", args.encoder_counts, 1)
@@ -198,7 +243,8 @@ def _resolve_compare(args: argparse.Namespace) -> ResolvedCompare:
         plant=args.plant, output=args.output, structures=tuple(args.structures),
         order=args.order, omega_cl=args.omega_cl, k_eso=args.k_eso, b0=args.b0, ts=args.ts,
         duration=args.duration, step_times=step_times, step_levels=step_levels,
-        step_tau=args.step_tau, load_times=load_times, loads=loads, noise_std=args.noise_std,
+        step_tau=args.step_tau, load_times=load_times, loads=loads, disturbances=models,
+        changes=changes or None, **faults, noise_std=args.noise_std,
         noise_start=args.noise_start, resolution=resolution, seed=args.seed,
         seeds=args.seeds, rate_limit=args.rate_limit, form=args.form,
         c_controllers=tuple(map(str, args.c_controller)), c_delay=args.c_delay,
@@ -253,7 +299,7 @@ def _print_setting(config: ResolvedCompare) -> None:
         print(f"tuning: the tuning assistant's design for {config.report.describe_targets()} "
               f"(limited by {config.report.binding_constraint})")
     for key, value in setting_rows(config):
-        if key in ("reference", "load", "sensor", "duration"):
+        if key in ("reference", "load", "sensor", "changes", "duration"):
             print(f"{key + ':':11s}{value}")
     if getattr(config.model, "layout", None) == "rig":  # a user's MJCF: its FD model checked
         print(chirp_line(config.make_plant()))

@@ -229,7 +229,7 @@ class ResolvedCompare:
                 "binding_constraint", "orders")}
         return {"plant": self.plant, "output": self.output, "structures": self.structures,
                 "order": self.order, "omega_cl": self.omega_cl, "k_eso": self.k_eso,
-                "b0": self.b0, "ts": self.ts, **dataclasses.asdict(self.setting),
+                "b0": self.b0, "ts": self.ts, **self.setting.to_dict(),
                 "seed": self.seed, "seeds": self.seeds,
                 "rate_limit": None if math.isinf(self.rate_limit) else self.rate_limit,
                 "form": self.form, "tuning_rule": self.tuning_rule,
@@ -291,10 +291,29 @@ def resolve(config: CompareConfig | None = None) -> ResolvedCompare:
             getattr(report, "k_eso", None), getattr(report, "b0", None)) else None)
     for label in structures:  # reject bad labels and tunings before any run
         resolved.make_controller(label, plant)
-    resolved.scenario()  # and a bad reference, load or sensor setting
+    _check_scenario(resolved.scenario(), plant)  # and a bad reference, load or sensor setting
     custom = c_runs(config.c_controllers, flag("c_delay", config.c_delay), plant, structures)
     custom += python_runs(config.controllers, structures + tuple(c.label for c in custom))
     return dataclasses.replace(resolved, custom=custom)
+
+
+def _check_scenario(scenario: Scenario, plant: Any) -> None:
+    """Refuse what only the plant can judge before any run: an angle-tied load on an output
+    the plant lacks, plant changes on a plant that has no parameters to change."""
+    from adrc_mj.disturbances import angle_terms
+
+    outputs = plant.outputs()
+    for term in angle_terms(scenario.disturbance):
+        if term.output not in outputs:
+            raise ValueError(f"loads has a cogging (angle-tied) load on output={term.output!r}, "
+                             f"not an output of the plant: give one of {sorted(outputs)}")
+    if scenario.changes and not callable(getattr(plant, "nominal_parameter", None)):
+        raise ValueError(f"plant_change needs a MuJoCo plant (one with parameters to "
+                         f"change), got {type(plant).__name__}")
+    for change in scenario.changes:
+        plant.nominal_parameter(change.parameter)  # a known name
+        if change.parameter == "load_inertia" and not change.value > 0:
+            raise ValueError(f"plant_change load_inertia must be > 0, got {change.value!r}")
 
 
 def _model_spec(config: CompareConfig) -> ModelSpec:
@@ -532,7 +551,9 @@ def recorder_for(config: ResolvedCompare, path: str | Path) -> recording.Recorde
     from adrc_mj import recording
 
     plant = config.make_plant()
+    models = config.setting.disturbances or config.setting.changes
     return recording.Recorder(
         path, disturbance_gain=load_contribution_gain(config, plant),
         model=getattr(plant, "model", None), units=units(config),
-        summary=summary_markdown(config))
+        summary=summary_markdown(config),
+        load_unit=("N m" if config.is_mujoco else "units of u") if models else None)

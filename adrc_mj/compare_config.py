@@ -4,6 +4,7 @@ by :func:`adrc_mj.compare.resolve`."""
 from __future__ import annotations
 
 import dataclasses
+from typing import Any
 
 __all__ = ["CompareConfig"]
 
@@ -46,6 +47,13 @@ class CompareConfig:
     resolution : float or None
         Sensor quantization step (output unit; MuJoCo default one count of a 4096-count
         encoder), 0 = off.
+    disturbances : tuple of adrc_mj.disturbances.Disturbance or None
+        Load models added to the load steps (:mod:`adrc_mj.scenario_text`: OU, sine, ramp,
+        random steps, cogging; unit of ``loads``); None: the model's (none).
+    outlier_rate, outlier_std, dropout_rate, dropout_length : float or None
+        Sensor faults (1/s, output unit, 1/s, s); None: the model's (none).
+    changes : tuple of adrc_mj.disturbances.PlantChange or None
+        Plant parameters changed during the runs (MuJoCo plants); None: the model's (none).
     seed : int
         First noise seed.
     seeds : int
@@ -86,6 +94,12 @@ class CompareConfig:
     noise_std: float | None = None
     noise_start: float | None = None
     resolution: float | None = None
+    disturbances: tuple[Any, ...] | None = None
+    outlier_rate: float | None = None
+    outlier_std: float | None = None
+    dropout_rate: float | None = None
+    dropout_length: float | None = None
+    changes: tuple[Any, ...] | None = None
     seed: int = 0
     seeds: int = 16
     rate_limit: float | None = None

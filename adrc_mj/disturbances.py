@@ -463,8 +463,8 @@ class _StepTrain(Disturbance):
 
 @dataclass(frozen=True)
 class PlantChange:
-    """Set a plant parameter to ``value`` from time ``time`` on (the plant's
-    ``set_parameter``; ``reset`` restores the model's value).
+    """Set a plant parameter to ``value`` (or to ``value`` times the model's own value) from
+    time ``time`` on (the plant's ``set_parameter``; ``reset`` restores the model's value).
 
     Parameters
     ----------
@@ -472,23 +472,39 @@ class PlantChange:
         Time t1 (s) of the change, >= 0; applied before the period that starts at the first
         sample t_k >= t1.
     parameter : str
-        For :class:`adrc_mj.plants.mujoco_plant.MujocoPlant`: ``"load_inertia"`` (kg m^2,
-        the load body about its joint axis), ``"friction"`` (N m, Coulomb frictionloss of
-        the motor joint), ``"motor_damping"`` (N m s/rad).
+        For :class:`adrc_mj.plants.mujoco_plant.MujocoPlant` (and every lane of
+        :class:`adrc_mj.batch.mujoco.BatchMujocoPlant`): ``"load_inertia"`` (kg m^2, the
+        load body about its joint axis), ``"friction"`` (N m, Coulomb frictionloss of the
+        motor joint), ``"motor_damping"`` (N m s/rad).
     value : float
-        New value (unit of the parameter), >= 0.
+        New value (unit of the parameter), >= 0; with ``relative`` a factor (1).
+    relative : bool
+        ``value`` multiplies the model's own value of the parameter (the lane's, before any
+        change of the run: ``x2`` doubles the load inertia).
     """
 
     time: float
     parameter: str
     value: float
+    relative: bool = False
     units: ClassVar[dict[str, str]] = {"time": "s", "value": "parameter's unit"}
 
     def __post_init__(self) -> None:
         if not isinstance(self.parameter, str):
             raise ValueError(f"parameter must be a str, got {self.parameter!r}")
+        if not isinstance(self.relative, bool):
+            raise ValueError(f"relative must be True or False, got {self.relative!r}")
         set_fields(self, time=real("time", self.time, nonnegative=True),
                    value=real("value", self.value, nonnegative=True))
+
+    def target(self, nominal: float) -> float:
+        """The value to set, given the model's own value ``nominal`` of the parameter."""
+        return self.value * nominal if self.relative else self.value
+
+    def describe(self) -> str:
+        """``parameter = value`` (``x factor`` when relative) ``at time s``."""
+        value = f"x{self.value:g}" if self.relative else f"{self.value:g}"
+        return f"{self.parameter} = {value} at {self.time:g} s"
 
 
 def check_changes(changes: Any) -> tuple[PlantChange, ...]:

@@ -39,8 +39,7 @@ from pathlib import Path
 from typing import TYPE_CHECKING, Any, Protocol
 
 from adrc_mj import assistant
-from adrc_mj.metrics import Windows, windows
-from adrc_mj.signals import FilteredSteps, Scenario, SensorModel, StepDisturbance
+from adrc_mj.scenario_spec import ScenarioSpec
 from adrc_mj.validation import integer, real
 
 if TYPE_CHECKING:
@@ -321,65 +320,6 @@ class PaperTuning:
 
 
 # --- scenarios ----------------------------------------------------------------------------
-
-
-@dataclasses.dataclass(frozen=True)
-class ScenarioSpec:
-    """A default scenario as plain data: filtered reference steps, load steps, a sensor.
-
-    Parameters
-    ----------
-    duration : float
-        Run length (s), > 0.
-    step_times, step_levels : tuple of float
-        Reference: steps to ``step_levels`` (output unit) at ``step_times`` (s, in
-        ``[0, duration)``, at least one), each filtered by ``1/(step_tau s + 1)^order``.
-    step_tau : float
-        Reference filter time constant (s).
-    load_times, loads : tuple of float
-        Load-torque steps (N m, MuJoCo) or plant-input disturbance steps (units of u, LTI):
-        increments at the given times (s, in ``[0, duration)``).
-    noise_std, noise_start : float
-        Gaussian sensor noise std (output unit) and its start (s).
-    resolution : float
-        Sensor quantization step (output unit), 0 = off.
-    """
-
-    duration: float
-    step_times: tuple[float, ...]
-    step_levels: tuple[float, ...]
-    step_tau: float
-    load_times: tuple[float, ...]
-    loads: tuple[float, ...]
-    noise_std: float
-    noise_start: float
-    resolution: float
-
-    def __post_init__(self) -> None:
-        real("duration", self.duration, positive=True)  # before the event times it bounds
-        for name in ("step_times", "load_times"):
-            times = getattr(self, name)
-            if any(not 0.0 <= t < self.duration for t in times):
-                raise ValueError(f"{name} must lie in [0, duration = {self.duration} s), got "
-                                 f"{list(times)}")
-        if not self.step_times:
-            raise ValueError("step_times must hold at least one reference step, got none")
-
-    def scenario(self, order: int, seed: int) -> Scenario:
-        """The :class:`adrc_mj.signals.Scenario`, reference filtered to ``order``."""
-        return Scenario(
-            reference=FilteredSteps(self.step_times, self.step_levels, tau=self.step_tau,
-                                    filter_order=order),
-            duration=self.duration,
-            disturbance=StepDisturbance(self.load_times, self.loads),
-            sensor=SensorModel(noise_std=self.noise_std, noise_start=self.noise_start,
-                               resolution=self.resolution),
-            seed=seed)
-
-    def windows(self) -> Windows:
-        """The metric windows of this scenario (:func:`adrc_mj.metrics.windows`)."""
-        return windows(self.duration, self.step_times, self.load_times, self.noise_std,
-                       self.noise_start)
 
 
 def _mujoco_scenario(load: float) -> ScenarioSpec:

@@ -18,6 +18,7 @@ import numpy as np
 
 from adrc_mj import atomic
 from adrc_mj.metrics import U_NOISE_DEFINITION
+from adrc_mj.scenario_text import load_text
 from adrc_mj.serialize import to_plain
 
 __all__ = ["seed_statistics", "METRIC_COLUMNS", "METRIC_DEFINITIONS", "STATISTICS_DEFINITIONS", "PALETTE",
@@ -328,12 +329,35 @@ def setting_rows(config: Any) -> list[tuple[str, str]]:
                           f"s, filter 1/({s.step_tau:g} s + 1)^{config.order}"),
             ("load", f"steps of {list(s.loads)} "
                      f"{'N m' if config.is_mujoco else 'units of u at the plant input'} at "
-                     f"{list(s.load_times)} s"),
+                     f"{list(s.load_times)} s" + "".join(
+                         f" + {load_text(d, 'N m' if config.is_mujoco else 'units of u')}"
+                         for d in s.disturbances)),
             ("sensor", f"noise std {s.noise_std:g}{y} from {s.noise_start:g} s, "
-                       f"quantisation {s.resolution:.4g}{y}"),
+                       f"quantisation {s.resolution:.4g}{y}" + _faults(s, y)),
+            *((("changes", "; ".join(_change_text(c) for c in s.changes)),)
+              if s.changes else ()),
             ("seeds", f"{config.seeds} from {config.seed} (the recording: seed {config.seed} "
                       "as lines, the others as min/max envelope)"),
             ("duration", f"{s.duration:g} s")]
+
+
+def _faults(s: Any, y: str) -> str:
+    """The sensor faults of setting ``s`` as text (empty without any)."""
+    out = ""
+    if s.outlier_rate and s.outlier_std:
+        out += f", outliers of std {s.outlier_std:g}{y} at {s.outlier_rate:g} /s"
+    if s.dropout_rate:
+        out += f", dropouts of {s.dropout_length:g} s at {s.dropout_rate:g} /s (last value held)"
+    return out
+
+
+def _change_text(change: Any) -> str:
+    """A plant change with the parameter's unit."""
+    from adrc_mj.plants.parameters import RUN_PARAMETERS
+
+    text = change.describe()
+    unit = RUN_PARAMETERS.get(change.parameter, "")
+    return text if change.relative else text.replace(" at ", f" {unit} at ", 1)
 
 
 def summary_markdown(config: Any) -> str:

@@ -22,7 +22,7 @@ from adrc_mj.signals import Reference, Scenario
 from adrc_mj.validation import TIME_TOL, real
 
 __all__ = ["Trajectory", "ClosedLoop", "simulate", "check_same_ts", "describe",
-           "estimate_f"]
+           "estimate_f", "change_samples"]
 
 
 @dataclasses.dataclass
@@ -148,17 +148,22 @@ def _all_finite(values: ArrayLike) -> bool:
     return math.isfinite(sum(flat)) or all(map(math.isfinite, flat))
 
 
-def _change_samples(plant: Plant, scenario: Scenario) -> list[tuple[int, Any]]:
-    """``(k, change)`` of the scenario's plant changes: each applied before the period of the
-    first sample ``t_k`` at or after its time; ValueError if the plant has no
-    ``set_parameter``. The plant's ``reset`` restores the parameters."""
-    if not scenario.changes:
+def change_samples(plant: Any, changes: Sequence[Any]) -> list[tuple[int, Any]]:
+    """``(k, change)`` of the plant changes ``changes`` (sorted by time): each applied before
+    the period of the first sample ``t_k`` at or after its time; ValueError if the plant has
+    no ``set_parameter`` (or, for a relative change, no ``nominal_parameter``). The plant's
+    ``reset`` restores the parameters."""
+    if not changes:
         return []
     if not callable(getattr(plant, "set_parameter", None)):
         raise ValueError(f"scenario.changes need a plant with set_parameter (the MuJoCo "
                          f"plant), got {type(plant).__name__}")
+    if any(c.relative for c in changes) and not callable(getattr(plant, "nominal_parameter",
+                                                                 None)):
+        raise ValueError(f"a relative plant change needs a plant with nominal_parameter (the "
+                         f"MuJoCo plant), got {type(plant).__name__}")
     return [(max(0, math.ceil((c.time - TIME_TOL * max(1.0, c.time)) / plant.ts)), c)
-            for c in scenario.changes]
+            for c in changes]
 
 
 def _angle_terms(plant: Plant, scenario: Scenario) -> tuple[Any, ...]:
@@ -227,7 +232,7 @@ class ClosedLoop:
         rng = scenario.rng() if rng is None else rng
         self._measure = scenario.sensor.make(plant.ts, rng).measure
         self._disturbance = scenario.run_disturbance(plant.ts)
-        self._changes = _change_samples(plant, scenario)
+        self._changes = change_samples(plant, scenario.changes)
         self._angle = _angle_terms(plant, scenario)
         self._blocks: list[tuple[np.ndarray, np.ndarray, np.ndarray]] = []
         self._start, self._size = 0, 0
@@ -335,7 +340,10 @@ class ClosedLoop:
         """Set the plant parameters whose change is due at sample k (scenario.changes)."""
         while self._changes and self._changes[0][0] <= self.k:
             change = self._changes.pop(0)[1]
-            self.plant.set_parameter(change.parameter, change.value)  # type: ignore[attr-defined]
+            plant: Any = self.plant
+            value = change.target(plant.nominal_parameter(change.parameter)
+                                  if change.relative else 1.0)
+            plant.set_parameter(change.parameter, value)
 
     def _index(self) -> int:
         """Index of sample k in the current block, evaluating the next block when needed."""

@@ -275,3 +275,35 @@ def test_cogging_in_simulate_batch_equals_simulate():
                        MujocoPlant("dc_motor", output="angle"), s)
         assert np.array_equal(batch.lane(i).d, ref.d) and np.array_equal(batch.lane(i).y, ref.y)
     assert np.ptp(batch.lane(1).d) > 0.15
+
+
+def test_plant_changes_in_simulate_batch_equal_simulate_bitwise():
+    """Every lane its own changes (relative, absolute, two in a row, none) at its own sample,
+    bitwise the scalar loop; x2 of the load inertia is twice J2 of the MJCF's geoms."""
+    from adrc_mj.batch.mujoco import BatchMujocoPlant
+    from adrc_mj.plants.mujoco_plant import MujocoPlant
+
+    # J2 by hand from two_mass.xml: the bar (box, m (a^2 + b^2) / 3 of its half sizes) and
+    # two cylinders (m r^2 / 2 + m d^2 each)
+    j2 = 0.021 * (0.051**2 + 0.003**2) / 3 + 2 * (0.123 * 0.01905**2 / 2 + 0.123 * 0.0443**2)
+    plant = MujocoPlant("two_mass", output="load_angle")
+    assert abs(plant.nominal_parameter("load_inertia") - j2) < 1e-12 * j2
+    changes = [(D.PlantChange(0.3, "load_inertia", 2.0, relative=True),),
+               (D.PlantChange(0.3, "load_inertia", 2 * j2),),
+               (D.PlantChange(0.2, "friction", 0.02), D.PlantChange(0.4, "motor_damping", 1e-3)),
+               ()]
+    scenarios = [S.Scenario(S.FilteredStep(1.0, tau=0.1), 0.6, D.StepDisturbance((0.1,), (0.05,)),
+                            changes=c) for c in changes]
+    pid = dict(ts=1e-3, derivative_filter_tau=0.01)
+    lanes = BatchMujocoPlant("two_mass", output="load_angle", n_lanes=4)
+    batch = simulate_batch(BatchPID([20.0] * 4, [5.0] * 4, [1.0] * 4, **pid), lanes, scenarios)
+    for i, s in enumerate(scenarios):
+        ref = simulate(PID(20.0, 5.0, 1.0, **pid), plant, s)
+        assert np.array_equal(batch.lane(i).y, ref.y) and np.array_equal(batch.lane(i).u, ref.u)
+    y = [batch.lane(i).y for i in range(4)]
+    assert np.allclose(y[0], y[1], rtol=0, atol=1e-12)  # x2 = 2 J2 (J2 rounded by hand)
+    assert np.array_equal(y[0][:301], y[3][:301]) and np.max(np.abs(y[0] - y[3])) > 1e-4
+    assert np.array_equal(y[2][:201], y[3][:201]) and not np.array_equal(y[2], y[3])
+    again = simulate_batch(BatchPID([20.0] * 4, [5.0] * 4, [1.0] * 4, **pid), lanes,
+                           scenarios[3])  # reset put every lane back on its compiled model
+    assert all(np.array_equal(again.lane(i).y, y[3]) for i in range(4))

@@ -25,7 +25,8 @@ from adrc_mj.disturbances import Disturbance
 from adrc_mj.batch.sensors import BatchSensors as _Sensors
 from adrc_mj.limits import check_kept_bytes
 from adrc_mj.signals import Scenario
-from adrc_mj.simulate import ClosedLoop, Trajectory, check_same_ts, describe, estimate_f
+from adrc_mj.simulate import (ClosedLoop, Trajectory, change_samples, check_same_ts,
+                              describe, estimate_f)
 
 __all__ = ["BatchPlant", "BatchController", "BatchBlock", "BatchTrajectory", "SIGNALS",
            "simulate_batch"]
@@ -279,10 +280,7 @@ def _cache_key(obj: Any, *extra: Any) -> Any:
 
 def _run_disturbances(scenarios: Sequence[Scenario], ts: float) -> list[Disturbance]:
     """Each lane's :meth:`adrc_mj.signals.Scenario.run_disturbance` (one per distinct
-    scenario object), refusing plant changes (they run in the scalar loop)."""
-    if any(s.changes for s in scenarios):
-        raise ValueError("scenario.changes (plant parameters changed during a run) need the "
-                         "scalar loop adrc_mj.simulate.simulate; simulate_batch has none")
+    scenario object)."""
     made: dict[int, Disturbance] = {}
     return [made.setdefault(id(s), s.run_disturbance(ts)) for s in scenarios]
 
@@ -359,6 +357,35 @@ def _lanes(scenarios: Scenario | Sequence[Scenario], n: int, ts: float) -> list[
     return lanes
 
 
+class _LaneChanges:
+    """The lanes' plant changes (:attr:`adrc_mj.signals.Scenario.changes`) by sample: each
+    applied before the period of the first sample at or after its time, as in
+    :class:`adrc_mj.simulate.ClosedLoop`, through the batch plant's
+    ``set_parameter(lanes, name, value)``."""
+
+    def __init__(self, scenarios: Sequence[Scenario], plant: BatchPlant) -> None:
+        due: list[tuple[int, int, Any]] = []
+        if any(s.changes for s in scenarios):
+            if not callable(getattr(plant, "set_parameter", None)):
+                raise ValueError(f"scenario.changes need a batch plant with set_parameter "
+                                 f"(BatchMujocoPlant), got {type(plant).__name__}")
+            for i, s in enumerate(scenarios):
+                due += [(k, i, c) for k, c in change_samples(plant, s.changes)]
+        self.plant: Any = plant
+        self.due = sorted(due, key=lambda item: (item[0], item[1]))
+
+    def apply(self, k: int) -> None:
+        """Set every change due at sample k, lanes with the same value in one call."""
+        groups: dict[tuple[str, float], list[int]] = {}
+        while self.due and self.due[0][0] <= k:
+            _, i, change = self.due.pop(0)
+            nominal = (self.plant.nominal_parameter(i, change.parameter) if change.relative
+                       else 1.0)
+            groups.setdefault((change.parameter, change.target(nominal)), []).append(i)
+        for (name, value), lanes in groups.items():
+            self.plant.set_parameter(lanes, name, value)
+
+
 def _lane_angle_terms(scenarios: Sequence[Scenario], plant: BatchPlant) -> list[tuple[int, Any]]:
     """``(lane, AngleHarmonics)`` of every angle-tied load, checked against the outputs."""
     from adrc_mj.disturbances import angle_terms
@@ -385,6 +412,7 @@ class _BatchLoop:
         self.sensors, self.run = _Sensors(lanes, self.ts), _Run(n)
         self.disturbances = _run_disturbances(lanes, self.ts)
         self.angle = _lane_angle_terms(lanes, plant)
+        self.changes = _LaneChanges(lanes, plant)
         self.y = np.asarray(plant.reset(), dtype=float)
         state = controller.state
         rows = self.n_samples if keep else 0
@@ -454,6 +482,8 @@ class _BatchLoop:
                 dj = d[j]
                 if run.any:
                     u, dj = np.where(run.frozen, 0.0, u), np.where(run.frozen, 0.0, dj)
+                if self.changes.due and self.changes.due[0][0] <= k:
+                    self.changes.apply(k)
                 y = np.asarray(p.step(u, dj), dtype=float)
                 if p.diverged.any():
                     run.mark(p.diverged, k, "plant state not finite")

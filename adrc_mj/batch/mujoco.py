@@ -17,6 +17,7 @@ MJCF through :class:`mujoco.MjSpec` and compiled, one model per distinct set of 
 
 from __future__ import annotations
 
+import copy
 import dataclasses
 import functools
 import math
@@ -269,6 +270,7 @@ class BatchMujocoPlant:
                                     nthread=integer("nthread", nthread, 1))
         if len(models) > 1:
             self._batch.set_models([models[key] for key in self._keys])
+        self._changed: dict[int, Any] = {}  # lane -> its own model, changed during the run
         self._bind()
         self.reset()
 
@@ -318,6 +320,7 @@ class BatchMujocoPlant:
         ndarray (N,)
             The initial outputs.
         """
+        self._restore_models()
         self._batch.reset()
         self._warning[...] = 0
         self._initial = self._state.copy()
@@ -345,6 +348,8 @@ class BatchMujocoPlant:
         for i in index.tolist():
             self.divergence_cause[i] = ""
         self._d[index] = 0.0
+        if [self._changed.pop(i) for i in index.tolist() if i in self._changed]:
+            self._set_lane_models()
         return self._y_arr[:, self._y_idx].copy()
 
     def step(self, u: Any, d: Any) -> np.ndarray:
@@ -375,6 +380,36 @@ class BatchMujocoPlant:
             self._state[self.diverged] = self._saved[self.diverged]
         np.copyto(self._d, d, where=~self.diverged)
         return self._y_arr[:, self._y_idx].copy()
+
+    def set_parameter(self, lanes: Any, name: str, value: float) -> None:
+        """Change a model parameter of ``lanes`` (indices) from the next step on, as
+        :meth:`adrc_mj.plants.MujocoPlant.set_parameter` does on one plant (``load_inertia``
+        kg m^2, ``friction`` N m, ``motor_damping`` N m s/rad): each lane gets its own copy
+        of its model; ``reset`` puts the compiled models back."""
+        from adrc_mj.plants import parameters
+
+        lanes = [integer("lane", i, 0, self.n_lanes - 1) for i in np.ravel(lanes).tolist()]
+        for i in lanes:
+            if i not in self._changed:
+                self._changed[i] = copy.copy(self._models[self._keys[i]])
+            parameters.change_model(self._base, self._changed[i], name, value)
+        if lanes:
+            self._set_lane_models()
+
+    def nominal_parameter(self, lane: int, name: str) -> float:
+        """Lane ``lane``'s model's own value of a parameter :meth:`set_parameter` changes."""
+        return self.lane_plant(lane).nominal_parameter(name)
+
+    def _restore_models(self) -> None:
+        """Undo every :meth:`set_parameter` (the lanes on their compiled models again)."""
+        if self._changed:
+            self._changed = {}
+            self._set_lane_models()
+
+    def _set_lane_models(self) -> None:
+        """Each lane on its own changed model or its compiled one (None: all the base's)."""
+        models = [self._changed.get(i, self._models[key]) for i, key in enumerate(self._keys)]
+        self._batch.set_models(models if self._changed or len(self._models) > 1 else None)
 
     def _freeze(self, lanes: np.ndarray) -> None:
         """Put ``lanes`` back to their saved rows, clear their counters, mark them diverged

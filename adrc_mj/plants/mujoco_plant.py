@@ -574,6 +574,11 @@ class MujocoPlant:
         ``motor_damping``)."""
         parameters.set_parameter(self, name, value)
 
+    def nominal_parameter(self, name: str) -> float:
+        """The model's own value of a parameter :meth:`set_parameter` changes (as compiled,
+        whatever was changed since the last ``reset``)."""
+        return parameters.nominal(self, name)
+
     def config(self) -> dict[str, Any]:
         """Plain-data description for run metadata."""
         rig_names = {} if self._rig is None else {

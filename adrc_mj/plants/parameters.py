@@ -14,31 +14,68 @@ import numpy as np
 
 from adrc_mj.validation import real
 
-__all__ = ["RUN_PARAMETERS", "axis_inertia", "set_parameter", "restore"]
+__all__ = ["RUN_PARAMETERS", "axis_inertia", "nominal", "change_model", "set_parameter",
+           "restore"]
 
 #: Parameters :func:`set_parameter` changes during a run, with their units.
 RUN_PARAMETERS = {"load_inertia": "kg m^2", "friction": "N m", "motor_damping": "N m s/rad"}
 
 
-def axis_inertia(plant: Any) -> float:
+def axis_inertia(plant: Any, model: Any = None, mass: np.ndarray | None = None,
+                 inertia: np.ndarray | None = None) -> float:
     """Moment of inertia (kg m^2) of the load joint's body about that joint's axis, at qpos0:
     ``a' R diag(I) R' a + m (|r|^2 - (r.a)^2)`` (R: principal axes, r: centre of mass from
-    the joint's anchor, a: the axis)."""
-    model = plant.model
+    the joint's anchor, a: the axis), of ``model`` (default ``plant.model``; a model of the
+    plant's layout); ``mass``, ``inertia``: ``body_mass``, ``body_inertia`` to use instead of
+    the model's current ones (the kinematics do not depend on them)."""
+    model = plant.model if model is None else model
     data = mujoco.MjData(model)
     mujoco.mj_forward(model, data)
     joint = model.joint(plant.layout.load_joint)
     body = int(joint.bodyid[0])
+    mass = model.body_mass if mass is None else mass
+    inertia = model.body_inertia if inertia is None else inertia
     axis = data.xaxis[joint.id]
     local = data.ximat[body].reshape(3, 3).T @ axis
     arm = data.xipos[body] - data.xanchor[joint.id]
-    return float(local @ (model.body_inertia[body] * local)
-                 + model.body_mass[body] * (arm @ arm - (arm @ axis) ** 2))
+    return float(local @ (inertia[body] * local)
+                 + mass[body] * (arm @ arm - (arm @ axis) ** 2))
 
 
-def _changeable(plant: Any) -> tuple[np.ndarray, ...]:
-    m = plant.model
-    return m.body_mass, m.body_inertia, m.dof_frictionloss, m.dof_damping
+def _changeable(model: Any) -> tuple[np.ndarray, ...]:
+    return model.body_mass, model.body_inertia, model.dof_frictionloss, model.dof_damping
+
+
+def _check(name: str, value: float) -> float:
+    if name not in RUN_PARAMETERS:
+        raise ValueError(f"name must be one of {sorted(RUN_PARAMETERS)}, got {name!r}")
+    return real(f"value of {name} ({RUN_PARAMETERS[name]})", value,
+                positive=name == "load_inertia", nonnegative=name != "load_inertia")
+
+
+def nominal(plant: Any, name: str) -> float:
+    """The model's own value of parameter ``name`` (unit of :data:`RUN_PARAMETERS`), as
+    compiled, whatever :func:`set_parameter` changed since the last :func:`restore`."""
+    _check(name, 1.0)
+    mass, inertia, friction, damping = plant._original or _changeable(plant.model)
+    if name == "load_inertia":
+        return axis_inertia(plant, None, mass, inertia)
+    return float((friction if name == "friction" else damping)[plant.indices.motor_dof])
+
+
+def change_model(plant: Any, model: Any, name: str, value: float) -> None:
+    """Write parameter ``name`` = ``value`` into ``model`` (``plant``'s model or a copy of
+    it, e.g. a batch lane's), as :func:`set_parameter` describes."""
+    value = _check(name, value)
+    if name == "load_inertia":
+        body = int(model.joint(plant.layout.load_joint).bodyid[0])
+        factor = value / axis_inertia(plant, model)
+        model.body_mass[body] *= factor
+        model.body_inertia[body] *= factor
+        mujoco.mj_setConst(model, mujoco.MjData(model))  # the constraint solver's inverse weights
+    else:
+        field = model.dof_frictionloss if name == "friction" else model.dof_damping
+        field[plant.indices.motor_dof] = value
 
 
 def set_parameter(plant: Any, name: str, value: float) -> None:
@@ -55,29 +92,17 @@ def set_parameter(plant: Any, name: str, value: float) -> None:
     value : float
         New value, > 0 for ``load_inertia``, >= 0 otherwise.
     """
-    if name not in RUN_PARAMETERS:
-        raise ValueError(f"name must be one of {sorted(RUN_PARAMETERS)}, got {name!r}")
-    value = real(f"value of {name} ({RUN_PARAMETERS[name]})", value,
-                 positive=name == "load_inertia", nonnegative=name != "load_inertia")
-    m = plant.model
+    value = _check(name, value)
     if plant._original is None:
-        plant._original = tuple(a.copy() for a in _changeable(plant))
-    if name == "load_inertia":
-        body = int(m.joint(plant.layout.load_joint).bodyid[0])
-        factor = value / axis_inertia(plant)
-        m.body_mass[body] *= factor
-        m.body_inertia[body] *= factor
-        mujoco.mj_setConst(m, mujoco.MjData(m))  # the constraint solver's inverse weights
-    else:
-        field = m.dof_frictionloss if name == "friction" else m.dof_damping
-        field[plant.indices.motor_dof] = value
+        plant._original = tuple(a.copy() for a in _changeable(plant.model))
+    change_model(plant, plant.model, name, value)
 
 
 def restore(plant: Any) -> None:
     """Undo every :func:`set_parameter` on ``plant`` since its last restore."""
     original = plant._original
     if original is not None:
-        for target, saved in zip(_changeable(plant), original):
+        for target, saved in zip(_changeable(plant.model), original):
             target[...] = saved
         mujoco.mj_setConst(plant.model, mujoco.MjData(plant.model))
     plant._original = None

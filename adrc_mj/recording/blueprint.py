@@ -121,7 +121,8 @@ def make_blueprint(runs: Sequence[Run], extra_series: Sequence[str], show_load: 
                    units: dict[str, str] | None = None,
                    camera: tuple[tuple[float, ...], tuple[float, ...]] | None = None,
                    summary: bool = False,
-                   group_units: Mapping[str, dict[str, str]] | None = None) -> rrb.Blueprint:
+                   group_units: Mapping[str, dict[str, str]] | None = None,
+                   load: tuple[str, bool] | None = None) -> rrb.Blueprint:
     """Comparison layout over ``runs`` (in run order; colours from the writer).
 
     Parameters
@@ -141,6 +142,9 @@ def make_blueprint(runs: Sequence[Run], extra_series: Sequence[str], show_load: 
         Units per group of runs (:attr:`Run.group`, e.g. per plant) where they differ from
         ``units``. Runs with a group get one tab per group, its panels over its runs only,
         named ``GROUP: ...``.
+    load : (unit, events), optional
+        A panel of the load d (``/disturbance/d``) in ``unit``, and with ``events`` a log
+        panel of the plant changes (``/disturbance/events``).
     """
     unit = {"y": "-", "u": "-", "f": "-", **(units or {})}
     groups = list(dict.fromkeys(r.group for r in runs if r.group is not None))
@@ -153,6 +157,9 @@ def make_blueprint(runs: Sequence[Run], extra_series: Sequence[str], show_load: 
         panels: list[Any] = [rrb.Tabs(*tabs)]
     else:
         panels = _panels(runs, extra_series, show_load, unit, "", True)
+    if load is not None:
+        panels.append(rrb.TimeSeriesView(name=f"d: load ({load[0]})", origin="/",
+                                         contents=["/disturbance/d"]))
 
     side: list[rrb.View | rrb.Tabs] = []
     bodies = [r for r in runs if r.has_bodies]
@@ -166,8 +173,10 @@ def make_blueprint(runs: Sequence[Run], extra_series: Sequence[str], show_load: 
     else:
         side += [rrb.Spatial3DView(name=f"{r.label} bodies", origin=f"{r.root}/bodies")
                  for r in bodies]
-    docs = ([rrb.TextDocumentView(name="comparison settings", origin=SUMMARY)] if summary
-            else [])
+    docs: list[Any] = ([rrb.TextDocumentView(name="comparison settings", origin=SUMMARY)]
+                       if summary else [])
+    if load is not None and load[1]:
+        docs.append(rrb.TextLogView(name="plant changes", origin="/disturbance/events"))
     docs += [rrb.TextDocumentView(name=f"{r.label} settings", origin=f"{r.root}/settings")
              for r in runs]
     side.append(rrb.Tabs(*docs))

@@ -224,7 +224,8 @@ def scenario_markdown(config: dict[str, Any]) -> list[str]:
         units = dict(getattr(cls, "units", {}))
         rows.append(f"| {prefix.rstrip('.')} | {value.get('class')} | |")
         if value.get("class") == "PlantChange":
-            units["value"] = RUN_PARAMETERS.get(value.get("parameter"), "-")
+            unit = RUN_PARAMETERS.get(value.get("parameter"), "-")
+            units["value"] = f"x model's {unit}" if value.get("relative") else unit
         for key, item in value.items():
             if isinstance(item, dict) and "class" in item:
                 walk(f"{prefix}{key}.", item)
@@ -245,6 +246,15 @@ def scenario_markdown(config: dict[str, Any]) -> list[str]:
                 walk(f"{key}[{i}].", entry)
     return ["## scenario", "", "| setting | value | unit |", "|---|---|---|", *rows, ""] \
         if rows else []
+
+
+def change_text(change: dict[str, Any]) -> str:
+    """A plant change (its :func:`adrc_mj.signals.to_dict`) as an event line with its unit:
+    ``plant change at 2.5 s: load_inertia = x2 (times the model's value, kg m^2)``."""
+    unit = RUN_PARAMETERS.get(str(change.get("parameter")), "-")
+    value = (f"x{change.get('value'):g} (times the model's value, {unit})"
+             if change.get("relative") else f"{change.get('value'):g} {unit}")
+    return f"plant change at {change.get('time'):g} s: {change.get('parameter')} = {value}"
 
 
 def _md(value: Any) -> str:

@@ -23,8 +23,8 @@ from adrc_mj.recording.paths import check_writable, partial_path
 from adrc_mj.recording.blueprint import (LOAD_COLOR, PALETTE, REFERENCE_COLOR, SUMMARY, Color,
                                          Run, make_blueprint)
 from adrc_mj.recording.layout import (FORMAT, MANIFEST, MANIFEST_FORMAT, TABLE, TIMELINE,
-                                      Stored, columns, encode, encode_table, pack,
-                                      settings_markdown)
+                                      Stored, change_text, columns, encode, encode_table,
+                                      pack, settings_markdown)
 from adrc_mj.report import u_limits_near
 from adrc_mj.simulate import Trajectory
 from adrc_mj.validation import real
@@ -137,6 +137,11 @@ class Recorder:
     group_units : dict of str to dict, optional
         Units (as ``units``) of each group of runs (:meth:`add`'s ``group``, e.g. a plant)
         where they differ from ``units``.
+    load_unit : str, optional
+        Unit of the load d (``N m``, ``units of u``): the first run's d is drawn in it as
+        ``/disturbance/d`` and its plant changes (``config["scenario"]["changes"]``) logged
+        as ``rr.TextLog`` events at their times on ``/disturbance/events``, each with a
+        panel. None: neither.
 
     Attributes
     ----------
@@ -150,8 +155,11 @@ class Recorder:
                  geometry: dict[str, tuple[str, ArrayLike]] | None = None,
                  model: Any = None, units: dict[str, str] | None = None,
                  summary: str | None = None,
-                 group_units: dict[str, dict[str, str]] | None = None) -> None:
+                 group_units: dict[str, dict[str, str]] | None = None,
+                 load_unit: str | None = None) -> None:
         self.path = check_writable(path)
+        self.load_unit = load_unit
+        self._events = False
         self.partial = partial_path(self.path)
         self.disturbance_gain = None if disturbance_gain is None else real(
             "disturbance_gain", disturbance_gain)
@@ -208,7 +216,8 @@ class Recorder:
             rec.send_blueprint(make_blueprint(
                 self._runs, self.extra_series, self.disturbance_gain is not None, self.units,
                 scene.camera(len(self._runs), self.rig) if self.rig is not None else None,
-                self.summary is not None, self.group_units))
+                self.summary is not None, self.group_units,
+                (self.load_unit, self._events) if self.load_unit is not None else None))
         if exc_type is None:
             rec.flush()  # every run is on disk before the end marker
             manifest = {"format": MANIFEST_FORMAT,
@@ -339,6 +348,28 @@ class Recorder:
                           f_load[keep],
                           f"load's part of f: {self.disturbance_gain:.3g} x load d",
                           LOAD_COLOR, 2.0)
+
+        if self.load_unit is not None:
+            self._send_load(trajectory)
+
+    def _send_load(self, trajectory: Trajectory) -> None:
+        """The first run's load d in its unit (exact at its steps, else min-max decimated)
+        and its plant changes as events at their times."""
+        t, d = trajectory.t, columns(trajectory.d, len(trajectory.t), "d")
+        keep = _steps(d)
+        if keep.size > len(t) // 10:
+            keep = decimate(d)
+        self._scalars("/disturbance/d", [rr.TimeColumn(TIMELINE, duration=t[keep])], d[keep],
+                      f"load d ({self.load_unit})", LOAD_COLOR, 2.0)
+        scenario = (trajectory.config or {}).get("scenario") or {}
+        changes = [c for c in scenario.get("changes") or () if isinstance(c, dict)]
+        if changes:
+            self._events = True
+            self._stream().send_columns(
+                "/disturbance/events",
+                indexes=[rr.TimeColumn(TIMELINE, duration=[float(c["time"]) for c in changes])],
+                columns=rr.TextLog.columns(text=[change_text(c) for c in changes],
+                                           level=["INFO"] * len(changes)))
 
     def _send_envelope(self, trajectory: Trajectory, envelope: dict[str, Any], root: str,
                        color: Color) -> dict[str, tuple[np.ndarray, np.ndarray]]:

@@ -1,9 +1,10 @@
 """Text and table forms of the disturbance, sensor-fault and plant-change models.
 
 One grammar for the command line (``adrc-mj compare --loads``, ``--sensor``,
-``--plant-change``) and for TOML tables (a sweep's ``[disturbance]``): a model is a kind and
-``key = value`` parameters, on the command line ``KIND:KEY=VALUE,KEY=VALUE``, in TOML a table
-``{kind = "KIND", KEY = VALUE, ...}``. Lists are ``A/B/C`` on the command line (TOML: a
+``--plant-change``) and for TOML (a sweep's ``[disturbance.KIND]`` tables and its
+``disturbance.KIND.KEY`` parameters): a model is a kind and ``key = value`` parameters, on
+the command line ``KIND:KEY=VALUE,KEY=VALUE``, in TOML a table ``[disturbance.KIND]`` of
+``KEY = VALUE``. Lists are ``A/B/C`` on the command line (TOML: a
 list), a range ``LOW..HIGH`` (TOML: ``[LOW, HIGH]``). Units: those of d, the disturbance (N m
 of load torque on a MuJoCo plant's load joint, units of u at an LTI plant's input).
 
@@ -21,7 +22,8 @@ from adrc_mj.disturbances import (AngleHarmonics, Disturbance, OrnsteinUhlenbeck
                                   PlantChange, RandomSteps, Ramp)
 
 __all__ = ["LOAD_FORMS", "SENSOR_FORMS", "load_model", "load_term", "sensor_faults",
-           "plant_change", "change_from_table", "load_text", "loads_usage", "CHANGE_FORM"]
+           "plant_change", "change_from_table", "load_text", "loads_usage", "CHANGE_FORM",
+           "parameter_names", "table_values", "models_of"]
 
 
 @dataclasses.dataclass(frozen=True)
@@ -306,3 +308,60 @@ def load_text(model: Disturbance, d_unit: str) -> str:
         unit = key.unit.replace("d", d_unit, 1) if key.unit.startswith("d") else key.unit
         parts.append(f"{k}={text}" + (f" {unit}" if unit else ""))
     return f"{kind}:{','.join(parts)}"
+
+
+# --- sweeps: models from dotted parameters ----------------------------------------------------
+
+#: The keys of a sweep's plant change (``disturbance.plant_change.KEY``).
+CHANGE_KEYS = ("parameter", "value", "time", "relative")
+
+
+def parameter_names() -> tuple[str, ...]:
+    """Every ``KIND.KEY`` a sweep's ``disturbance.*`` parameter may name."""
+    forms = {**LOAD_FORMS, **SENSOR_FORMS}
+    return (*(f"{kind}.{key}" for kind, form in forms.items() for key in form.keys),
+            *(f"plant_change.{key}" for key in CHANGE_KEYS))
+
+
+def table_values(table: Mapping[str, Any], prefix: str = "disturbance") -> dict[str, Any]:
+    """A sweep's ``[disturbance]`` table (``{KIND: {KEY: value}}``) as dotted parameters
+    ``{"disturbance.KIND.KEY": value}``; lists become their command-line text (``a/b``,
+    ``low..high`` for ``levels``), so that every value is a number, a bool or a string."""
+    if not isinstance(table, Mapping):
+        raise ValueError(f"[{prefix}] must be a table of models {{KIND = {{KEY = VALUE}}}}, "
+                         f"got {table!r}")
+    out: dict[str, Any] = {}
+    for kind, keys in table.items():
+        if not isinstance(keys, Mapping):
+            raise ValueError(f"[{prefix}.{kind}] must be a table of parameters, got {keys!r}")
+        for key, value in keys.items():
+            if isinstance(value, (list, tuple)):
+                value = ("..".join if key == "levels" else "/".join)(str(v) for v in value)
+            out[f"{prefix}.{kind}.{key}"] = value
+    return out
+
+
+def models_of(values: Mapping[str, Any], angle_output: str = "angle",
+              prefix: str = "disturbance") -> tuple[tuple[Disturbance, ...], dict[str, Any],
+                                                    tuple[PlantChange, ...]]:
+    """The load models, sensor-fault fields and plant changes that a run's dotted
+    ``disturbance.KIND.KEY`` parameters give (a kind is on when any of its keys is given);
+    a refusal names the kind's parameters."""
+    kinds: dict[str, dict[str, Any]] = {}
+    for name, value in values.items():
+        if name.startswith(prefix + "."):
+            kind, _, key = name[len(prefix) + 1:].partition(".")
+            kinds.setdefault(kind, {})[key] = value
+    loads, faults, changes = [], {}, []
+    for kind in sorted(kinds):  # the same order whatever the order of the spec's tables
+        raw, where = kinds[kind], f"{prefix}.{kind}"
+        if kind in LOAD_FORMS:
+            loads.append(load_model(kind, raw, where, angle_output=angle_output))
+        elif kind in SENSOR_FORMS:
+            faults.update(_build(SENSOR_FORMS, kind, raw, where, {}))
+        elif kind == "plant_change":
+            changes.append(change_from_table(raw, where))
+        else:
+            raise ValueError(f"{where}: unknown kind {kind!r}; allowed: "
+                             f"{', '.join([*LOAD_FORMS, *SENSOR_FORMS, 'plant_change'])}")
+    return tuple(loads), faults, tuple(changes)

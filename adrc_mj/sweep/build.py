@@ -19,6 +19,7 @@ import numpy as np
 from adrc_mj import registry
 from adrc_mj.design import ADRCDesign, PIDDesign
 from adrc_mj.registry import DefaultTuning, ModelSpec, ScenarioSpec
+from adrc_mj.scenario_text import models_of
 from adrc_mj.signals import Scenario
 from adrc_mj.metrics import Windows
 from adrc_mj.sweep.spec import PID_GAINS
@@ -254,6 +255,15 @@ def setting_of(model: StudyModel, values: Mapping[str, Any], duration: float) ->
         resolution = 2 * math.pi / integer("scenario.encoder_counts",
                                            values["scenario.encoder_counts"], 1)
     noise = values.get("scenario.noise_std", s.noise_std)
+    angle = next((o for o in ("motor_angle", "angle") if o in model.spec.outputs), "angle")
+    models, faults, changes = models_of(values, angle_output=angle)
+    for output in {getattr(term, "output", None) for term in models} - {None}:
+        if output not in model.base.outputs():
+            raise ValueError(f"disturbance.cogging.output must be an output of the plant "
+                             f"{sorted(model.base.outputs())}, got {output!r}")
+    if changes and not model.spec.is_mujoco:
+        raise ValueError(f"disturbance.plant_change needs a MuJoCo model, got "
+                         f"{model.spec.name!r}")
     return ScenarioSpec(
         duration=duration, step_times=tuple(t for t, _ in steps),
         step_levels=_scaled("scenario.step", values, tuple(x for _, x in steps)),
@@ -262,7 +272,10 @@ def setting_of(model: StudyModel, values: Mapping[str, Any], duration: float) ->
         noise_std=real("scenario.noise_std", noise, nonnegative=True),
         noise_start=real("scenario.noise_start", values.get("scenario.noise_start",
                                                             s.noise_start), nonnegative=True),
-        resolution=resolution)
+        resolution=resolution, disturbances=s.disturbances + models,
+        changes=s.changes + changes, **{
+            name: faults.get(name, getattr(s, name)) for name in (
+                "outlier_rate", "outlier_std", "dropout_rate", "dropout_length")})
 
 
 def mjcf_of(model: StudyModel, values: Mapping[str, Any]) -> dict[str, float]:
@@ -352,6 +365,14 @@ class GainPlant:
     def u_max(self) -> np.ndarray | float:
         """The wrapped plant's upper limit."""
         return self.plant.u_max
+
+    def set_parameter(self, lanes: Any, name: str, value: float) -> None:
+        """The wrapped plant's (plant changes during a run)."""
+        self.plant.set_parameter(lanes, name, value)
+
+    def nominal_parameter(self, lane: int, name: str) -> float:
+        """The wrapped plant's."""
+        return float(self.plant.nominal_parameter(lane, name))
 
     @property
     def diverged(self) -> np.ndarray:

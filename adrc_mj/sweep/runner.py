@@ -178,7 +178,8 @@ def check_spec(spec: SweepSpec) -> None:
         except ValueError as err:
             raise _refuse(probe, err) from None
     _check_plant(spec, model)
-    for probe in _probes(spec, "scenario", model.nominal):
+    for probe in itertools.chain(_probes(spec, "scenario", model.nominal),
+                                 _probes(spec, "disturbance", model.nominal)):
         try:
             values = {"scenario.seed": 0, **probe}
             setting = build.setting_of(model, values, spec.duration)

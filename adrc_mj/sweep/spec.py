@@ -49,6 +49,17 @@ study's duration), changed by the run's parameters. Every parameter has a dotted
     (MuJoCo angle outputs only; default: the model's sensor).
 ``scenario.seed``
     The noise seed; default: drawn from the run's random stream.
+``disturbance.KIND.KEY``
+    A load model added to the load steps, a sensor fault or a plant change, with the keys
+    of ``adrc-mj compare --loads`` / ``--sensor`` (:mod:`adrc_mj.scenario_text`): KIND
+    ``ou`` (std, tau, mean, dt), ``sine`` (freq, amp, harmonics, phase, offset), ``ramp``
+    (slope, start, end), ``random-steps`` (rate, levels = "LOW..HIGH"), ``cogging`` (amp,
+    per_rev, harmonics, phase, output), ``outliers`` (rate, std), ``dropouts`` (rate,
+    length), ``plant_change`` (parameter, value, time, relative; MuJoCo models). A kind is
+    on in a run when any of its keys is given; lists as "a/b" strings. Units as for
+    ``--loads`` (d: N m on MuJoCo models, units of u on LTI). The ``[disturbance.KIND]``
+    tables give fixed values (a list for amp, harmonics, phase, levels), each overridden
+    when the same name is in ``[grid]`` or ``[random]``.
 
 The metrics of every run (:mod:`adrc_mj.sweep.metrics`) are taken over the windows of
 ``adrc-mj compare``: the step window from the first reference step to the next event (the
@@ -74,6 +85,10 @@ TOML layout::
     "controller.structure" = ["oADRC-A", "oADRC-B", "eADRC"]
     "controller.omega_cl" = { log = [1.0, 20.0, 9] }      # 9 log-spaced values
     "plant.gain_ratio" = { linear = [0.5, 2.0, 4] }       # 4 evenly spaced values
+
+    [disturbance.ou]           # a model on every run (its values fixed unless swept)
+    std = 0.02                 # N m (MuJoCo), units of u (LTI)
+    tau = 0.2                  # s
 
     [random]                   # per grid point, `samples` draws of these
     samples = 250
@@ -106,6 +121,7 @@ from typing import Any
 import numpy as np
 
 from adrc_mj.limits import MAX_RUNS
+from adrc_mj.scenario_text import parameter_names, table_values
 from adrc_mj.serialize import to_plain
 from adrc_mj.validation import integer, is_real, real
 
@@ -121,6 +137,7 @@ GROUPS: dict[str, tuple[str, ...]] = {
     "plant": ("gain_ratio",),
     "scenario": ("seed", "step", "load", "load_time", "noise_std", "noise_start",
                  "encoder_counts"),
+    "disturbance": parameter_names(),
 }
 _DISTRIBUTIONS = ("uniform", "loguniform", "choice")
 _STUDY_KEYS = ("name", "plant", "model", "controller", "duration", "ts", "seed",
@@ -459,14 +476,17 @@ def _model_table(study: Mapping[str, Any]) -> dict[str, Any] | None:
 def spec_from_dict(doc: Mapping[str, Any]) -> SweepSpec:
     """A :class:`SweepSpec` from TOML-shaped data (names and shapes checked; the values
     against the model by :func:`adrc_mj.sweep.runner.check_spec`)."""
-    unknown = set(doc) - {"study", "fixed", "grid", "random"}
+    unknown = set(doc) - {"study", "fixed", "grid", "random", "disturbance"}
     if unknown:
         raise ValueError(f"unknown section(s) {sorted(unknown)}: a spec has [study], [fixed], "
-                         f"[grid] and [random]")
-    for section in ("study", "fixed", "grid", "random"):
+                         f"[grid], [random] and [disturbance]")
+    for section in ("study", "fixed", "grid", "random", "disturbance"):
         if not isinstance(doc.get(section, {}), Mapping):
             raise ValueError(f"[{section}] must be a table, got {doc[section]!r}")
-    fixed = dict(doc.get("fixed", {}))
+    swept = {*dict(doc.get("grid", {})), *dict(doc.get("random", {}))}
+    fixed = {name: value for name, value in table_values(doc.get("disturbance", {})).items()
+             if name not in swept}  # [disturbance] values are fixed unless swept
+    fixed.update(doc.get("fixed", {}))
     for name, value in fixed.items():
         _values(name, [value])
     study = dict(doc.get("study", {}))

@@ -16,7 +16,7 @@ Prints wall and CPU times (best and median; the CPU time of all the process's th
 a machine shared with other work still measures), rollouts, the final cost of each, their ratio, and
 writes scripts/benchmark_identify_results.json.
 
-    nice -n 10 .venv/bin/python scripts/benchmark_identify.py --repeats 2
+    nice -n 10 .venv/bin/python scripts/benchmark_identify.py --repeats 3
 """
 
 from __future__ import annotations
@@ -67,7 +67,7 @@ def run_scipy(log):
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__,
                                      formatter_class=argparse.RawDescriptionHelpFormatter)
-    parser.add_argument("--repeats", type=int, default=2)
+    parser.add_argument("--repeats", type=int, default=3)
     parser.add_argument("--duration", type=float, default=20.0)
     parser.add_argument("--out", type=Path,
                         default=Path(__file__).with_name("benchmark_identify_results.json"))
@@ -76,6 +76,7 @@ def main() -> None:
     excitation = plan.excitation("two_mass", duration=args.duration)
     log = bench.bench_log(rig, excitation.u, 1e-3, seed=0)
     runs = {"identify": [], "least_squares": []}
+    load_start = os.getloadavg()
     for k in range(args.repeats):
         for name, fn in (("identify", run_identify), ("least_squares", run_scipy)):
             runs[name].append(fn(log))
@@ -86,19 +87,27 @@ def main() -> None:
     best = {n: min(r["seconds"] for r in v) for n, v in runs.items()}
     best_cpu = {n: min(r["cpu_seconds"] for r in v) for n, v in runs.items()}
     median = {n: statistics.median(r["seconds"] for r in v) for n, v in runs.items()}
+    median_cpu = {n: statistics.median(r["cpu_seconds"] for r in v) for n, v in runs.items()}
     truth = [rig.truth[n] for n in FREE]
     result = {"log": {"duration_s": args.duration, "rate_hz": 1000, "model": "two_mass",
                       "factors": FACTORS, "delay_s": 1.5e-3}, "params": FREE,
-              "truth": truth, "runs": runs, "best_s": best, "median_s": median, "best_cpu_s": best_cpu,
+              "truth": truth, "runs": runs, "best_s": best, "median_s": median,
+              "best_cpu_s": best_cpu, "median_cpu_s": median_cpu,
               "ratio_least_squares_over_identify_best": best["least_squares"] / best["identify"],
+              "ratio_least_squares_over_identify_median":
+                  median["least_squares"] / median["identify"],
+              "ratio_cpu_median": median_cpu["least_squares"] / median_cpu["identify"],
+              "load_average_start": load_start,
               "cores": os.cpu_count(), "load_average_end": os.getloadavg()}
     for n in runs:
         rel = np.abs(np.array(runs[n][0]["x"]) / np.array(truth, dtype=float) - 1)
         print(f"{n:14s} best {best[n]:.1f} s wall ({best_cpu[n]:.1f} s CPU), median "
-              f"{median[n]:.1f} s over {args.repeats}; "
+              f"{median[n]:.1f} s wall ({median_cpu[n]:.1f} s CPU) over {args.repeats}; "
               f"max relative error vs truth (delay excluded) {np.max(rel[:-1]):.2%}")
-    print(f"least_squares / identify (best): {result['ratio_least_squares_over_identify_best']:.2f}"
-          f" on {os.cpu_count()} cores, load average at the end {os.getloadavg()}")
+    print(f"least_squares / identify: best {result['ratio_least_squares_over_identify_best']:.2f},"
+          f" median {result['ratio_least_squares_over_identify_median']:.2f} (wall), median CPU "
+          f"{result['ratio_cpu_median']:.2f}, on {os.cpu_count()} cores; load average at the "
+          f"start {load_start}, at the end {os.getloadavg()}")
     with atomic_file(args.out) as tmp:
         tmp.write_text(json.dumps(result, indent=1) + "\n")
     print(f"wrote {args.out}")

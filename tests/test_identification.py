@@ -21,6 +21,7 @@ FACTORS = {"motor_inertia": 1.3, "friction": 1.5, "gain": 0.9}
 DELAY = 1.5e-3
 FREE = ["motor_inertia", "friction", "gain", "delay"]
 SEEDS = (0, 1, 2)
+TS = 1e-3  # control period of the loops tuned here (s)
 
 
 @pytest.fixture(scope="module")
@@ -303,8 +304,10 @@ def test_calibrated_xml_compiles_to_the_fitted_values(tmp_path):
     path.write_text(calibrate.calibrated_xml(result))
     m = mujoco.MjModel.from_xml_path(str(path))
     got = params.nominal_values(m, names)
-    for k in ("inertia", "motor_inertia", "stiffness", "shaft_damping", "friction", "damping"):
+    for k in ("inertia", "motor_inertia", "stiffness", "shaft_damping", "friction", "damping",
+              "delay"):
         assert got[k] == pytest.approx(wanted[k], rel=1e-8), k
+    assert m.actuator_history[0, 0] * m.opt.timestep >= wanted["delay"] - 1e-12  # nsample
     torque_per_volt = lambda mm: mm.actuator_gear[0, 0] * mm.actuator_gainprm[0, 1] / \
         mm.actuator_gainprm[0, 0]
     assert torque_per_volt(m) == pytest.approx(0.9 * torque_per_volt(m0), rel=1e-8)
@@ -312,6 +315,200 @@ def test_calibrated_xml_compiles_to_the_fitted_values(tmp_path):
         mm.actuator_gainprm[0, 0]
     assert back_emf(m) == pytest.approx(back_emf(m0), rel=1e-8)
     text = path.read_text()
-    assert text.count("identified by adrc-mj identify") == 7
+    assert text.count("identified by adrc-mj identify") == 8
     assert "delay = 0.002 s" in text and "Quanser" in text  # the original comments are kept
     assert calibrate.calibrated_plant(result, "load_angle").delay == pytest.approx(2e-3)
+
+
+# --- identifiable combinations of correlated pairs --------------------------------------------
+
+
+def test_combination_of_a_correlated_pair_is_the_delta_method_by_hand():
+    """k and J with log standard deviations 1 % and 1.2 %, correlated +0.99: by hand,
+    var(log sqrt(k/J)) = (s_k^2 + s_J^2 - 2 r s_k s_J) / 4 and
+    corr(log k, log c) = (s_k^2 - r s_k s_J) / (2 s_k s_c); k (the better determined) is
+    kept, J derived; the third parameter, uncorrelated, is untouched."""
+    from adrc_mj.identification.intervals import reparametrize
+
+    values = np.array([0.8, 6.5e-4, 2.0])
+    s = np.array([0.01, 0.012, 0.05])  # relative (log) standard deviations
+    r = 0.99
+    corr = np.array([[1.0, r, 0.0], [r, 1.0, 0.0], [0.0, 0.0, 1.0]])
+    cov = np.outer(s * values, s * values) * corr
+    q = 2.0  # the quantile: half-width / sd
+    combos, new_corr = reparametrize(["stiffness", "inertia", "friction"], values, cov,
+                                     q * s * values, {"stiffness": "N m/rad",
+                                                      "inertia": "kg m^2", "friction": "N m"},
+                                     max_correlation=0.95, max_halfwidth=0.25)
+    (c,) = combos
+    s_c = math.sqrt((s[0] ** 2 + s[1] ** 2 - 2 * r * s[0] * s[1]) / 4)
+    assert (c.name, c.kept, c.derived, c.unit) == ("sqrt(stiffness / inertia)", "stiffness",
+                                                   "inertia", "rad/s")
+    assert c.value == pytest.approx(math.sqrt(0.8 / 6.5e-4), rel=1e-12)
+    assert c.half_width == pytest.approx(q * s_c * c.value, rel=1e-9)
+    assert c.kept_correlation == pytest.approx((s[0] ** 2 - r * s[0] * s[1])
+                                               / (2 * s[0] * s_c), rel=1e-9)
+    assert c.identified and c.pair_correlation == pytest.approx(r)
+    assert c.derive(0.8) == pytest.approx(6.5e-4, rel=1e-12)
+    np.testing.assert_allclose(new_corr[2], [0.0, 0.0, 1.0], atol=1e-12)
+
+
+def test_only_the_combination_is_written_with_the_partner_at_the_model_value(tmp_path):
+    """Neither member determined, their combination is: calibrated.xml keeps the
+    combination (the load's anti-resonance sqrt(k / J_load), read back from MuJoCo's
+    compiled model) with the kept member at its model value."""
+    import mujoco
+
+    from adrc_mj.identification.intervals import Combination
+
+    t, u, _ = _arrays(100)
+    log = logs.make_log(t, u, {"load_angle": np.zeros_like(t)})
+    m0 = mujoco.MjModel.from_xml_path(str(plan_path("two_mass")))
+    names = params.rig_names(m0)
+    nominal = params.nominal_values(m0, names)
+    omega = 0.9 * math.sqrt(nominal["stiffness"] / nominal["inertia"])
+    estimates = tuple(fit.ParameterEstimate(k, params.PARAMETERS[k].unit, nominal[k], v, 0.5 * v,
+                                            False, "interval too wide", (0.0, 1.0))
+                      for k, v in (("stiffness", 0.7), ("inertia", 0.7 / omega ** 2)))
+    combo = Combination("sqrt(stiffness / inertia)", "the load's anti-resonance frequency",
+                        "rad/s", "stiffness", "inertia", (0.5, -0.5), omega, 0.01 * omega,
+                        0.999, 0.3, True, "")
+    result = fit.Identification(
+        model=str(plan_path("two_mass")), estimates=estimates, correlation=np.eye(2),
+        level=0.95, log=log, fit_samples=70, simulated={}, nrmse_fit={}, nrmse_holdout={},
+        residual_std=0.0, iterations=1, evaluations=1, seconds=0.0, max_halfwidth=0.25,
+        max_correlation=0.95, combinations=(combo,))
+    path = tmp_path / "calibrated.xml"
+    path.write_text(calibrate.calibrated_xml(result))
+    got = params.nominal_values(mujoco.MjModel.from_xml_path(str(path)), names)
+    assert got["stiffness"] == pytest.approx(nominal["stiffness"], rel=1e-12)
+    assert math.sqrt(got["stiffness"] / got["inertia"]) == pytest.approx(omega, rel=1e-8)
+    assert "inertia from the identified sqrt(stiffness / inertia)" in path.read_text()
+
+
+# --- the fitted delay in calibrated.xml and in the loop -----------------------------------------
+
+
+def _delay_only(delay, tmp_path, name):
+    """calibrated.xml of the DC motor with just an identified input delay (s)."""
+    import mujoco
+
+    t, u, _ = _arrays(100)
+    m0 = mujoco.MjModel.from_xml_path(str(plan_path("dc_motor")))
+    estimate = fit.ParameterEstimate("delay", "s", 0.0, delay, 1e-5, True, "", (0.0, 0.02))
+    result = fit.Identification(
+        model=str(plan_path("dc_motor")), estimates=(estimate,), correlation=np.eye(1),
+        level=0.95, log=logs.make_log(t, u, {"angle": np.zeros_like(t)}), fit_samples=70,
+        simulated={}, nrmse_fit={}, nrmse_holdout={}, residual_std=0.0, iterations=1,
+        evaluations=1, seconds=0.0, max_halfwidth=0.25, max_correlation=0.95)
+    path = tmp_path / name
+    path.write_text(calibrate.calibrated_xml(result))
+    return path, m0
+
+
+def test_fitted_delay_is_the_actuators_mjcf_delay(tmp_path):
+    """The delay written as the <dcmotor>'s MuJoCo delay: the calibrated model's response
+    is the nominal model's to the input shifted by 1.5 ms (the bench's explicit shift,
+    not MuJoCo's history buffer), and MujocoPlant takes it up to whole periods (2 ms)."""
+    import mujoco
+
+    from adrc_mj.plants import MujocoPlant
+
+    path, m0 = _delay_only(1.5e-3, tmp_path, "calibrated.xml")
+    m = mujoco.MjModel.from_xml_path(str(path))
+    assert m.actuator_delay[0] == pytest.approx(1.5e-3, rel=1e-12)
+    u = np.r_[np.zeros(3), 4.0 * np.ones(20), -3.0 * np.ones(20)]
+    delayed = open_loop(m, u, 1e-3, ("angle",))["angle"]
+    shifted = open_loop(m0, u, 1e-3, ("angle",), delay=1.5e-3)["angle"]
+    np.testing.assert_allclose(delayed, shifted, rtol=0, atol=1e-12)
+    assert np.abs(shifted - open_loop(m0, u, 1e-3, ("angle",))["angle"]).max() > 1e-3
+    plant = MujocoPlant(path, output="angle")
+    assert plant.delay == pytest.approx(2e-3, abs=1e-15)
+    steps = np.array([plant.step(v) for v in u])  # the period's end: open_loop's next sample
+    np.testing.assert_allclose(steps[:-1], delayed[1:], rtol=0, atol=1e-12)
+
+
+def test_a_longer_fitted_delay_lowers_the_tuned_bandwidth(tmp_path, capsys):
+    """``adrc-mj tune --model calibrated.xml`` tunes with the fitted delay: 1 ms and 6 ms
+    give omega_cl falling with the delay, and an independent loop (python-control's margin
+    on test_assistant's loop with z^-N) says why: each tuning meets the 45 deg phase margin
+    with its own delay, the 1 ms tuning misses it with 6 ms."""
+    import control
+    from test_assistant import independent_loop
+
+    from adrc_mj import assistant, cli
+    from adrc_mj.registry import DESIGN_TARGETS
+    from adrc_mj.user_model import user_model
+
+    reports, plants = {}, {}
+    for delay in (1e-3, 6e-3):
+        path, _ = _delay_only(delay, tmp_path, f"calibrated_{delay:g}.xml")
+        plants[delay] = user_model(path, output="shaft:angle").make_plant()
+        assert plants[delay].delay == pytest.approx(delay, abs=1e-12)
+        reports[delay] = assistant.tune(plants[delay], 1, targets=DESIGN_TARGETS)
+    assert reports[6e-3].omega_cl < 0.9 * reports[1e-3].omega_cl
+
+    def pm(report, delay):
+        z_n = control.tf([1.0], [1.0] + [0.0] * round(delay / TS), TS)
+        loop = independent_loop(report.design("eADRC"), plants[delay].linear_model(), TS)
+        return control.margin(loop * z_n)[1]
+
+    assert pm(reports[1e-3], 1e-3) >= DESIGN_TARGETS.phase_margin_deg - 0.5
+    assert pm(reports[6e-3], 6e-3) >= DESIGN_TARGETS.phase_margin_deg - 0.5
+    assert pm(reports[1e-3], 6e-3) < DESIGN_TARGETS.phase_margin_deg - 1.0
+    assert cli.main(["tune", "--model", str(tmp_path / "calibrated_0.006.xml"), "--output",
+                     "shaft:angle", "--order", "1"]) == 0
+    out = capsys.readouterr().out
+    assert "dead time 6 ms in the loop: the model's actuator delay 6 ms" in out
+    assert f"{reports[6e-3].omega_cl:.4g}" in out
+
+
+# --- the two-mass rig's full parameter set --------------------------------------------------
+
+#: The hidden two-mass rig: every mechanical parameter off its nominal value (resistance and
+#: amplifier gain known: with them the log cannot fix the common scale, see
+#: scripts/identify_two_mass_full.py).
+TWO_MASS_FACTORS = {"inertia": 1.2, "motor_inertia": 0.9, "stiffness": 0.8,
+                    "shaft_damping": 1.5, "friction": 1.5, "damping": 1.3}
+TWO_MASS_FREE = [*TWO_MASS_FACTORS, "delay"]
+
+
+@pytest.fixture(scope="module")
+def two_mass_fit():
+    rig = bench.hidden_rig("two_mass", TWO_MASS_FACTORS, delay=DELAY)
+    excitation = plan.excitation("two_mass", duration=4.0, period=1.0)
+    log = bench.bench_log(rig, excitation.u, TS, seed=0)
+    return rig, fit.identify(log, model="two_mass", params=TWO_MASS_FREE)
+
+
+def test_two_mass_full_set_finds_the_correlated_pair_through_its_combination(two_mass_fit,
+                                                                            tmp_path):
+    """Load inertia and shaft stiffness move together (r > 0.95 in the fitted
+    parametrisation); their combination sqrt(k / J_load), the load's anti-resonance, holds
+    the hidden rig's value sqrt(0.8 k0 / (1.2 J0)) in its interval, and judged with it
+    every parameter counts as identified; the intervals hold the truth as often as their
+    level allows (binomial, p < 0.01); the ADRC tuned on calibrated.xml meets the
+    assistant's targets on the hidden rig (its own linear loop, loop_analysis)."""
+    import adrc_mj
+    from adrc_mj.analysis import loop_analysis
+    from adrc_mj.registry import DESIGN_TARGETS
+
+    rig, result = two_mass_fit
+    (combo,) = result.combinations
+    assert {combo.kept, combo.derived} == {"inertia", "stiffness"}
+    assert combo.pair_correlation > 0.95 and combo.identified
+    assert abs(combo.value - math.sqrt(rig.truth["stiffness"] / rig.truth["inertia"])) \
+        <= combo.half_width
+    covered = 0
+    for e in result.estimates:
+        assert e.identified, (e.name, e.reason)
+        covered += abs(e.value - rig.truth[e.name]) <= e.half_width
+    assert covered >= stats.binom.ppf(0.01, len(result.estimates), 0.95)
+    assert result.estimate(combo.derived).via == f"from {combo.name} and {combo.kept}"
+    twin = calibrate.calibrated_plant(result, "load_angle")
+    hidden = rig.plant("load_angle", tmp_path)
+    report = adrc_mj.tune(twin, targets=DESIGN_TARGETS)
+    margins = loop_analysis(hidden, report.controller("eADRC"))
+    assert margins.stable
+    assert margins.phase_margin_deg >= DESIGN_TARGETS.phase_margin_deg - 0.5
+    assert 20 * math.log10(margins.gain_margin) >= DESIGN_TARGETS.gain_margin_db - 0.1

@@ -4,31 +4,26 @@
 fitted parameter changes gets its new value and, just before its element, a comment with
 the value, the confidence interval, the old value and whether the data determined it. Only
 identified parameters are written; the others keep the model's values and are listed in a
-comment at the top. The input delay, which MJCF cannot hold for this actuator, is stated
-in that comment and given to :func:`calibrated_plant`'s plant as ``delay``.
+comment at the top. The input delay goes on the ``<dcmotor>`` as MuJoCo 4's actuator
+``delay`` with a ``nsample`` history buffer: MuJoCo simulates it, and
+:class:`~adrc_mj.plants.MujocoPlant` gives it (up to whole control periods) to the tuning
+and the margins as its ``delay``.
 """
 
 from __future__ import annotations
 
-import math
 import os
 import tempfile
 import xml.etree.ElementTree as ET
 from typing import TYPE_CHECKING, Any
 
 from adrc_mj.identification.params import PARAMETERS, edits, rig_names
+from adrc_mj.plants.delays import loop_delay
 
 if TYPE_CHECKING:
     from adrc_mj.identification.fit import Identification, ParameterEstimate
 
-__all__ = ["calibrated_xml", "calibrated_plant", "loop_delay"]
-
-
-def loop_delay(delay: float, ts: float) -> float:
-    """``delay`` (s) rounded up to whole sample periods ``ts``: the dead time a plant's
-    linear loop analysis takes (whole periods in a discrete loop; rounding up is the
-    conservative side). 1e-6 of a period is forgiven, so 2 ms stays 2 ms at 1 ms."""
-    return math.ceil(delay / ts - 1e-6) * ts if delay > 0 else 0.0
+__all__ = ["calibrated_xml", "calibrated_values", "calibrated_plant", "loop_delay"]
 
 
 def _describe(e: ParameterEstimate, level: float) -> str:
@@ -57,6 +52,33 @@ def _element(root: ET.Element, tag: str, name: str) -> tuple[ET.Element, ET.Elem
                      f"named {name!r}")
 
 
+def calibrated_values(result: Identification) -> dict[str, tuple[float, str]]:
+    """What calibrated.xml holds: per parameter its value (SI) and the comment it gets.
+
+    Every identified parameter; and for a combination that is identified while neither
+    member is (only it is determined, :mod:`~.intervals`), its ``derived`` member from the
+    combination with the ``kept`` one at the model's value, so the twin keeps what the log
+    determined (e.g. the load's anti-resonance) instead of two nominal values.
+    """
+    out = {}
+    for e in result.estimates:
+        if e.identified:
+            note = _describe(e, result.level) + (f", {e.via}" if e.via else "")
+            if e.name == "gain":
+                note += "; folded into the dcmotor: motorconst = K / g, resistance = R / g^2"
+            out[e.name] = (e.value, f"identified by adrc-mj identify: {note}")
+    for c in result.combinations:
+        kept = result.estimate(c.kept)
+        if c.identified and c.derived not in out and c.kept not in out:
+            meaning = c.meaning or "the combination the log determines"
+            out[c.derived] = (c.derive(kept.nominal), (
+                f"adrc-mj identify: {c.derived} from the identified {c.name} = {c.value:.6g} "
+                f"{c.unit} +- {c.half_width:.3g} ({result.level:.0%}; {meaning}) with "
+                f"{c.kept} left at the model's value {kept.nominal:.6g} (neither is "
+                f"determined alone: r = {c.pair_correlation:+.3f})"))
+    return out
+
+
 def calibrated_xml(result: Identification) -> str:
     """The MJCF text of ``result.model`` with the identified values (module docstring)."""
     import mujoco
@@ -66,24 +88,17 @@ def calibrated_xml(result: Identification) -> str:
     root = ET.fromstring(text, parser=ET.XMLParser(target=ET.TreeBuilder(insert_comments=True)))
     model = mujoco.MjModel.from_xml_path(result.model)
     names = rig_names(model)
-    found = [e for e in result.estimates if e.identified]
-    groups = edits(model, names, {e.name: e.value for e in found if e.name != "delay"})
-    for e in found:
-        for i, edit in enumerate(groups.get(e.name, [])):
+    written = calibrated_values(result)
+    groups = edits(model, names, {name: value for name, (value, _) in written.items()})
+    for name, (_, note) in written.items():
+        for i, edit in enumerate(groups.get(name, [])):
             parent, el = _element(root, edit.tag, edit.name)
             if i == 0:
-                note = _describe(e, result.level)
-                if e.name == "gain":
-                    note += "; folded into the dcmotor: motorconst = K / g, resistance = R / g^2"
-                parent.insert(list(parent).index(el),
-                              ET.Comment(f" identified by adrc-mj identify: {note} "))
+                parent.insert(list(parent).index(el), ET.Comment(f" {note} "))
             el.set(edit.attribute, edit.value)
     lines = [f"Calibrated by adrc-mj identify from {result.log.source} "
              f"(fitted on its first {result.fit_samples} of {result.log.t.size} samples)."]
-    if "delay" in [e.name for e in found]:
-        lines.append("Input delay (not an MJCF attribute; MujocoPlant(...).delay): "
-                     + _describe(result.estimate("delay"), result.level))
-    lost = [e for e in result.estimates if not e.identified]
+    lost = [e for e in result.estimates if e.name not in written]
     if lost:
         lines.append("Not determined by the log, left at the model's values: "
                      + "; ".join(f"{e.name} ({e.reason})" for e in lost))
@@ -96,9 +111,9 @@ def calibrated_xml(result: Identification) -> str:
 
 def calibrated_plant(result: Identification, output: str,
                      control_dt: float | None = None) -> Any:
-    """The calibrated rig as a :class:`adrc_mj.plants.MujocoPlant` with the fitted input
-    delay, rounded up to whole control periods (:func:`loop_delay`), as its ``delay`` (the
-    linear model's dead time for the tuning and the margins; its ``step`` does not delay).
+    """The calibrated rig as a :class:`adrc_mj.plants.MujocoPlant`: its ``step`` delays the
+    input by the fitted delay (MuJoCo's actuator delay), its ``delay`` is that rounded up
+    to whole control periods (the linear model's dead time for the tuning and margins).
 
     Parameters
     ----------
@@ -113,7 +128,5 @@ def calibrated_plant(result: Identification, output: str,
         path = os.path.join(folder, "calibrated.xml")  # report's calibrated.xml instead)
         with open(path, "w") as f:
             f.write(calibrated_xml(result))
-        plant = MujocoPlant(path, output=output,
-                            control_dt=result.log.ts if control_dt is None else control_dt)
-    plant.delay = loop_delay(result.delay, plant.ts)
-    return plant
+        return MujocoPlant(path, output=output,
+                           control_dt=result.log.ts if control_dt is None else control_dt)

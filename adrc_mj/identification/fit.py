@@ -6,9 +6,12 @@ pipeline: :class:`~mujoco.sysid.ModelSequences`, :func:`~mujoco.sysid.build_resi
 :func:`~mujoco.sysid.apply_delay`), fits the chosen parameters to the first part of the log,
 takes their confidence intervals and correlations from the Jacobian at the optimum
 (:func:`~mujoco.sysid.calculate_intervals`: Student t on the residual variance, widened for
-the residual's autocorrelation by :func:`autocorrelation_inflation`) and scores
-the fitted model on the rest of the log, which the fit never saw (a simulation from rest
-over the whole log, error measured on the held-out part only).
+the residual's autocorrelation by :func:`~.intervals.autocorrelation_inflation`; a strongly
+correlated pair judged by its identifiable combination, :func:`~.intervals.reparametrize`)
+and scores the fitted model on the rest of the log, which the fit never saw (a simulation
+from rest over the whole log, error measured on the held-out part only). The rollouts are
+cached by the parameters other than the delay (:class:`Problem`), and the intervals use the
+optimiser's own Jacobian at its last point, so no rollout is repeated.
 
 The residual is the encoder angles' error in rad (one scale for every encoder: the same
 noise is assumed on each), at the log's sample times; the model is simulated at its own
@@ -18,6 +21,7 @@ from ``qpos`` at the sample times.
 
 from __future__ import annotations
 
+import collections
 import dataclasses
 import io
 import math
@@ -27,6 +31,8 @@ from typing import Any
 
 import numpy as np
 
+from adrc_mj.identification.intervals import (Combination, autocorrelation_inflation,
+                                              correlation, reparametrize)
 from adrc_mj.identification.logs import MeasuredLog
 from adrc_mj.identification.params import (MAX_DELAY, PARAMETERS, RigNames, apply_values,
                                            nominal_values, parameter_names, rig_names)
@@ -38,6 +44,9 @@ __all__ = ["ParameterEstimate", "Identification", "identify", "Problem"]
 FD_STEP = 1e-6
 #: The optimiser stops when a step changes the factors by less than this (relative).
 XTOL = 1e-4
+#: Levenberg-Marquardt regulariser (on the Jacobian-scaled problem): the smallest nonzero
+#: value and the factor it grows by after a rejected step (mujoco.minimize.least_squares).
+MU_MIN, MU_FACTOR = 1e-6, 10.0 ** 0.1
 #: Termination messages of mujoco.minimize.least_squares that mean a converged fit (the
 #: others: maximum iterations, no improvement, factorization failed).
 _CONVERGED = ("norm(dx) < tol", "norm(gradient) < tol")
@@ -64,6 +73,9 @@ class ParameterEstimate:
         Why it is not identified ("" if it is).
     bounds : tuple of float
         The search range (SI).
+    via : str
+        For the derived member of a strongly correlated pair, how it is determined: from
+        the pair's combination and the other member (:mod:`~.intervals`); else "".
     """
 
     name: str
@@ -74,6 +86,7 @@ class ParameterEstimate:
     identified: bool
     reason: str
     bounds: tuple[float, float]
+    via: str = ""
 
     @property
     def interval(self) -> tuple[float, float]:
@@ -91,7 +104,8 @@ class Identification:
         The MJCF file fitted.
     estimates : tuple of ParameterEstimate
     correlation : ndarray (p, p)
-        Correlation matrix of the estimates (order of ``estimates``).
+        Correlation matrix of the estimates (order of ``estimates``), in the fitted
+        parametrisation.
     level : float
         Confidence level of the intervals (e.g. 0.95).
     log : MeasuredLog
@@ -112,6 +126,9 @@ class Identification:
         The identifiability limits used (see :func:`identify`).
     optimizer_log : str
         MuJoCo's optimiser's iteration log.
+    combinations : tuple of Combination
+        The identifiable combinations of the pairs correlated beyond ``max_correlation``
+        (:mod:`~.intervals`).
     """
 
     model: str
@@ -130,6 +147,7 @@ class Identification:
     max_halfwidth: float
     max_correlation: float
     optimizer_log: str = ""
+    combinations: tuple[Combination, ...] = ()
 
     def values(self) -> dict[str, float]:
         """Fitted value per parameter (SI), identified or not."""
@@ -165,7 +183,17 @@ class Problem:
         delay in ``[0, 20 ms]``.
     n_threads : int, optional
         Rollout threads (default: the machine's cores).
+
+    Notes
+    -----
+    The delay acts on the simulated outputs only, so points that differ in the delay alone
+    share one rollout: the rollouts are cached by the other parameters' values (the
+    finite-difference column of the delay, and the residual at a point the optimiser has
+    just evaluated, cost no simulation). ``rollouts`` counts the simulations run.
     """
+
+    #: Rollouts kept for reuse (the point the optimiser stands on, and the newest one).
+    CACHE = 2
 
     def __init__(self, model: str | os.PathLike[str], log: MeasuredLog, free: list[str], *,
                  bounds: dict[str, tuple[float, float]] | None = None,
@@ -179,19 +207,25 @@ class Problem:
         self.names = rig_names(self.model)
         self.nominal = nominal_values(self.model, self.names)
         self.free = _check_free(free, self.names)
+        if "delay" in self.free:  # the fit delays the outputs itself, not MuJoCo the input
+            motor = self.spec.actuator(self.names.actuator)
+            motor.delay, motor.nsample = 0.0, 0
+            self.model = self.spec.compile()
         self.outputs = _check_outputs(log, self.names)
         self.n_sub = _substeps(self.model, log.ts)
         self.params = sysid.ParameterDict()
         for name in self.free:
             lo, hi = _bounds(name, self.nominal[name], (bounds or {}).get(name))
             scale = self._scale(name)
-            start = 0.5 * log.ts / scale if name == "delay" else 1.0
+            start = (self.nominal[name] or 0.5 * log.ts) / scale if name == "delay" else 1.0
             self.params.add(sysid.Parameter(name, start, lo / scale, hi / scale))
         self.scale = 1.0 / max(float(np.sqrt(np.mean(np.concatenate(
             [v - v[0] for v in log.outputs.values()]) ** 2))), 1e-12)
         self.n_threads = n_threads or os.cpu_count() or 1
         self.log = log
         self.rollouts = 0
+        self._cache: collections.OrderedDict[tuple[float, ...], Any] = \
+            collections.OrderedDict()
         self._sequences = self._make_sequences()
 
     def _scale(self, name: str) -> float:
@@ -207,8 +241,35 @@ class Problem:
         values = {n: float(params[n].value[0]) * self._scale(n) for n in self.free
                   if n != "delay"}
         apply_values(spec, self.model, self.names, values)
-        self.rollouts += 1
         return spec.compile()
+
+    def _key(self, params: Any) -> tuple[float, ...]:
+        """What a rollout depends on: the free parameters' values other than the delay."""
+        return tuple(float(params[n].value[0]) for n in self.free if n != "delay")
+
+    def _rollout(self, *, models: list[Any], param_dicts: list[Any], control_signal: list[Any],
+                 initial_states: list[Any], **kwargs: Any) -> list[Any]:
+        """``mujoco.sysid`` CustomRolloutFn: :func:`mujoco.sysid.sysid_rollout` of every
+        point not in the cache, once per distinct model (class notes)."""
+        from mujoco import sysid
+
+        keys = [self._key(p) for p in param_dicts]
+        hits = [k for k in keys if k in self._cache]
+        new = {k: i for i, k in enumerate(keys) if k not in self._cache}
+        found = {k: self._cache[k] for k in hits}
+        if new:
+            runs = sysid.sysid_rollout(
+                models=[models[i] for i in new.values()],
+                control_signal=[control_signal[i] for i in new.values()],
+                initial_states=[initial_states[i] for i in new.values()], **kwargs)
+            self.rollouts += len(new)
+            for k, run in zip(new, runs):  # own copies: a batch's arrays are not kept alive
+                found[k] = self._cache[k] = _own(run)
+        for k in hits:
+            self._cache.move_to_end(k)
+        while len(self._cache) > self.CACHE:
+            self._cache.popitem(last=False)
+        return [found[k] for k in keys]
 
     def _make_sequences(self) -> Any:
         """``mujoco.sysid.ModelSequences`` of the log: the input at the physics step (ZOH),
@@ -260,7 +321,8 @@ class Problem:
 
         return sysid.build_residual_fn(models_sequences=[self._sequences],
                                        build_model=self._build, modify_residual=self._modify,
-                                       resample_true=False, n_threads=self.n_threads)
+                                       custom_rollout=self._rollout, resample_true=False,
+                                       n_threads=self.n_threads)
 
     def vector_residual(self) -> Any:
         """``x (p,) or (p, k) -> residual (m,) or (m, k)``, the form least-squares solvers
@@ -272,6 +334,17 @@ class Problem:
             return np.concatenate(res) if np.ndim(x) == 1 else np.asarray(res[0])
 
         return residual
+
+
+def _own(run: Any) -> Any:
+    """A ``mujoco.sysid.SystemTrajectory`` with its own copies of its time series (not
+    views of the batch's arrays)."""
+    from mujoco import sysid
+
+    return run.replace(**{field: sysid.TimeSeries(ts.times.copy(), ts.data.copy(),
+                                                  ts.signal_mapping)
+                          for field in ("control", "sensordata", "state")
+                          for ts in [getattr(run, field)]})
 
 
 def initial_angles(log: MeasuredLog) -> dict[str, float]:
@@ -362,7 +435,9 @@ def identify(log: MeasuredLog | str | os.PathLike[str], *, model: str | os.PathL
         period), it is not on a search bound, ...
     max_correlation : float
         ... and its correlation with every other fitted parameter is at most this in
-        magnitude.
+        magnitude; a pair correlated beyond it is judged through its identifiable
+        combination (:func:`~.intervals.reparametrize`: e.g. the load's anti-resonance
+        ``sqrt(stiffness / inertia)`` and the better determined member).
     bounds : dict, optional
         Search range per parameter (SI), default a factor 4 either way of the nominal, the
         delay in [0, 20 ms].
@@ -375,7 +450,7 @@ def identify(log: MeasuredLog | str | os.PathLike[str], *, model: str | os.PathL
     -------
     Identification
     """
-    from mujoco import minimize, sysid
+    from mujoco import sysid
 
     from adrc_mj.identification.logs import load_log
     from adrc_mj.plants.mujoco_plant import BUNDLED_MODELS
@@ -398,20 +473,21 @@ def identify(log: MeasuredLog | str | os.PathLike[str], *, model: str | os.PathL
     problem = Problem(path, log.part(0, n_fit), params, bounds=bounds, n_threads=n_threads)
     fn = problem.residual_fn()
     text = io.StringIO()
+    # (the backend's full verbosity, which sysid.optimize sets, logs the iterations and
+    # returns the Jacobian at the final point, the one the intervals need)
     fitted, result = sysid.optimize(problem.params, fn, optimizer="mujoco", verbose=False,
                                     max_iters=max_iters, eps=FD_STEP, xtol=XTOL,
-                                    x_scale="jac", output=text)
+                                    x_scale="jac", mu_min=MU_MIN, mu_factor=MU_FACTOR,
+                                    output=text)
     x = fitted.as_vector()
-    residual = problem.vector_residual()
-    r = residual(x)
+    r = problem.vector_residual()(x)  # the optimiser's last point: no rollout (Problem)
     lo, hi = problem.params.get_bounds()
-    J = minimize.jacobian_fd(residual=residual, x=x[:, None], r=r[:, None], eps=FD_STEP,
-                             n_res=0, bounds=[lo[:, None], hi[:, None]])[0]
+    J = result.jac  # mujoco.minimize's finite differences at x (FD_STEP, bounds), see above
     sigma, half = sysid.calculate_intervals([r], J, alpha=1 - level)
     inflation = autocorrelation_inflation(r.reshape(-1, len(problem.outputs)),
                                           J.reshape(-1, len(problem.outputs), J.shape[1]))
     half = half * inflation
-    corr = _correlation(sigma)
+    corr = correlation(sigma)
     seconds = time.perf_counter() - started
     whole = Problem(path, log, params, bounds=bounds, n_threads=n_threads)
     _, preds, _ = whole.residual_fn()(x, whole.params, return_pred_all=True)
@@ -421,8 +497,13 @@ def identify(log: MeasuredLog | str | os.PathLike[str], *, model: str | os.PathL
                  if line.startswith("Terminated")), "")
     unfinished = ("" if any(ok in stop for ok in _CONVERGED) else
                   f"the optimiser did not converge ({stop or 'no termination message'})")
-    estimates = _estimates(problem, x, half, corr, (lo, hi), log.ts, max_halfwidth,
-                           max_correlation, unfinished)
+    scale = np.array([problem._scale(n) for n in problem.free])
+    combos, combined = reparametrize(
+        problem.free, x * scale, sigma * np.outer(inflation * scale, inflation * scale),
+        half * scale, {n: PARAMETERS[n].unit for n in problem.free}, max_correlation,
+        max_halfwidth, unfinished)
+    estimates = _estimates(problem, x, half, combined, combos, (lo, hi), log.ts,
+                           max_halfwidth, max_correlation, unfinished)
     return Identification(
         model=path, estimates=estimates, correlation=corr, level=level, log=log,
         fit_samples=n_fit, simulated=simulated,
@@ -432,41 +513,7 @@ def identify(log: MeasuredLog | str | os.PathLike[str], *, model: str | os.PathL
         residual_std=float(np.sqrt(np.mean(r ** 2))) / problem.scale,
         iterations=len(result.extras.get("objective", [])),
         evaluations=problem.rollouts, seconds=seconds, max_halfwidth=max_halfwidth,
-        max_correlation=max_correlation, optimizer_log=text.getvalue())
-
-
-def autocorrelation_inflation(r: np.ndarray, J: np.ndarray, lags: int | None = None
-                              ) -> np.ndarray:
-    """Per parameter, how much wider the interval is with the residual's autocorrelation
-    than without it (at least 1): ``sqrt(diag(C_NW) / diag(C_white))``.
-
-    ``C_white = s^2 (J^T J)^-1`` is what :func:`mujoco.sysid.calculate_intervals` assumes
-    (white residuals). Encoder quantisation makes them correlated where the shaft moves
-    slowly; ``C_NW = (J^T J)^-1 S (J^T J)^-1`` with the Newey-West (Bartlett-weighted)
-    estimate ``S`` of the score's long-run covariance (Newey and West, Econometrica 1987)
-    over ``lags`` (default ``4 (T / 100)^(2/9)``, rounded up) sample lags.
-
-    Parameters
-    ----------
-    r : ndarray (T, n_out)
-        Residual per sample and output.
-    J : ndarray (T, n_out, p)
-        Its Jacobian.
-    """
-    T = r.shape[0]
-    g = np.einsum("to,top->tp", r, J)  # score per sample time
-    L = int(math.ceil(4 * (T / 100) ** (2 / 9))) if lags is None else lags
-    S = g.T @ g
-    for lag in range(1, min(L, T - 1) + 1):
-        gamma = g[lag:].T @ g[:-lag]
-        S += (1 - lag / (L + 1)) * (gamma + gamma.T)
-    JJ = J.reshape(-1, J.shape[-1])
-    H_inv = np.linalg.pinv(JJ.T @ JJ)
-    nw = np.diag(H_inv @ S @ H_inv)
-    white = np.diag(H_inv) * float(np.sum(r ** 2)) / max(r.size - J.shape[-1], 1)
-    with np.errstate(divide="ignore", invalid="ignore"):
-        ratio = np.sqrt(np.where(white > 0, nw / white, 1.0))
-    return np.maximum(np.nan_to_num(ratio, nan=1.0, posinf=1.0), 1.0)
+        max_correlation=max_correlation, optimizer_log=text.getvalue(), combinations=combos)
 
 
 def _model_path(model: Any, bundled: dict[str, Any]) -> str:
@@ -481,23 +528,20 @@ def _model_path(model: Any, bundled: dict[str, Any]) -> str:
     return path
 
 
-def _correlation(sigma: np.ndarray) -> np.ndarray:
-    d = np.sqrt(np.abs(np.diag(sigma)))
-    with np.errstate(divide="ignore", invalid="ignore"):
-        corr = sigma / np.outer(d, d)
-    return np.clip(np.nan_to_num(corr, nan=1.0), -1.0, 1.0)
-
-
 def _estimates(problem: Problem, x: np.ndarray, half: np.ndarray, corr: np.ndarray,
-               bounds: tuple[np.ndarray, np.ndarray], ts: float, max_halfwidth: float,
-               max_correlation: float, unfinished: str) -> tuple[ParameterEstimate, ...]:
+               combos: tuple[Combination, ...], bounds: tuple[np.ndarray, np.ndarray],
+               ts: float, max_halfwidth: float, max_correlation: float, unfinished: str
+               ) -> tuple[ParameterEstimate, ...]:
+    """The estimates and the rule's verdicts; ``corr`` is in the coordinates of
+    :func:`~.combine.reparametrize` (a derived member's row: its combination's)."""
+    derived = {c.derived: c for c in combos}
+    kept_in = {c.kept: c for c in combos}
+    label = [derived[n].name if n in derived else n for n in problem.free]
     out = []
     for i, name in enumerate(problem.free):
         scale = problem._scale(name)
         value, h = float(x[i]) * scale, float(half[i]) * scale
         limit = ts if name == "delay" else max_halfwidth * abs(value)
-        partners = [(problem.free[j], corr[i, j]) for j in range(len(problem.free))
-                    if j != i and abs(corr[i, j]) > max_correlation]
         span = bounds[1][i] - bounds[0][i]
         reasons = [unfinished] if unfinished else []  # intervals hold at an optimum only
         if not math.isfinite(h) or h > limit:
@@ -508,9 +552,30 @@ def _estimates(problem: Problem, x: np.ndarray, half: np.ndarray, corr: np.ndarr
                 not (name == "delay" and x[i] - bounds[0][i] < 1e-4 * span and
                      math.isfinite(h) and h <= limit):
             reasons.append("at a bound of the search range")
-        reasons += [f"correlated with {other} (r = {c:+.3f})" for other, c in partners]
+        if name in derived:  # its row is the combination's, judged in combine
+            c = derived[name]
+            if not c.identified:
+                reasons.append(f"correlated with {c.kept} (r = {c.pair_correlation:+.3f}) "
+                               f"and their combination {c.name} not identified: {c.reason}")
+        else:
+            reasons += [f"correlated with {label[j]} (r = {corr[i, j]:+.3f})"
+                        for j in range(len(problem.free))
+                        if j != i and abs(corr[i, j]) > max_correlation]
+        if reasons and name in kept_in:
+            c = kept_in[name]
+            reasons.append(f"correlated with {c.derived} (r = {c.pair_correlation:+.3f}): "
+                           + (f"only their combination {c.name} is determined"
+                              if c.identified else f"nor is their combination {c.name}"))
         out.append(ParameterEstimate(
             name=name, unit=PARAMETERS[name].unit, nominal=problem.nominal[name], value=value,
             half_width=h, identified=not reasons, reason="; ".join(reasons),
-            bounds=(float(bounds[0][i]) * scale, float(bounds[1][i]) * scale)))
-    return tuple(out)
+            bounds=(float(bounds[0][i]) * scale, float(bounds[1][i]) * scale),
+            via=f"from {derived[name].name} and {derived[name].kept}" if name in derived
+            else ""))
+    kept = {e.name: e for e in out}
+    return tuple(  # a derived member needs its partner identified too
+        dataclasses.replace(e, identified=False, reason=(e.reason + "; " if e.reason else "")
+                            + f"{derived[e.name].kept} (its partner in "
+                            f"{derived[e.name].name}) not identified")
+        if e.name in derived and e.identified and not kept[derived[e.name].kept].identified
+        else e for e in out)

@@ -18,8 +18,9 @@ a ``<dcmotor>`` actuator ``motor``, the motor-side hinge, for the two-mass rigs 
                    no input gain, so it is folded into the motor exactly for a
                    quasi-static armature: ``motorconst = K / g``, ``resistance = R / g^2``
                    give the torque ``N K (g u - N K w) / R`` of the amplified voltage
-``delay``          input dead time (s), 0 nominal; not an MJCF attribute: applied to the
-                   simulated outputs, reported, and given to the plant as ``delay``
+``delay``          input dead time (s): the ``<dcmotor>``'s ``delay`` (MuJoCo 4 reads the
+                   ctrl from a history buffer of ``nsample`` physics steps), 0 if it has
+                   none; the fit applies it to the simulated outputs instead
 =================  ====================================================================
 
 The fit works on the factor ``value / nominal`` of each parameter (``delay``: in ms), so
@@ -137,7 +138,7 @@ def _axis_inertia(model: Any, body: int, joint: int) -> tuple[float, float]:
 
 
 def nominal_values(model: Any, names: RigNames) -> dict[str, float]:
-    """Every parameter's value in the compiled ``model`` (SI units, gain 1, delay 0)."""
+    """Every parameter's value in the compiled ``model`` (SI units, gain 1)."""
     act = model.actuator(names.actuator)
     motor = model.joint(names.motor_joint)
     body = model.body(names.load_body).id
@@ -150,7 +151,7 @@ def nominal_values(model: Any, names: RigNames) -> dict[str, float]:
         "damping": float(model.dof_damping[motor.dofadr[0]]),
         "resistance": float(act.gainprm[0]),
         "gain": 1.0,
-        "delay": 0.0,
+        "delay": float(model.actuator_delay[act.id]),
     }
     if names.tendon is not None:
         tendon = model.tendon(names.tendon).id
@@ -188,7 +189,7 @@ def _inertial(model: Any, names: RigNames, value: float) -> dict[str, str]:
 
 
 def edits(model: Any, names: RigNames, values: dict[str, float]) -> dict[str, list[_Edit]]:
-    """Per parameter in ``values``, the MJCF attributes that give it (``delay``: none).
+    """Per parameter in ``values``, the MJCF attributes that give it.
 
     ``model`` is the compiled nominal model (for the parts of a value that stay fixed:
     gear, joint armature, motor constant, the load's mass and centre).
@@ -209,6 +210,10 @@ def edits(model: Any, names: RigNames, values: dict[str, float]) -> dict[str, li
     for key, value in values.items():
         if key in simple:
             out[key] = [simple[key](value)]
+    if "delay" in values:  # a history of whole physics steps back to t - delay (>= 1)
+        steps = max(1, math.ceil(values["delay"] / model.opt.timestep - 1e-6))
+        out["delay"] = [_Edit("actuator", a, "delay", _fmt(values["delay"])),
+                        _Edit("actuator", a, "nsample", str(steps if values["delay"] > 0 else 0))]
     if "inertia" in values:
         out["inertia"] = [_Edit("inertial", names.load_body, k, v)
                           for k, v in _inertial(model, names, values["inertia"]).items()]
@@ -249,8 +254,10 @@ def _apply(spec: Any, edit: _Edit) -> None:
         getattr(spec.tendon(edit.name), edit.attribute)[0] = value[0]
     else:  # actuator: dcmotor
         act = spec.actuator(edit.name)
-        if edit.attribute == "armature":
-            act.armature = value[0]
+        if edit.attribute in ("armature", "delay"):
+            setattr(act, edit.attribute, value[0])
+        elif edit.attribute == "nsample":
+            act.nsample = int(value[0])
         elif edit.attribute == "resistance":
             act.gainprm[0] = value[0]
         else:  # motorconst "K K": one compiled constant sqrt(Kt Ke)

@@ -48,7 +48,8 @@ def calibrated_summary(result: Identification, path: str | os.PathLike[str],
 
     plant = MujocoPlant(path, output=output, control_dt=result.log.ts)
     tf = plant.linear_model()
-    return {"output": output, "b0": plant.nominal_b0, "delay": result.delay,
+    return {"output": output, "b0": plant.nominal_b0,  # the delay calibrated.xml holds
+            "delay": float(plant.model.actuator_delay[plant.model.actuator("motor").id]),
             "num": [float(v) for v in np.ravel(tf.num[0][0])],
             "den": [float(v) for v in np.ravel(tf.den[0][0])]}
 
@@ -67,15 +68,35 @@ def _json(result: Identification, twin: dict[str, Any]) -> dict[str, Any]:
         "ts": result.log.ts,
         "estimates": [{"name": e.name, "unit": e.unit, "nominal": e.nominal, "value": e.value,
                        "half_width": e.half_width if math.isfinite(e.half_width) else "inf",
-                       "identified": e.identified, "reason": e.reason,
+                       "identified": e.identified, "reason": e.reason, "via": e.via,
                        "bounds": list(e.bounds)} for e in result.estimates],
         "correlation": np.round(result.correlation, 6).tolist(),
+        "combinations": [{"name": c.name, "meaning": c.meaning, "unit": c.unit,
+                          "kept": c.kept, "derived": c.derived, "powers": list(c.powers),
+                          "value": c.value, "half_width": c.half_width,
+                          "pair_correlation": c.pair_correlation,
+                          "kept_correlation": c.kept_correlation,
+                          "identified": c.identified, "reason": c.reason}
+                         for c in result.combinations],
         "nrmse_fit": result.nrmse_fit, "nrmse_holdout": result.nrmse_holdout,
         "residual_std_rad": result.residual_std, "iterations": result.iterations,
         "rollouts": result.evaluations, "fit_seconds": result.seconds,
         "limits": {"max_halfwidth": result.max_halfwidth,
                    "max_correlation": result.max_correlation},
         "calibrated": twin}
+
+
+def _combinations(result: Identification) -> list[str]:
+    if not result.combinations:
+        return ["No pair is correlated beyond the limit."]
+    lines = [f"| combination | meaning | value | {result.level:.0%} interval | "
+             "r(pair) | r(kept, c) | status |", "|---|---|---|---|---|---|---|"]
+    for c in result.combinations:
+        status = "identified" if c.identified else f"**not identified**: {c.reason}"
+        lines.append(f"| {c.name} | {c.meaning or '-'} | {c.value:.6g} {c.unit} | "
+                     f"+-{c.half_width:.3g} | {c.pair_correlation:+.3f} | "
+                     f"{c.kept_correlation:+.3f} | {status} |")
+    return lines
 
 
 def _summary(result: Identification, twin: dict[str, Any]) -> str:
@@ -90,7 +111,8 @@ def _summary(result: Identification, twin: dict[str, Any]) -> str:
         f"| parameter | unit | fitted | {lvl} interval | model value | status |",
         "|---|---|---|---|---|---|"]
     for e in result.estimates:
-        status = "identified" if e.identified else f"**not identified**: {e.reason}"
+        status = ("identified" + (f" ({e.via})" if e.via else "") if e.identified else
+                  f"**not identified**: {e.reason}")
         lines.append(f"| {e.name} | {e.unit} | {e.value:.6g} | +-{e.half_width:.3g} "
                      f"[{e.interval[0]:.6g}, {e.interval[1]:.6g}] | {e.nominal:.6g} | "
                      f"{status} |")
@@ -100,7 +122,10 @@ def _summary(result: Identification, twin: dict[str, Any]) -> str:
               f"is not at a search bound, and |correlation| <= {result.max_correlation:g} "
               "with every other fitted parameter. Intervals: Student t on the residual "
               "variance from the Jacobian at the optimum (mujoco.sysid.calculate_intervals), "
-              "widened for the residual's autocorrelation (Newey-West).", "",
+              "widened for the residual's autocorrelation (Newey-West). A pair correlated "
+              "beyond the limit is judged by its identifiable combination instead "
+              "(`c = a^p b^q`, with the better determined member `a`; `b` follows from `c` "
+              "and `a`):", ""] + _combinations(result) + ["",
               "## Correlation matrix", "",
               "| | " + " | ".join(e.name for e in result.estimates) + " |",
               "|---" * (len(result.estimates) + 1) + "|"]
@@ -122,8 +147,8 @@ def _summary(result: Identification, twin: dict[str, Any]) -> str:
               "Re-tune and predict the loop on it:", "", "```python",
               "import adrc_mj", "from adrc_mj.plants import MujocoPlant",
               f"plant = MujocoPlant('calibrated.xml', output='{twin['output']}')",
-              f"plant.delay = {loop_delay(twin['delay'], result.log.ts):.6g}  # the "
-              f"identified input delay {twin['delay']:.4g} s, up to whole samples",
+              f"# plant.delay = {loop_delay(twin['delay'], result.log.ts):.6g} s: the "
+              f"<dcmotor>'s delay {twin['delay']:.4g} s, up to whole samples",
               "report = adrc_mj.tune(plant)  # the assistant's targets",
               "print(report.format())", "```", ""]
     return "\n".join(lines)

@@ -315,21 +315,24 @@ def chirp_check(plant: Any, fd: FDModel, *, amplitude: float, band: tuple[float,
     in ``duration`` (s), and compare its output with the linear model's under the same u.
 
     ``friction=False`` runs the plant with its dry friction disabled (the linear model's
-    assumption); True keeps it, to see what friction costs the model. The plant is reset
-    before and after.
+    assumption); True keeps it, to see what friction costs the model. An actuator delay is
+    switched off for the run (the model leaves it to the plant's ``delay``). The plant is
+    reset before and after.
     """
     w0, w1 = (float(v) for v in band)
     t = np.arange(round(duration / plant.ts)) * plant.ts
     k = math.log(w1 / w0) / duration
     u = amplitude * np.sin(w0 * (np.exp(k * t) - 1.0) / k)
-    flags = plant.model.opt.disableflags
+    flags, delays = plant.model.opt.disableflags, plant.model.actuator_delay.copy()
     if not friction:
         plant.model.opt.disableflags = flags | mujoco.mjtDisableBit.mjDSBL_FRICTIONLOSS
+    plant.model.actuator_delay[:] = 0.0
     try:
         y0 = plant.reset()
         y = np.array([plant.step(float(v)) for v in u]) - y0
     finally:
         plant.model.opt.disableflags = flags
+        plant.model.actuator_delay[:] = delays
         plant.reset()
     x, ylin = np.zeros(fd.A.shape[0]), np.empty_like(y)
     for i, v in enumerate(u):  # y after the period of u[i], as plant.step returns

@@ -36,6 +36,7 @@ import numpy as np
 from adrc_mj.errors import DivergenceError
 from adrc_mj.plants import parameters
 from adrc_mj.plants import rig
+from adrc_mj.plants.delays import delay_free, loop_delay
 from adrc_mj.plants.layout import BUNDLED_MODELS, Indices, Layout, check_elements, layout_for
 from adrc_mj.plants.linearize import FDModel, linearize
 from adrc_mj.plants.mjcf_check import check_mjcf_file, check_timestep
@@ -164,7 +165,10 @@ class MujocoPlant:
     ts : float
         Control period (s).
     delay : float
-        Input dead time, 0.0.
+        Input dead time of the linear model (s): the actuator's MJCF ``delay`` (MuJoCo 4
+        reads its ctrl from a history buffer, ``nsample`` samples long, ``delay`` s late,
+        so :meth:`step` is delayed exactly) rounded up to whole control periods
+        (:func:`~adrc_mj.plants.delays.loop_delay`); 0 without one.
     physics_dt : float
         Physics time step (s).
     n_substeps : int
@@ -229,6 +233,7 @@ class MujocoPlant:
             self._bind_layout()
         else:
             self._bind_rig(self._rig, flag("allow_unstable", allow_unstable))
+        self.delay = loop_delay(float(self.model.actuator_delay[self._ctrl_idx]), self.ts)
         self._original: tuple[np.ndarray, ...] | None = None  # before set_parameter
         self.reset()
 
@@ -253,6 +258,7 @@ class MujocoPlant:
         plant.model, plant.data = model, mujoco.MjData(model)
         plant._saved = np.empty(mujoco.mj_stateSize(model, _STATE))
         plant._bind_layout()
+        plant.delay = loop_delay(float(model.actuator_delay[plant._ctrl_idx]), plant.ts)
         plant.reset()
         return plant
 
@@ -326,8 +332,9 @@ class MujocoPlant:
         self._y_arr, self._y_idx = self._reads[r.output]
         self._twist, self._act_adr = None, -1
         self._qvel, self._act, self._warnings = d.qvel, d.act, d.warning.number
-        self._fd = fd = linearize(m, actuator=r.actuator, output_dof=r.output_dof,
-                                  speed=r.speed, load_dof=r.load_dof, ts=self.ts)
+        self._fd = fd = linearize(delay_free(m, self._source), actuator=r.actuator,
+                                  output_dof=r.output_dof, speed=r.speed, load_dof=r.load_dof,
+                                  ts=self.ts)
         rig.check_linear(fd, r, self._source, allow_unstable)
         self.nominal_b0, self.disturbance_gain = fd.b0, fd.d_gain
         self._linear: dict[str, Any] = {}

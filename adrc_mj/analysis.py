@@ -39,8 +39,6 @@ from __future__ import annotations
 import dataclasses
 import math
 from collections.abc import Callable
-from typing import Any
-
 import control
 import numpy as np
 import numpy.typing as npt
@@ -48,6 +46,7 @@ import scipy.linalg
 import scipy.optimize
 
 from adrc_mj import nyquist, transfer
+from adrc_mj.transfer import LoopController, PlantModel
 from adrc_mj.design import ADRCDesign
 from adrc_mj.discretize import zoh
 from adrc_mj.validation import whole_periods
@@ -127,7 +126,7 @@ def _delay(delay: float) -> float:
     return delay
 
 
-def _form(controller: Any) -> transfer.OperatorForm:
+def _form(controller: LoopController) -> transfer.OperatorForm:
     """The controller's :class:`OperatorForm`: from an OperatorForm, an
     :class:`adrc_mj.design.ADRCDesign` or a controller built from one (its ``design``)."""
     if isinstance(controller, transfer.OperatorForm):
@@ -140,7 +139,7 @@ def _form(controller: Any) -> transfer.OperatorForm:
     return transfer.operator_form_of(design)
 
 
-def _plant(plant: Any, delay: float | None) -> tuple[control.TransferFunction, float]:
+def _plant(plant: PlantModel, delay: float | None) -> tuple[control.TransferFunction, float]:
     """``(continuous SISO TransferFunction, dead time)`` of a system or plant object."""
     model = plant.linear_model() if hasattr(plant, "linear_model") else plant
     if not isinstance(model, control.LTI) or not model.issiso() or not model.isctime():
@@ -181,7 +180,7 @@ def _boundary_poles(roots: np.ndarray, ts: float | None) -> tuple[int, np.ndarra
 class _Loop:
     """Plant, dead time and controller of one loop, evaluated in the controller's operator."""
 
-    def __init__(self, plant: Any, controller: Any, delay: float | None) -> None:
+    def __init__(self, plant: PlantModel, controller: LoopController, delay: float | None) -> None:
         self.form = _form(controller)
         self.plant_tf, self.tau = _plant(plant, delay)
         self.ts = ts = self.form.ts
@@ -383,7 +382,7 @@ def _stable(loop: _Loop) -> bool:
     return bool(np.all(np.abs(poles) < 1.0) if loop.ts is not None else np.all(poles.real < 0))
 
 
-def closed_loop_stable(plant: Any, controller: Any, *, delay: float | None = None) -> bool:
+def closed_loop_stable(plant: PlantModel, controller: LoopController, *, delay: float | None = None) -> bool:
     """Whether the loop of ``controller`` on ``plant`` is stable.
 
     Parameters
@@ -406,7 +405,7 @@ def closed_loop_stable(plant: Any, controller: Any, *, delay: float | None = Non
     return _stable(_Loop(plant, controller, delay))
 
 
-def loop_analysis(plant: Any, controller: Any, *, delay: float | None = None,
+def loop_analysis(plant: PlantModel, controller: LoopController, *, delay: float | None = None,
                   method: str = "exact", w: npt.ArrayLike | None = None) -> LoopMargins:
     """Margins, crossover frequencies, delay margin and stability of one loop: the one margin
     entry point.
@@ -449,7 +448,7 @@ def loop_analysis(plant: Any, controller: Any, *, delay: float | None = None,
                        delay_margin=dm, stable=stable)
 
 
-def _sampled(loop: _Loop, controller: Any, w: npt.ArrayLike | None) -> LoopMargins:
+def _sampled(loop: _Loop, controller: LoopController, w: npt.ArrayLike | None) -> LoopMargins:
     """:func:`loop_analysis` by the sampled method (the loop's dead time in ``G_OL``)."""
     if loop.ts is None:
         raise ValueError(f"controller must be discrete (ts not None), got {controller!r}")
@@ -464,7 +463,7 @@ def _sampled(loop: _Loop, controller: Any, w: npt.ArrayLike | None) -> LoopMargi
                        w_gc=float(m.w_gc), delay_margin=dm, stable=stable)
 
 
-def nyquist_grid(plant: Any, ts: float, points: int = 1300, *, delay: float | None = None,
+def nyquist_grid(plant: PlantModel, ts: float, points: int = 1300, *, delay: float | None = None,
                  w_min: float = 1e-3) -> np.ndarray:
     """Frequency grid (rad/s) for :func:`sampled_margins` of a loop sampled at ``ts``.
 
@@ -504,7 +503,7 @@ def nyquist_grid(plant: Any, ts: float, points: int = 1300, *, delay: float | No
     return w
 
 
-def sampled_margins(plant: Any, controller: Any, w: npt.ArrayLike, *,
+def sampled_margins(plant: PlantModel, controller: LoopController, w: npt.ArrayLike, *,
                     delay: float | None = None) -> tuple[float, bool]:
     """Phase margin and stability of a discrete ADRC loop from ``G_OL`` sampled on ``w``.
 
@@ -563,7 +562,7 @@ def _poles_not_inside(loop: _Loop, ts: float) -> int:
     return int(np.sum(np.abs(1.0 + ts * p) >= 1.0 - _AXIS_TOL))
 
 
-def open_loop(plant: Any, controller: Any, w: npt.ArrayLike, *,
+def open_loop(plant: PlantModel, controller: LoopController, w: npt.ArrayLike, *,
               delay: float | None = None) -> np.ndarray:
     """``G_OL = G_FB G_P e^(-j w tau)`` at ``w`` (rad/s) (eqn:Open_loop_tf), complex ndarray.
 
@@ -572,21 +571,21 @@ def open_loop(plant: Any, controller: Any, w: npt.ArrayLike, *,
     return _Loop(plant, controller, delay).open(w)
 
 
-def g_yd(plant: Any, controller: Any, w: npt.ArrayLike, *,
+def g_yd(plant: PlantModel, controller: LoopController, w: npt.ArrayLike, *,
          delay: float | None = None) -> np.ndarray:
     """Disturbance (plant input) to output, ``G_P / (1 + G_OL)`` (eqn:dist_rejection_tf)."""
     loop = _Loop(plant, controller, delay)
     return loop.plant(w) / (1.0 + loop.open(w))
 
 
-def g_un(plant: Any, controller: Any, w: npt.ArrayLike, *,
+def g_un(plant: PlantModel, controller: LoopController, w: npt.ArrayLike, *,
          delay: float | None = None) -> np.ndarray:
     """Measurement noise to control signal, ``-G_FB / (1 + G_OL)`` (eqn:noise_sensitivity_tf)."""
     loop = _Loop(plant, controller, delay)
     return -loop.form.feedback_response(w) / (1.0 + loop.open(w))
 
 
-def g_er(plant: Any, controller: Any, w: npt.ArrayLike, *,
+def g_er(plant: PlantModel, controller: LoopController, w: npt.ArrayLike, *,
          delay: float | None = None) -> np.ndarray:
     """Reference to tracking error, ``1 - G_PF G_OL / (1 + G_OL)`` at ``w`` (rad/s).
 

@@ -39,6 +39,7 @@ from adrc_mj.validation import integer, real
 if TYPE_CHECKING:
     from adrc_mj.design import ADRCDesign
     from adrc_mj.protocols import Controller
+    from adrc_mj.protocols import LinearPlant as LinearPlantProtocol
 
 __all__ = ["TuningReport", "tune", "Targets", "DEFAULT_TARGETS", "Island", "LinearPlant",
            "rule_b0", "frequency_grid", "u_noise_std", "noise_scale", "ENCODER", "CONSTRAINTS",
@@ -200,7 +201,7 @@ def _power(n: int) -> str:
     return "" if n == 1 else f"^{n}"
 
 
-def units_of(plant: Any) -> tuple[str, str]:
+def units_of(plant: LinearPlantProtocol) -> tuple[str, str]:
     """``(unit of u, unit of y)`` of a plant: V and rad (rad/s for a speed output) for a
     MuJoCo rig, a :class:`LinearPlant`'s own, ``units of u`` and ``units of y`` otherwise."""
     if isinstance(plant, LinearPlant):
@@ -214,7 +215,8 @@ def units_of(plant: Any) -> tuple[str, str]:
 _KEEP: Any = object()
 
 
-def tune(plant: Any, order: int | None = None, targets: Targets = DEFAULT_TARGETS, *,
+def tune(plant: LinearPlantProtocol, order: int | None = None,
+         targets: Targets = DEFAULT_TARGETS, *,
          sensor: SensorModel | None = None, k_eso: float | None = None,
          observer: str = "current", progress: Callable[[int, int], None] | None = None,
          phase_margin_deg: float = _KEEP, gain_margin_db: float = _KEEP,

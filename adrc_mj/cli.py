@@ -15,7 +15,7 @@ import math
 import os
 import sys
 from pathlib import Path
-from typing import TYPE_CHECKING, Any
+from typing import TYPE_CHECKING, Any, cast
 
 from adrc_mj import export_cli, scenario_text
 from adrc_mj.cliformat import HelpFormatter, VersionAction, add_quiet, as_typed
@@ -34,6 +34,7 @@ from adrc_mj.viewer import (HOST, check_port, free_port, rerun_executable,  # no
 
 if TYPE_CHECKING:
     from adrc_mj.compare import ResolvedCompare
+    from adrc_mj.plants.mujoco_plant import MujocoPlant
 
 #: compare's default structures (:class:`adrc_mj.compare.CompareConfig`).
 STRUCTURES = ("oADRC-A", "oADRC-B", "eADRC")
@@ -302,7 +303,7 @@ def _print_setting(config: ResolvedCompare) -> None:
         if key in ("reference", "load", "sensor", "changes", "duration"):
             print(f"{key + ':':11s}{value}")
     if getattr(config.model, "layout", None) == "rig":  # a user's MJCF: its FD model checked
-        print(chirp_line(config.make_plant()))
+        print(chirp_line(cast("MujocoPlant", config.make_plant())))
 
 
 def _check_margins(config: ResolvedCompare, allow_unstable: bool) -> None:
@@ -432,6 +433,7 @@ def _tune(args: argparse.Namespace) -> int:
     from tqdm import tqdm
 
     from adrc_mj import assistant
+    from adrc_mj.plants.mujoco_plant import MujocoPlant
     from adrc_mj.signals import SensorModel
     from adrc_mj.user_model import user_model
 
@@ -456,7 +458,7 @@ def _tune(args: argparse.Namespace) -> int:
                                 progress=progress)
     print(f"plant {spec.name} ({plant.output if hasattr(plant, 'output') else 'y'}), targets: "
           f"{report.describe_targets()}")
-    if args.model is not None:
+    if isinstance(plant, MujocoPlant) and args.model is not None:
         print(chirp_line(plant))
     if getattr(plant, "delay", 0.0) > 0:
         print(f"dead time {1e3 * plant.delay:g} ms in the loop: the model's actuator delay "

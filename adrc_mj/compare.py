@@ -41,9 +41,10 @@ from adrc_mj.validation import flag, integer, real
 if TYPE_CHECKING:
     from adrc_mj import recording
     from adrc_mj.assistant import TuningReport
-    from adrc_mj.batch import BatchTrajectory
+    from adrc_mj.batch import BatchController, BatchPlant, BatchTrajectory
     from adrc_mj.design import ADRCDesign
     from adrc_mj.errors import DivergenceError
+    from adrc_mj.plants import LTIPlant, MujocoPlant
     from adrc_mj.protocols import Controller, ControllerDesign, LinearPlant
     from adrc_mj.registry import DefaultTuning
     from adrc_mj.signals import Scenario
@@ -123,7 +124,7 @@ class ResolvedCompare:
         """The noise seeds, ``seed .. seed + seeds - 1``."""
         return list(range(self.seed, self.seed + self.seeds))
 
-    def make_plant(self) -> Any:
+    def make_plant(self) -> LTIPlant | MujocoPlant:
         """A fresh plant."""
         return self.model.make_plant(self.output, self.ts)
 
@@ -164,23 +165,26 @@ class ResolvedCompare:
         return ([adrc] if adrc else []) + [(label,) for label in self.labels
                                            if label not in adrc]
 
-    def make_batch(self, labels: str | tuple[str, ...], lanes: int) -> tuple[Any, Any]:
+    def make_batch(self, labels: str | tuple[str, ...],
+                   lanes: int) -> tuple[BatchController, BatchPlant]:
         """``(batch controller, batch plant)`` of ``lanes`` copies of the loop of each label
         of ``labels`` (a tuple of ADRC structures, or one label), label after label."""
         from adrc_mj.batch import BatchADRC, BatchLTIPlant
 
         labels = (labels,) if isinstance(labels, str) else labels
         total = lanes * len(labels)
+        plant: BatchPlant
+        scalar: LTIPlant | MujocoPlant
         if self.is_mujoco:
             from adrc_mj.batch.mujoco import BatchMujocoPlant
 
             # physics on every usable CPU (up to 4): bitwise the same at any thread count
-            plant: Any = BatchMujocoPlant(self.plant, output=self.output, n_lanes=total,
-                                          **getattr(self.model, "rig", {}),
-                                          control_dt=self.ts, nthread=PHYSICS_THREADS)
+            plant = BatchMujocoPlant(self.plant, output=self.output, n_lanes=total,
+                                     **getattr(self.model, "rig", {}),
+                                     control_dt=self.ts, nthread=PHYSICS_THREADS)
             scalar = plant.lane_plant(0)
         else:
-            plant = BatchLTIPlant([self.make_plant() for _ in range(total)])
+            plant = BatchLTIPlant([cast("LTIPlant", self.make_plant()) for _ in range(total)])
             scalar = self.make_plant()
         custom = {c.label: c for c in self.custom}
         if len(labels) == 1 and labels[0] in custom:
@@ -524,7 +528,7 @@ def _record_failed(recorder: recording.Recorder | None, config: ResolvedCompare,
     recorder.add(partial, poses=body_poses(config, config.make_plant(), partial))
 
 
-def body_poses(config: ResolvedCompare, plant: Any, traj: Trajectory,
+def body_poses(config: ResolvedCompare, plant: LTIPlant | MujocoPlant, traj: Trajectory,
                rate_hz: float = 50.0) -> recording.BodyPoses | None:
     """Body poses of a MuJoCo run at ``rate_hz`` for the recording's 3-D view."""
     from adrc_mj import recording
@@ -532,7 +536,8 @@ def body_poses(config: ResolvedCompare, plant: Any, traj: Trajectory,
     if not config.is_mujoco or len(traj.t) == 0:
         return None
     stride = max(1, round(1.0 / (rate_hz * config.ts)))
-    return recording.BodyPoses(traj.t[::stride], plant.body_poses_along(traj.outputs, stride))
+    poses = cast("MujocoPlant", plant).body_poses_along(traj.outputs, stride)
+    return recording.BodyPoses(traj.t[::stride], poses)
 
 
 def load_contribution_gain(config: ResolvedCompare, plant: LinearPlant) -> float:

@@ -27,9 +27,14 @@ import importlib.util
 import math
 from collections.abc import Callable, Sequence
 from pathlib import Path
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
 import numpy as np
+
+from adrc_mj.protocols import Controller, LinearPlant
+
+if TYPE_CHECKING:
+    from adrc_mj.batch.lanes import ScalarLanes
 
 __all__ = ["CustomRun", "PlantInfo", "PolicyController", "c_runs", "python_runs",
            "load_factory", "build_controller"]
@@ -61,7 +66,7 @@ class PlantInfo:
     output: str | None = None
 
     @classmethod
-    def of(cls, plant: Any) -> PlantInfo:
+    def of(cls, plant: LinearPlant) -> PlantInfo:
         b0 = getattr(plant, "nominal_b0", None)
         return cls(float(plant.ts), float(getattr(plant, "u_min", -math.inf)),
                    float(getattr(plant, "u_max", math.inf)), plant.linear_model(),
@@ -114,7 +119,8 @@ def load_factory(spec: str) -> tuple[Callable[..., Any], str]:
     return factory, parts[2] if len(parts) == 3 and parts[2] else name
 
 
-def build_controller(factory: Callable[..., Any], label: str, plant: Any) -> Any:
+def build_controller(factory: Callable[..., Any], label: str,
+                     plant: LinearPlant) -> Controller:
     """``factory(PlantInfo.of(plant))`` as a Controller (a policy wrapped), labelled."""
     made = factory(PlantInfo.of(plant))
     if hasattr(made, "act") and not hasattr(made, "step"):
@@ -137,7 +143,8 @@ def python_runs(specs: Sequence[str], taken: Sequence[str] = ()) -> tuple[Custom
     for spec in specs:
         factory, label = load_factory(spec)
 
-        def make(plant: Any, factory: Callable[..., Any] = factory, label: str = label) -> Any:
+        def make(plant: LinearPlant, factory: Callable[..., Any] = factory,
+                 label: str = label) -> Controller:
             return build_controller(factory, label, plant)
 
         runs.append(CustomRun(label, f"python:{spec}", make))
@@ -160,9 +167,9 @@ class CustomRun:
 
     label: str
     source: str
-    make: Callable[[Any], Any] = dataclasses.field(compare=False, repr=False)
+    make: Callable[[LinearPlant], Controller] = dataclasses.field(compare=False, repr=False)
 
-    def lanes(self, plant: Any, n: int) -> Any:
+    def lanes(self, plant: LinearPlant, n: int) -> ScalarLanes:
         """``n`` fresh controllers for ``plant`` as batch lanes (:class:`adrc_mj.batch.lanes.
         ScalarLanes`)."""
         from adrc_mj.batch.lanes import ScalarLanes
@@ -183,7 +190,7 @@ def _unique(runs: Sequence[CustomRun], taken: Sequence[str], what: str) -> tuple
     return tuple(runs)
 
 
-def c_runs(folders: Sequence[str], delay: bool, plant: Any,
+def c_runs(folders: Sequence[str], delay: bool, plant: LinearPlant,
            taken: Sequence[str] = ()) -> tuple[CustomRun, ...]:
     """One run per folder of C sources (:func:`adrc_mj.sil.load_c`), each loaded once now so
     that a bad folder, ABI or sample time is refused before anything runs.
@@ -193,7 +200,7 @@ def c_runs(folders: Sequence[str], delay: bool, plant: Any,
     folders : sequence of str
     delay : bool
         Apply u one sample late (:class:`adrc_mj.sil.OneSampleDelay`).
-    plant : adrc_mj.protocols.Plant
+    plant : adrc_mj.protocols.LinearPlant
         The plant the runs are for (a ts other than its own fails the run when it starts).
     taken : sequence of str
         Labels in use (the structures).
@@ -202,8 +209,8 @@ def c_runs(folders: Sequence[str], delay: bool, plant: Any,
 
     runs = []
     for folder in folders:
-        def make(_: Any, folder: str = folder) -> Any:
+        def make(_: LinearPlant, folder: str = folder) -> Controller:
             return load_c(folder, delay=delay)
 
-        runs.append(CustomRun(make(plant).label, f"c:{folder}", make))
+        runs.append(CustomRun(load_c(folder, delay=delay).label, f"c:{folder}", make))
     return _unique(runs, taken, "c_controllers")

@@ -26,12 +26,15 @@ from __future__ import annotations
 
 import dataclasses
 import math
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
 import numpy as np
 
-from adrc_mj import nyquist
+from adrc_mj import nyquist, protocols
 from adrc_mj.signals import SensorModel
+
+if TYPE_CHECKING:
+    from adrc_mj.transfer import LoopController, PlantModel
 
 __all__ = ["Lattice", "Evaluated", "Prune", "LinearPlant", "u_noise_std", "ENCODER", "rule_b0",
            "high_frequency_gain", "noise_scale",
@@ -88,12 +91,13 @@ def integrate_power(w: np.ndarray, g_un: np.ndarray, ts: float) -> float:
     return float(ts / math.pi * np.sum(0.5 * (power[1:] + power[:-1]) * np.diff(w)))
 
 
-def dead_time(plant: Any, sensor: SensorModel, ts: float) -> float:
-    """The loop's dead time (s): the plant's input delay plus the sensor's delay."""
+def dead_time(plant: PlantModel, sensor: SensorModel, ts: float) -> float:
+    """The loop's dead time (s): the plant's input delay (none for a python-control system)
+    plus the sensor's delay."""
     return float(getattr(plant, "delay", 0.0)) + sensor.delay * ts
 
 
-def frequency_grid(plant: Any, ts: float, delay: float) -> np.ndarray:
+def frequency_grid(plant: PlantModel, ts: float, delay: float) -> np.ndarray:
     """Frequencies (rad/s) of the exact noise integral (:func:`adrc_mj.assistant.u_noise_std`):
     :func:`analysis.nyquist_grid` (log-spaced from ``1e-8 / ts`` to ``pi / ts``, resolving the
     dead time) with 2000 linearly spaced ones added (the integrand is largest near the Nyquist
@@ -139,8 +143,19 @@ class LinearPlant:
         """The model."""
         return self.model
 
+    @property
+    def nominal_b0(self) -> float:
+        """The model's high-frequency gain (:func:`high_frequency_gain`)."""
+        return high_frequency_gain(self.model)
 
-def u_noise_std(plant: Any, controller: Any, sensor: SensorModel = ENCODER) -> float:
+    @property
+    def disturbance_gain(self) -> float:
+        """The same gain: a load disturbance enters at the plant input."""
+        return self.nominal_b0
+
+
+def u_noise_std(plant: PlantModel, controller: LoopController,
+                sensor: SensorModel = ENCODER) -> float:
     """Standard deviation of u caused by the measurement noise of ``sensor`` in the loop of
     ``controller`` on ``plant``'s linear model, the noise treated as white:
     ``std(u)^2 = sigma^2 (ts / pi) int_0^(pi/ts) |G_UN(e^(j w ts))|^2 dw`` with
@@ -231,8 +246,8 @@ class Lattice:
         Log-spaced frequencies per decade.
     """
 
-    def __init__(self, plant: Any, sensor: SensorModel, ts: float, observer: str,
-                 w_min: float, per_decade: int = _PER_DECADE) -> None:
+    def __init__(self, plant: protocols.LinearPlant, sensor: SensorModel, ts: float,
+                 observer: str, w_min: float, per_decade: int = _PER_DECADE) -> None:
         import control
 
         from adrc_mj import analysis, transfer

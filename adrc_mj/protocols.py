@@ -128,47 +128,13 @@ class DisturbanceEstimator(Protocol):
 
 
 @runtime_checkable
-class Plant(Protocol):
-    """A sampled plant: ``y = step(u, d)`` holds u and d over one period ``ts``.
-
-    Implemented by :class:`adrc_mj.plants.LTIPlant` and :class:`adrc_mj.plants.MujocoPlant`.
-    """
-
-    @property
-    def ts(self) -> float:
-        """Sample period (s)."""
-
-    @property
-    def u_min(self) -> float:
-        """Lower actuator limit of u (``-inf``: none)."""
-
-    @property
-    def u_max(self) -> float:
-        """Upper actuator limit of u (``inf``: none)."""
-
-    def reset(self) -> float:
-        """Put the plant at its initial state; return the initial output."""
-
-    def step(self, u: float, d: float = 0.0) -> float:
-        """Advance one period with u and disturbance d held; return the output after it."""
-
-    def outputs(self) -> Mapping[str, float]:
-        """Every measured quantity now, by name (for logging)."""
-
-    def config(self) -> dict[str, Any]:
-        """Plain-data description (for trajectories and results files)."""
-
-    def linear_model(self) -> Any:
-        """Continuous linear model from u to the output (a ``control.TransferFunction``)."""
-
-
-@runtime_checkable
 class LinearPlant(Protocol):
     """What the linear analysis, the tuning rules and the designs read of a plant: its
     sampling, dead time, gain estimate, limits and continuous linear model.
 
-    Implemented by :class:`adrc_mj.plants.LTIPlant` and :class:`adrc_mj.plants.MujocoPlant`
-    (a rig by joint names: the finite-difference model).
+    Implemented by :class:`adrc_mj.plants.LTIPlant`, :class:`adrc_mj.plants.MujocoPlant`
+    (also a rig by joint names: its finite-difference model) and
+    :class:`adrc_mj.assistant.TransferFunctionPlant` (a plant given by its model only).
     """
 
     @property
@@ -198,4 +164,42 @@ class LinearPlant(Protocol):
         """Upper actuator limit of u (``inf``: none)."""
 
     def linear_model(self) -> Any:
-        """Continuous linear model from u to the output (a python-control system)."""
+        """Continuous linear model from u to the output, without the dead time (a
+        python-control system)."""
+
+
+@runtime_checkable
+class Plant(Protocol):
+    """A sampled plant that is stepped: ``y = step(u, d)`` holds u and d over one period
+    ``ts``.
+
+    Implemented by :class:`adrc_mj.plants.LTIPlant` and :class:`adrc_mj.plants.MujocoPlant`
+    (a bundled model or a rig by joint names), both also a :class:`LinearPlant`.
+    """
+
+    @property
+    def ts(self) -> float:
+        """Sample period (s)."""
+
+    @property
+    def u_min(self) -> float:
+        """Lower actuator limit of u (``-inf``: none)."""
+
+    @property
+    def u_max(self) -> float:
+        """Upper actuator limit of u (``inf``: none)."""
+
+    def reset(self) -> float:
+        """Put the plant at its initial state; return the initial output."""
+
+    def step(self, u: float, d: float = 0.0) -> float:
+        """Advance one period with u and disturbance d held; return the output after it."""
+
+    def outputs(self) -> Mapping[str, float]:
+        """Every measured quantity now, by name (for logging)."""
+
+    def config(self) -> dict[str, Any]:
+        """Plain-data description (for trajectories and results files)."""
+
+    def linear_model(self) -> Any:
+        """Continuous linear model from u to the output (a ``control.TransferFunction``)."""

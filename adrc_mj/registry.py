@@ -36,7 +36,7 @@ import math
 import os
 from importlib import resources
 from pathlib import Path
-from typing import TYPE_CHECKING, Any, Protocol
+from typing import TYPE_CHECKING, Any, Protocol, cast
 
 from adrc_mj import assistant
 from adrc_mj.scenario_spec import ScenarioSpec
@@ -45,6 +45,9 @@ from adrc_mj.validation import integer, real
 if TYPE_CHECKING:
     from adrc_mj.controllers import PID
     from adrc_mj.design import ADRCDesign, PIDDesign
+    import gymnasium
+
+    from adrc_mj.plants import LTIPlant, MujocoPlant
     from adrc_mj.protocols import Controller, ControllerDesign, LinearPlant
 
 __all__ = ["ScenarioSpec", "ModelSpec", "MODELS", "model", "DefaultTuning", "default_tuning",
@@ -403,7 +406,7 @@ class ModelSpec:
         return output
 
     def make_plant(self, output: str | None = None, ts: float = 1e-3,
-                   xml_file: str | os.PathLike[str] | None = None) -> Any:
+                   xml_file: str | os.PathLike[str] | None = None) -> LTIPlant | MujocoPlant:
         """A fresh plant at control period ``ts`` (s) controlling ``output`` (default: the
         model's); a MuJoCo model can be replaced by ``xml_file``, an MJCF of its layout."""
         output = self.default_output if output is None else output
@@ -421,7 +424,7 @@ class ModelSpec:
 
         return paper_plant(self.name, ts)
 
-    def describes(self, plant: Any) -> bool:
+    def describes(self, plant: LinearPlant) -> bool:
         """Whether ``plant`` is this model (the bundled MJCF, or the paper's transfer
         function with its dead time)."""
         if self.is_mujoco:
@@ -487,7 +490,8 @@ def model(name: str) -> ModelSpec:
                      f"got {name!r}")
 
 
-def default_tuning(plant: Any, order: int | None = None) -> DefaultTuning:
+def default_tuning(plant: str | LinearPlant | gymnasium.Env[Any, Any],
+                   order: int | None = None) -> DefaultTuning:
     """The nominal tuning of a model, an env or a plant.
 
     Parameters
@@ -507,10 +511,10 @@ def default_tuning(plant: Any, order: int | None = None) -> DefaultTuning:
     if isinstance(plant, str):
         spec = model(plant)
         return spec.tuning(spec.make_plant(), order)
-    if hasattr(plant, "get_wrapper_attr"):
-        plant = plant.get_wrapper_attr("plant")
-    if not (hasattr(plant, "linear_model") and hasattr(plant, "nominal_b0")):
+    found = plant.get_wrapper_attr("plant") if hasattr(plant, "get_wrapper_attr") else plant
+    if not (hasattr(found, "linear_model") and hasattr(found, "nominal_b0")):
         raise ValueError(f"plant must be a MujocoPlant, a tracking env, a model name or an "
-                         f"env id, got {plant!r}")
-    rule = next((s.tuning for s in MODELS.values() if s.describes(plant)), AssistantRule())
-    return rule(plant, order)
+                         f"env id, got {found!r}")
+    linear = cast("LinearPlant", found)
+    rule = next((s.tuning for s in MODELS.values() if s.describes(linear)), AssistantRule())
+    return rule(linear, order)

@@ -39,6 +39,7 @@ from adrc_mj.validation import real, whole_periods
 if TYPE_CHECKING:
     from adrc_mj.analysis import LoopMargins
     from adrc_mj.design import ADRCDesign
+    from adrc_mj.protocols import LinearPlant as LinearPlantProtocol
 
 __all__ = ["Targets", "Island", "Found", "search", "CONSTRAINTS", "ORDERS", "K_ESO_RANGE",
            "U_NOISE_ACTUATOR_FRACTION", "MAX_DELAY_SAMPLES"]
@@ -244,8 +245,8 @@ class Found:
                 f"{text} {unit}")
 
 
-def search(plant: Any, sensor: SensorModel, ts: float, observer: str, targets: Targets,
-           budget: float | None, orders: Sequence[int], k_eso: float | None,
+def search(plant: LinearPlantProtocol, sensor: SensorModel, ts: float, observer: str,
+           targets: Targets, budget: float | None, orders: Sequence[int], k_eso: float | None,
            progress: Callable[[int, int], None] | None = None) -> Found:
     """Every feasible island of the search space (see the module docstring), with one BLAS
     thread (small matrices: more threads only contend on a loaded machine)."""
@@ -255,8 +256,8 @@ def search(plant: Any, sensor: SensorModel, ts: float, observer: str, targets: T
         return _search(plant, sensor, ts, observer, targets, budget, orders, k_eso, progress)
 
 
-def _search(plant: Any, sensor: SensorModel, ts: float, observer: str, targets: Targets,
-            budget: float | None, orders: Sequence[int], k_eso: float | None,
+def _search(plant: LinearPlantProtocol, sensor: SensorModel, ts: float, observer: str,
+            targets: Targets, budget: float | None, orders: Sequence[int], k_eso: float | None,
             progress: Callable[[int, int], None] | None) -> Found:
     tau = dead_time(plant, sensor, ts)
     whole_periods("dead time", tau, ts, maximum=MAX_DELAY_SAMPLES)  # plant + sensor delay

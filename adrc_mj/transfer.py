@@ -45,7 +45,7 @@ equations, with the sign of the input term as a parameter.
 
 from __future__ import annotations
 
-from typing import NamedTuple
+from typing import NamedTuple, TypeAlias
 
 import control
 import numpy as np
@@ -55,9 +55,11 @@ import scipy.linalg
 from adrc_mj import tuning
 from adrc_mj.design import STRUCTURES, ADRCDesign
 from adrc_mj.discretize import zoh
+from adrc_mj.protocols import Controller, LinearPlant
 
 __all__ = ["OperatorForm", "operator_form", "operator_form_of", "ADRCTransferFunctions",
-           "transfer_functions", "transfer_functions_of", "delta_to_z"]
+           "transfer_functions", "transfer_functions_of", "delta_to_z", "PlantModel",
+           "LoopController"]
 
 
 def _delta_model(order: int, ts: float | None) -> tuple[np.ndarray, np.ndarray]:
@@ -227,6 +229,15 @@ def operator_form(order: int, b0: float, omega_cl: float, k_eso: float, *,
     """
     return operator_form_of(ADRCDesign(order, b0, omega_cl, k_eso, ts, observer, structure,
                                        ref_derivatives))
+
+
+#: A plant as the linear analysis (:mod:`adrc_mj.analysis`) takes it: a continuous SISO
+#: python-control system without dead time, or a :class:`~adrc_mj.protocols.LinearPlant`
+#: (its ``linear_model()`` and ``delay``).
+PlantModel: TypeAlias = "LinearPlant | control.LTI"
+#: A controller as the linear analysis takes it: its operator form, an ADRC design, or an
+#: ADRC controller built from one (its ``design``).
+LoopController: TypeAlias = "OperatorForm | ADRCDesign | Controller"
 
 
 def operator_form_of(design: ADRCDesign) -> OperatorForm:

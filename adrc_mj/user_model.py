@@ -16,10 +16,13 @@ import dataclasses
 import math
 import os
 from pathlib import Path
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
 from adrc_mj.protocols import LinearPlant
 from adrc_mj.registry import AssistantRule, ModelSpec, ScenarioSpec
+
+if TYPE_CHECKING:
+    from adrc_mj.plants.mujoco_plant import MujocoPlant
 
 __all__ = ["UserModelSpec", "user_model", "add_model_options", "model_options", "rig_options",
            "chirp_line"]
@@ -57,25 +60,25 @@ class UserModelSpec(ModelSpec):
         return ":".join(parse_output(output))
 
     def make_plant(self, output: str | None = None, ts: float = 1e-3,
-                   xml_file: str | os.PathLike[str] | None = None) -> Any:
+                   xml_file: str | os.PathLike[str] | None = None) -> MujocoPlant:
         from adrc_mj.plants.mujoco_plant import MujocoPlant
 
         return MujocoPlant(self.name if xml_file is None else xml_file,
                            output=self.default_output if output is None else output,
                            control_dt=ts, **self.rig)
 
-    def describes(self, plant: Any) -> bool:
+    def describes(self, plant: LinearPlant) -> bool:
         config: dict[str, Any] = getattr(plant, "config", dict)()
         return config.get("model") == self.name and config.get("output") == self.default_output
 
 
-def chirp_line(plant: Any) -> str:
+def chirp_line(plant: MujocoPlant) -> str:
     """The FD linear model's check against a simulated chirp (:func:`adrc_mj.plants.
     linearize.chirp_check`: 4 s, 5 % of the actuator range, 1 rad/s to 0.3 pi / ts, plant
     friction on, as the plant is), one line; skipped for passive dynamics unstable at rest."""
     from adrc_mj.plants.linearize import chirp_check
 
-    fd = getattr(plant, "_fd", None)
+    fd = plant.fd_model
     if fd is None:
         return "FD linear model: none (the plant has its closed-form model)"
     if fd.unstable_poles:

@@ -12,7 +12,7 @@ from mypy import api as mypy_api
 
 from adrc_mj import PID, ErrorADRC, OutputADRC, TransferFunctionADRC, simulate
 from adrc_mj.plants import LTIPlant, MujocoPlant
-from adrc_mj.protocols import Controller, DisturbanceEstimator, Plant
+from adrc_mj.protocols import Controller, DisturbanceEstimator, LinearPlant, Plant
 from adrc_mj.signals import FilteredStep, Scenario
 
 TS = 1e-3
@@ -39,6 +39,31 @@ def test_controllers_are_controllers(ctrl):
 @pytest.mark.parametrize("plant", plants(), ids=lambda p: type(p).__name__)
 def test_plants_are_plants(plant):
     assert isinstance(plant, Plant) and not isinstance(plant, Controller)
+
+
+def test_every_plant_is_a_linear_plant_and_the_batch_plants_batch_plants():
+    """What the analysis and the tuning read (LinearPlant): the LTI plant, a bundled MuJoCo
+    model, a rig by joint names, a plant given by its model only; the batch plants are
+    BatchPlants (at run time only the members' names are checked: mypy's snippet below checks
+    the signatures)."""
+    import control
+
+    from adrc_mj.assistant import LinearPlant as TransferFunctionPlant
+    from adrc_mj.batch import BatchLTIPlant, BatchMujocoPlant, BatchPlant
+
+    rig = MujocoPlant("two_mass", output="load", actuator="motor", control_dt=TS)
+    model_only = TransferFunctionPlant(control.tf([2.0], [1.0, 3.0, 0.0]), TS)
+    for plant in [*plants(), rig, model_only]:
+        assert isinstance(plant, LinearPlant), plant
+    assert not isinstance(model_only, Plant)  # no step: it is analysed, never simulated
+    assert isinstance(rig, Plant) and rig.rig is not None and rig.layout is None
+    # the model-only plant's b0 is the model's high-frequency gain, 2 / 1, an input
+    # disturbance's gain the same
+    assert (model_only.nominal_b0, model_only.disturbance_gain) == (2.0, 2.0)
+    batches = [BatchLTIPlant([LTIPlant([1.0], [1.0, 1.0], ts=TS)]),
+               BatchMujocoPlant("two_mass", output="load_angle", n_lanes=2, control_dt=TS)]
+    for batch in batches:
+        assert isinstance(batch, BatchPlant)
 
 
 def test_only_the_state_space_adrcs_estimate_f():
@@ -87,7 +112,10 @@ def test_plant_configs_are_plain_data_that_rebuild_the_plant():
 SNIPPET = textwrap.dedent('''
     from adrc_mj import PID, ErrorADRC, OutputADRC, TransferFunctionADRC
     from adrc_mj.plants import LTIPlant, MujocoPlant
-    from adrc_mj.protocols import Controller, DisturbanceEstimator, Plant
+    from adrc_mj.assistant import LinearPlant as TransferFunctionPlant
+    from adrc_mj.batch import BatchLTIPlant, BatchPlant
+    from adrc_mj.batch.mujoco import BatchMujocoPlant
+    from adrc_mj.protocols import Controller, DisturbanceEstimator, LinearPlant, Plant
 
     controllers: list[Controller] = [
         OutputADRC(2, 1.0, 3.0, 8.0, 1e-3), ErrorADRC(2, 1.0, 3.0, 8.0, 1e-3),
@@ -97,7 +125,14 @@ SNIPPET = textwrap.dedent('''
         OutputADRC(2, 1.0, 3.0, 8.0, 1e-3), ErrorADRC(2, 1.0, 3.0, 8.0, 1e-3)]
     plants: list[Plant] = [LTIPlant([1.0], [1.0, 1.0], ts=1e-3),
                            MujocoPlant("dc_motor", output="angle")]
+    linear: list[LinearPlant] = [
+        LTIPlant([1.0], [1.0, 1.0], ts=1e-3), MujocoPlant("dc_motor", output="angle"),
+        MujocoPlant("two_mass", output="load", actuator="motor"),
+        TransferFunctionPlant(None, 1e-3)]
+    batches: list[BatchPlant] = [BatchLTIPlant([LTIPlant([1.0], [1.0, 1.0], ts=1e-3)]),
+                                 BatchMujocoPlant("two_mass", output="load_angle", n_lanes=2)]
     wrong: Plant = PID(1.0, 0.0, 0.0, 1e-3, derivative_filter_tau=0.1)  # WRONG
+    no_b0: LinearPlant = PID(1.0, 0.0, 0.0, 1e-3, derivative_filter_tau=0.1)  # WRONG
 ''')
 
 
@@ -109,8 +144,8 @@ def test_mypy_accepts_every_implementation_and_refuses_a_controller_as_plant(tmp
     out, err, status = mypy_api.run([str(snippet), "--follow-imports=silent",
                                      "--cache-dir", str(tmp_path / "cache"),
                                      "--config-file", str(ROOT / "pyproject.toml")])
-    wrong = SNIPPET.splitlines().index(
-        next(line for line in SNIPPET.splitlines() if line.endswith("# WRONG"))) + 1
+    wrong = {i + 1 for i, line in enumerate(SNIPPET.splitlines()) if line.endswith("# WRONG")}
     errors = [line for line in out.splitlines() if ": error:" in line]
-    assert errors and all(f"snippet.py:{wrong}:" in line for line in errors), out + err
+    flagged = {int(line.split(":")[1]) for line in errors}
+    assert flagged == wrong, out + err
     assert status == 1

@@ -23,12 +23,31 @@ from __future__ import annotations
 
 import dataclasses
 import math
-from typing import Any
+from typing import Any, Protocol
 
 import mujoco
 import numpy as np
 
-__all__ = ["FDModel", "ChirpCheck", "linearize", "chirp_check"]
+__all__ = ["FDModel", "ChirpCheck", "SimulatedModel", "linearize", "chirp_check"]
+
+
+class SimulatedModel(Protocol):
+    """A MuJoCo model stepped as a plant (:class:`adrc_mj.plants.MujocoPlant`), as
+    :func:`chirp_check` drives it."""
+
+    @property
+    def model(self) -> Any:
+        """The compiled ``mujoco.MjModel``."""
+
+    @property
+    def ts(self) -> float:
+        """Control period (s)."""
+
+    def reset(self) -> float:
+        """Put the model at rest; return the initial output."""
+
+    def step(self, u: float, d: float = 0.0) -> float:
+        """Advance one control period; return the output after it."""
 
 
 @dataclasses.dataclass(frozen=True)
@@ -308,7 +327,7 @@ class ChirpCheck:
                 f"time-domain error {100 * self.time_error:.3g} % of the peak")
 
 
-def chirp_check(plant: Any, fd: FDModel, *, amplitude: float, band: tuple[float, float],
+def chirp_check(plant: SimulatedModel, fd: FDModel, *, amplitude: float, band: tuple[float, float],
                 duration: float = 4.0, friction: bool = False) -> ChirpCheck:
     """Drive ``plant`` (a :class:`adrc_mj.plants.MujocoPlant`) from rest with the chirp
     ``u = amplitude sin(phi(t))``, frequency sweeping logarithmically over ``band`` (rad/s)

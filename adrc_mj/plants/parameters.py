@@ -7,21 +7,53 @@ plant's ``reset``) puts the model's own values back.
 
 from __future__ import annotations
 
-from typing import Any
+from typing import Any, Protocol
 
 import mujoco
 import numpy as np
 
+from adrc_mj.plants.layout import Indices, Layout
 from adrc_mj.validation import real
 
-__all__ = ["RUN_PARAMETERS", "axis_inertia", "nominal", "change_model", "set_parameter",
+__all__ = ["RUN_PARAMETERS", "ChangeablePlant", "axis_inertia", "nominal", "change_model", "set_parameter",
            "restore"]
 
 #: Parameters :func:`set_parameter` changes during a run, with their units.
 RUN_PARAMETERS = {"load_inertia": "kg m^2", "friction": "N m", "motor_damping": "N m s/rad"}
 
 
-def axis_inertia(plant: Any, model: Any = None, mass: np.ndarray | None = None,
+class ChangeablePlant(Protocol):
+    """What the functions here read and write of a plant: a
+    :class:`~adrc_mj.plants.mujoco_plant.MujocoPlant` (its compiled model, layout and
+    indices, and the model values saved before the first change since its last reset)."""
+
+    _original: tuple[np.ndarray, ...] | None
+
+    @property
+    def model(self) -> Any:
+        """The compiled ``mujoco.MjModel``."""
+
+    @property
+    def layout(self) -> Layout | None:
+        """The bundled layout, None for a rig by joint names."""
+
+    @property
+    def indices(self) -> Indices:
+        """Where the plant's signals are in MuJoCo's arrays."""
+
+    def config(self) -> dict[str, Any]:
+        """Plain-data description."""
+
+
+def _load_joint(plant: ChangeablePlant) -> str:
+    """The load joint's name (ValueError for a rig by joint names: no bundled layout)."""
+    if plant.layout is None:
+        raise ValueError(f"load_inertia needs a plant of a bundled layout, "
+                         f"{plant.config()['model']!r} is a rig by joint names")
+    return plant.layout.load_joint
+
+
+def axis_inertia(plant: ChangeablePlant, model: Any = None, mass: np.ndarray | None = None,
                  inertia: np.ndarray | None = None) -> float:
     """Moment of inertia (kg m^2) of the load joint's body about that joint's axis, at qpos0:
     ``a' R diag(I) R' a + m (|r|^2 - (r.a)^2)`` (R: principal axes, r: centre of mass from
@@ -31,7 +63,7 @@ def axis_inertia(plant: Any, model: Any = None, mass: np.ndarray | None = None,
     model = plant.model if model is None else model
     data = mujoco.MjData(model)
     mujoco.mj_forward(model, data)
-    joint = model.joint(plant.layout.load_joint)
+    joint = model.joint(_load_joint(plant))
     body = int(joint.bodyid[0])
     mass = model.body_mass if mass is None else mass
     inertia = model.body_inertia if inertia is None else inertia
@@ -53,7 +85,7 @@ def _check(name: str, value: float) -> float:
                 positive=name == "load_inertia", nonnegative=name != "load_inertia")
 
 
-def nominal(plant: Any, name: str) -> float:
+def nominal(plant: ChangeablePlant, name: str) -> float:
     """The model's own value of parameter ``name`` (unit of :data:`RUN_PARAMETERS`), as
     compiled, whatever :func:`set_parameter` changed since the last :func:`restore`."""
     _check(name, 1.0)
@@ -63,12 +95,12 @@ def nominal(plant: Any, name: str) -> float:
     return float((friction if name == "friction" else damping)[plant.indices.motor_dof])
 
 
-def change_model(plant: Any, model: Any, name: str, value: float) -> None:
+def change_model(plant: ChangeablePlant, model: Any, name: str, value: float) -> None:
     """Write parameter ``name`` = ``value`` into ``model`` (``plant``'s model or a copy of
     it, e.g. a batch lane's), as :func:`set_parameter` describes."""
     value = _check(name, value)
     if name == "load_inertia":
-        body = int(model.joint(plant.layout.load_joint).bodyid[0])
+        body = int(model.joint(_load_joint(plant)).bodyid[0])
         factor = value / axis_inertia(plant, model)
         model.body_mass[body] *= factor
         model.body_inertia[body] *= factor
@@ -78,7 +110,7 @@ def change_model(plant: Any, model: Any, name: str, value: float) -> None:
         field[plant.indices.motor_dof] = value
 
 
-def set_parameter(plant: Any, name: str, value: float) -> None:
+def set_parameter(plant: ChangeablePlant, name: str, value: float) -> None:
     """Set a parameter of ``plant``'s model from now on.
 
     Parameters
@@ -98,7 +130,7 @@ def set_parameter(plant: Any, name: str, value: float) -> None:
     change_model(plant, plant.model, name, value)
 
 
-def restore(plant: Any) -> None:
+def restore(plant: ChangeablePlant) -> None:
     """Undo every :func:`set_parameter` on ``plant`` since its last restore."""
     original = plant._original
     if original is not None:

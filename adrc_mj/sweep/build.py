@@ -12,7 +12,7 @@ import dataclasses
 import functools
 import math
 from collections.abc import Callable, Mapping
-from typing import Any
+from typing import TYPE_CHECKING, Any, cast
 
 import numpy as np
 
@@ -24,6 +24,12 @@ from adrc_mj.signals import Scenario
 from adrc_mj.metrics import Windows
 from adrc_mj.sweep.spec import PID_GAINS
 from adrc_mj.validation import integer, real
+
+if TYPE_CHECKING:
+    from adrc_mj.batch import BatchPlant
+    from adrc_mj.batch.lanes import ScalarLanes
+    from adrc_mj.plants import LTIPlant, MujocoPlant
+    from adrc_mj.protocols import Controller, LinearPlant
 
 __all__ = ["StudyModel", "study_model", "Lane", "resolve", "controller_of", "setting_of",
            "mjcf_of", "GainPlant", "DEFAULT_STRUCTURE"]
@@ -52,7 +58,7 @@ class StudyModel:
     spec: ModelSpec
     output: str
     ts: float
-    base: Any
+    base: LTIPlant | MujocoPlant
     plant_parameters: tuple[str, ...]
     nominal: dict[str, float]
 
@@ -72,17 +78,19 @@ class StudyModel:
         return self.spec.is_mujoco and not self.output.endswith("speed")
 
 
-def _mujoco_nominal(base: Any) -> dict[str, float]:
-    """The values of :data:`adrc_mj.batch.mujoco.PARAMETERS` in the base plant's model."""
-    from adrc_mj.batch import mujoco as bm
+def _mujoco_nominal(base: MujocoPlant) -> dict[str, float]:
+    """The values of :data:`adrc_mj.batch.mujoco.PARAMETERS` in the base plant's model (a
+    bundled layout)."""
+    from adrc_mj.plants.parameters import axis_inertia
 
-    m = base.model
-    dof = int(m.joint(base._layout.motor_joint).dofadr[0])
-    values = {"load_inertia": bm._axis_inertia(base),
+    m, layout = base.model, base.layout
+    assert layout is not None
+    dof = int(m.joint(layout.motor_joint).dofadr[0])
+    values = {"load_inertia": axis_inertia(base),
               "friction": float(m.dof_frictionloss[dof]),
               "motor_damping": float(m.dof_damping[dof]),
               "resistance": float(m.actuator_gainprm[m.actuator("motor").id, 0])}
-    if base._layout.tendons:
+    if layout.tendons:
         shaft = m.tendon("shaft").id
         values["shaft_stiffness"] = float(np.ravel(m.tendon_stiffness[shaft])[0])
         values["shaft_damping"] = float(np.ravel(m.tendon_damping[shaft])[0])
@@ -103,7 +111,7 @@ def study_model(plant: str, output: str | None, ts: float,
     nominal = {"plant.gain_ratio": 1.0}
     names: tuple[str, ...] = ("gain_ratio",)
     if spec.is_mujoco and rig is None:
-        nominal.update(_mujoco_nominal(base))
+        nominal.update(_mujoco_nominal(cast("MujocoPlant", base)))
         names = tuple(k.partition(".")[2] for k in nominal)
     return StudyModel(spec, output, ts, base, names, nominal)
 
@@ -137,14 +145,15 @@ class CustomController:
     order: int
     ref_derivatives: int
     ts: float
-    make: Callable[[Any], Any] = dataclasses.field(compare=False, repr=False)
-    plant: Any = dataclasses.field(default=None, compare=False, repr=False)
+    make: Callable[[LinearPlant], Controller] = dataclasses.field(compare=False, repr=False)
+    plant: LinearPlant | None = dataclasses.field(default=None, compare=False, repr=False)
 
-    def controller(self) -> Any:
+    def controller(self) -> Controller:
         """A fresh controller from the factory for the nominal plant."""
+        assert self.plant is not None
         return self.make(self.plant)
 
-    def batch(self, lanes: Any = 1) -> Any:
+    def batch(self, lanes: Any = 1) -> ScalarLanes:
         """One fresh controller per lane (``lanes`` a count or a sequence of lanes' designs)
         as :class:`adrc_mj.batch.lanes.ScalarLanes`."""
         from adrc_mj.batch.lanes import ScalarLanes
@@ -351,7 +360,7 @@ class GainPlant:
     and fed 0.0.
     """
 
-    def __init__(self, plant: Any, gain_ratio: np.ndarray) -> None:
+    def __init__(self, plant: BatchPlant, gain_ratio: np.ndarray) -> None:
         self.plant, self.gain_ratio = plant, np.asarray(gain_ratio, dtype=float)
         self.ts, self.n_lanes = plant.ts, plant.n_lanes
         self._overflow = np.zeros(self.n_lanes, dtype=bool)

@@ -17,11 +17,11 @@ import itertools
 import json
 import math
 from collections.abc import Iterable, Iterator, Mapping, Sequence
-from typing import TYPE_CHECKING, Any
+from typing import TYPE_CHECKING, Any, cast
 
 import numpy as np
 
-from adrc_mj.batch import BatchLTIPlant, BatchTrajectory, simulate_batch
+from adrc_mj.batch import BatchLTIPlant, BatchPlant, BatchTrajectory, simulate_batch
 from adrc_mj.serialize import to_plain
 from adrc_mj.simulate import ClosedLoop, Trajectory
 from adrc_mj.sweep import build, linear
@@ -32,6 +32,9 @@ from adrc_mj.validation import integer, real, whole_periods
 
 if TYPE_CHECKING:
     import pandas as pd
+
+    from adrc_mj.batch.mujoco import BatchMujocoPlant
+    from adrc_mj.plants import LTIPlant
 
 __all__ = ["check_spec", "evaluate_chunk", "run_chunk", "simulate_runs", "ChunkResult",
            "columns", "linear_growths", "run_lanes"]
@@ -200,14 +203,15 @@ def _controller(lanes: Sequence[build.Lane]) -> Any:
 
 def _plant(model: build.StudyModel, lanes: Sequence[build.Lane]) -> build.GainPlant:
     """The lanes' batch plant: the model (its MJCF variants), amplified by gain_ratio."""
+    plant: BatchPlant
     if model.spec.is_mujoco:
         from adrc_mj.batch.mujoco import BatchMujocoPlant
 
-        plant: Any = BatchMujocoPlant(model.spec.name, output=model.output,
-                                      params=[lane.mjcf for lane in lanes], control_dt=model.ts,
-                                      **getattr(model.spec, "rig", {}))
+        plant = BatchMujocoPlant(model.spec.name, output=model.output,
+                                 params=[lane.mjcf for lane in lanes], control_dt=model.ts,
+                                 **getattr(model.spec, "rig", {}))
     else:
-        plant = BatchLTIPlant([model.base] * len(lanes))
+        plant = BatchLTIPlant([cast("LTIPlant", model.base)] * len(lanes))
     return build.GainPlant(plant, np.array([lane.gain_ratio for lane in lanes]))
 
 
@@ -222,7 +226,7 @@ def _u_limits(model: build.StudyModel, lanes: Sequence[build.Lane]
 
 
 def linear_growths(model: build.StudyModel, lanes: Sequence[build.Lane],
-                   plant: Any = None) -> np.ndarray:
+                   plant: BatchPlant | None = None) -> np.ndarray:
     """Per lane the growth rate (1/s) of its linear loop (:func:`adrc_mj.sweep.linear
     .growth_rate`: its controller on the linear model of its plant variant, amplified by
     its gain ratio). ``plant``: the lanes' batch plant (MuJoCo: its lanes' scalar plants
@@ -237,7 +241,8 @@ def linear_growths(model: build.StudyModel, lanes: Sequence[build.Lane],
             out[i] = math.nan  # no linear model of a user's controller
             continue
         if key not in cache:
-            scalar = plant.lane_plant(i) if model.spec.is_mujoco else model.base
+            scalar = (cast("BatchMujocoPlant", plant).lane_plant(i) if model.spec.is_mujoco
+                      else model.base)
             cache[key] = linear.growth_rate(scalar, lane.controller, lane.gain_ratio)
         out[i] = cache[key]
     return out

@@ -29,7 +29,7 @@ import math
 from collections.abc import Callable
 from typing import TYPE_CHECKING, Any
 
-from adrc_mj.loopscreen import (ENCODER, LinearPlant, frequency_grid, noise_scale, rule_b0,
+from adrc_mj.loopscreen import (ENCODER, TransferFunctionPlant, frequency_grid, noise_scale, rule_b0,
                                 u_noise_std)
 from adrc_mj.search import (CONSTRAINTS, K_ESO_RANGE, MAX_DELAY_SAMPLES, ORDERS, Island,
                             Targets, U_NOISE_ACTUATOR_FRACTION, search)
@@ -38,12 +38,12 @@ from adrc_mj.validation import integer, real
 
 if TYPE_CHECKING:
     from adrc_mj.design import ADRCDesign
-    from adrc_mj.protocols import Controller
-    from adrc_mj.protocols import LinearPlant as LinearPlantProtocol
+    from adrc_mj.protocols import Controller, LinearPlant
 
-__all__ = ["TuningReport", "tune", "Targets", "DEFAULT_TARGETS", "Island", "LinearPlant",
-           "rule_b0", "frequency_grid", "u_noise_std", "noise_scale", "ENCODER", "CONSTRAINTS",
-           "ORDERS", "K_ESO_RANGE", "U_NOISE_ACTUATOR_FRACTION", "MAX_DELAY_SAMPLES", "units_of"]
+__all__ = ["TuningReport", "tune", "Targets", "DEFAULT_TARGETS", "Island",
+           "TransferFunctionPlant", "rule_b0", "frequency_grid", "u_noise_std", "noise_scale",
+           "ENCODER", "CONSTRAINTS", "ORDERS", "K_ESO_RANGE", "U_NOISE_ACTUATOR_FRACTION",
+           "MAX_DELAY_SAMPLES", "units_of"]
 
 #: The targets of ``adrc-mj tune``, :func:`tune`, ``adrc-mj compare``'s default design, the
 #: registry's nominal tunings and the envs' default policies: phase margin >= 45 deg, gain
@@ -201,10 +201,10 @@ def _power(n: int) -> str:
     return "" if n == 1 else f"^{n}"
 
 
-def units_of(plant: LinearPlantProtocol) -> tuple[str, str]:
+def units_of(plant: LinearPlant) -> tuple[str, str]:
     """``(unit of u, unit of y)`` of a plant: V and rad (rad/s for a speed output) for a
-    MuJoCo rig, a :class:`LinearPlant`'s own, ``units of u`` and ``units of y`` otherwise."""
-    if isinstance(plant, LinearPlant):
+    MuJoCo rig, a :class:`TransferFunctionPlant`'s own, ``units of u`` and ``units of y`` otherwise."""
+    if isinstance(plant, TransferFunctionPlant):
         return plant.units
     if type(plant).__name__ != "MujocoPlant":
         return "units of u", "units of y"
@@ -215,7 +215,7 @@ def units_of(plant: LinearPlantProtocol) -> tuple[str, str]:
 _KEEP: Any = object()
 
 
-def tune(plant: LinearPlantProtocol, order: int | None = None,
+def tune(plant: LinearPlant, order: int | None = None,
          targets: Targets = DEFAULT_TARGETS, *,
          sensor: SensorModel | None = None, k_eso: float | None = None,
          observer: str = "current", progress: Callable[[int, int], None] | None = None,
@@ -237,7 +237,7 @@ def tune(plant: LinearPlantProtocol, order: int | None = None,
     ----------
     plant : plant object
         With ``linear_model()`` (continuous), ``ts``, and optionally ``delay``, ``u_min``,
-        ``u_max`` (a MujocoPlant, an LTIPlant, a :class:`LinearPlant`).
+        ``u_max`` (a MujocoPlant, an LTIPlant, a :class:`TransferFunctionPlant`).
     order : int, optional
         ADRC order 1..4; None tries every order and keeps the one reaching the highest
         omega_cl (the report's ``orders`` lists what each reached).

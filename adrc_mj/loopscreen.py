@@ -30,15 +30,16 @@ from typing import TYPE_CHECKING, Any
 
 import numpy as np
 
-from adrc_mj import nyquist, protocols
+from adrc_mj import nyquist
+from adrc_mj.protocols import LinearPlant
 from adrc_mj.signals import SensorModel
 
 if TYPE_CHECKING:
     from adrc_mj.transfer import LoopController, PlantModel
 
-__all__ = ["Lattice", "Evaluated", "Prune", "LinearPlant", "u_noise_std", "ENCODER", "rule_b0",
-           "high_frequency_gain", "noise_scale",
-           "integrate_power", "dead_time", "frequency_grid"]
+__all__ = ["Lattice", "Evaluated", "Prune", "TransferFunctionPlant", "u_noise_std", "ENCODER",
+           "rule_b0", "high_frequency_gain", "noise_scale", "integrate_power", "dead_time",
+           "frequency_grid"]
 
 _PER_DECADE = 40  # log-spaced frequencies per decade of the lattice's grid
 _RESONANCE_DAMPING = 0.3  # pole or zero pairs below it get a finer grid around them
@@ -115,8 +116,9 @@ ENCODER = SensorModel(noise_std=2e-4, resolution=2 * math.pi / 4096)
 
 
 @dataclasses.dataclass(frozen=True)
-class LinearPlant:
-    """A plant given by its linear model only, for :func:`tune` and the analysis functions.
+class TransferFunctionPlant:
+    """A plant given by its transfer function only, for :func:`adrc_mj.assistant.tune` and the
+    analysis functions: a :class:`~adrc_mj.protocols.LinearPlant` that is never stepped.
 
     Parameters
     ----------
@@ -246,7 +248,7 @@ class Lattice:
         Log-spaced frequencies per decade.
     """
 
-    def __init__(self, plant: protocols.LinearPlant, sensor: SensorModel, ts: float,
+    def __init__(self, plant: LinearPlant, sensor: SensorModel, ts: float,
                  observer: str, w_min: float, per_decade: int = _PER_DECADE) -> None:
         import control
 

@@ -284,7 +284,7 @@ def _assisted(key: tuple[Any, ...], order: int | None, rule: AssistantRule,
     import control
 
     num, den, delay, ts, u_min, u_max = key
-    plant = assistant.LinearPlant(control.tf(list(num), list(den)), ts, delay, u_min, u_max,
+    plant = assistant.TransferFunctionPlant(control.tf(list(num), list(den)), ts, delay, u_min, u_max,
                                   units)
     return assistant.tune(plant, order, rule.targets, sensor=assistant.ENCODER)
 

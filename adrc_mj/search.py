@@ -32,14 +32,14 @@ from typing import TYPE_CHECKING, Any
 
 import numpy as np
 
-from adrc_mj.loopscreen import Evaluated, Lattice, LinearPlant, Prune, dead_time, u_noise_std
+from adrc_mj.loopscreen import Evaluated, Lattice, TransferFunctionPlant, Prune, dead_time, u_noise_std
 from adrc_mj.signals import SensorModel
 from adrc_mj.validation import real, whole_periods
 
 if TYPE_CHECKING:
     from adrc_mj.analysis import LoopMargins
     from adrc_mj.design import ADRCDesign
-    from adrc_mj.protocols import LinearPlant as LinearPlantProtocol
+    from adrc_mj.protocols import LinearPlant
 
 __all__ = ["Targets", "Island", "Found", "search", "CONSTRAINTS", "ORDERS", "K_ESO_RANGE",
            "U_NOISE_ACTUATOR_FRACTION", "MAX_DELAY_SAMPLES"]
@@ -245,7 +245,7 @@ class Found:
                 f"{text} {unit}")
 
 
-def search(plant: LinearPlantProtocol, sensor: SensorModel, ts: float, observer: str,
+def search(plant: LinearPlant, sensor: SensorModel, ts: float, observer: str,
            targets: Targets, budget: float | None, orders: Sequence[int], k_eso: float | None,
            progress: Callable[[int, int], None] | None = None) -> Found:
     """Every feasible island of the search space (see the module docstring), with one BLAS
@@ -256,7 +256,7 @@ def search(plant: LinearPlantProtocol, sensor: SensorModel, ts: float, observer:
         return _search(plant, sensor, ts, observer, targets, budget, orders, k_eso, progress)
 
 
-def _search(plant: LinearPlantProtocol, sensor: SensorModel, ts: float, observer: str,
+def _search(plant: LinearPlant, sensor: SensorModel, ts: float, observer: str,
             targets: Targets, budget: float | None, orders: Sequence[int], k_eso: float | None,
             progress: Callable[[int, int], None] | None) -> Found:
     tau = dead_time(plant, sensor, ts)
@@ -265,7 +265,7 @@ def _search(plant: LinearPlantProtocol, sensor: SensorModel, ts: float, observer
         else np.array([k_eso])
     w_min = _omega_top(ts, float(ks.max())) * 10**-OMEGA_DECADES * 1e-3  # below crossovers
     lattice = Lattice(plant, sensor, ts, observer, w_min)
-    linear = LinearPlant(lattice.G, ts, tau)  # the exact check's plant: the normalised model
+    linear = TransferFunctionPlant(lattice.G, ts, tau)  # the exact check's plant: the normalised model
     found = Found(lattice, linear, sensor, observer, orders)
     stage = _Stage(found, targets, budget, progress,  # total: an estimate (half the lattice)
                    len(orders) * ks.size * _omega_axis(ts, 2.0).size // 2)

@@ -9,7 +9,7 @@ import numpy as np
 import pytest
 
 from adrc_mj import assistant, simulate
-from adrc_mj.assistant import LinearPlant, Targets, tune
+from adrc_mj.assistant import TransferFunctionPlant, Targets, tune
 from adrc_mj.plants.lti import LTIPlant
 from adrc_mj.registry import DESIGN_TARGETS, MODELS
 from adrc_mj.signals import FilteredSteps, Scenario, SensorModel, StepDisturbance
@@ -33,7 +33,7 @@ def independent_loop(design, plant_tf, ts):
 
 @pytest.fixture(scope="module")
 def gp2_report():
-    return tune(LinearPlant(GP2, TS), 2, Targets(u_noise_std=0.5), sensor=SensorModel(noise_std=1e-3))
+    return tune(TransferFunctionPlant(GP2, TS), 2, Targets(u_noise_std=0.5), sensor=SensorModel(noise_std=1e-3))
 
 
 def test_reported_margins_are_python_controls_on_an_independent_loop(gp2_report):
@@ -54,7 +54,7 @@ def test_a_higher_bandwidth_misses_the_binding_target(gp2_report):
                                        "b0": assistant.rule_b0(GP2, 2, 1.05 * r.omega_cl
                                                                * r.k_eso)})
     gm, pm, _, _ = control.margin(independent_loop(faster.design("eADRC"), GP2, TS))
-    noise = assistant.u_noise_std(LinearPlant(GP2, TS), faster.design(),
+    noise = assistant.u_noise_std(TransferFunctionPlant(GP2, TS), faster.design(),
                                   SensorModel(noise_std=1e-3))
     missed = {"phase_margin": pm < 45.0, "gain_margin": 20 * math.log10(gm) < 6.0,
               "u_noise": noise > 0.5}
@@ -66,7 +66,7 @@ def test_b0_rule_on_integrator_chains_is_their_gain(order):
     """|(j w)^n G(j w)| = b for G = b / s^n at every w (hand computation)."""
     G = control.tf([3.0], [1.0] + [0.0] * order)
     assert assistant.rule_b0(G, order, 17.0) == pytest.approx(3.0, rel=1e-12)
-    report = tune(LinearPlant(G, TS), order)
+    report = tune(TransferFunctionPlant(G, TS), order)
     assert report.b0 == pytest.approx(3.0, rel=1e-9)
 
 
@@ -120,7 +120,7 @@ def test_two_mass_design_meets_the_stated_targets_and_names_the_best_order():
 
 
 def test_controller_builds_every_structure_with_the_plants_limits(gp2_report):
-    plant = LinearPlant(GP2, TS, u_min=-2.0, u_max=3.0)
+    plant = TransferFunctionPlant(GP2, TS, u_min=-2.0, u_max=3.0)
     report = assistant.TuningReport(**{**gp2_report.__dict__, "u_min": -2.0, "u_max": 3.0})
     for label in ("oADRC-A", "oADRC-A1", "oADRC-B", "eADRC"):
         ctrl = report.controller(label)
@@ -133,20 +133,20 @@ def test_controller_builds_every_structure_with_the_plants_limits(gp2_report):
 def test_unreachable_targets_name_the_binding_constraint_and_the_best_tuning():
     with pytest.raises(ValueError, match="binding constraint phase_margin; best tuning found: "
                                          "order 2, omega_cl ="):
-        tune(LinearPlant(GP2, TS), 2, Targets(phase_margin_deg=179.0))
+        tune(TransferFunctionPlant(GP2, TS), 2, Targets(phase_margin_deg=179.0))
     with pytest.raises(ValueError, match="binding constraint u_noise; best tuning found"):
-        tune(LinearPlant(GP2, TS), 2, Targets(u_noise_std=1e-9), sensor=SensorModel(noise_std=1e-3))
+        tune(TransferFunctionPlant(GP2, TS), 2, Targets(u_noise_std=1e-9), sensor=SensorModel(noise_std=1e-3))
 
 
 @pytest.mark.parametrize("call, name", [
-    (lambda: tune(LinearPlant(GP2, TS), 5), "order"),
-    (lambda: tune(LinearPlant(GP2, TS), True), "order"),
+    (lambda: tune(TransferFunctionPlant(GP2, TS), 5), "order"),
+    (lambda: tune(TransferFunctionPlant(GP2, TS), True), "order"),
     (lambda: Targets(phase_margin_deg=-1), "phase"),
     (lambda: Targets(phase_margin_deg=180), "phase"),
     (lambda: Targets(gain_margin_db="6"), "gain_margin_db"),
     (lambda: Targets(u_noise_std=0.0), "u_noise_std"),
-    (lambda: tune(LinearPlant(GP2, TS), targets={"phase_margin_deg": 45}), "targets"),
-    (lambda: tune(LinearPlant(GP2, TS), sensor="encoder"), "sensor")])
+    (lambda: tune(TransferFunctionPlant(GP2, TS), targets={"phase_margin_deg": 45}), "targets"),
+    (lambda: tune(TransferFunctionPlant(GP2, TS), sensor="encoder"), "sensor")])
 def test_bad_arguments_are_named(call, name):
     with pytest.raises(ValueError, match=name):
         call()

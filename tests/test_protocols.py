@@ -48,7 +48,7 @@ def test_every_plant_is_a_linear_plant_and_the_batch_plants_batch_plants():
     the signatures)."""
     import control
 
-    from adrc_mj.assistant import LinearPlant as TransferFunctionPlant
+    from adrc_mj.assistant import TransferFunctionPlant
     from adrc_mj.batch import BatchLTIPlant, BatchMujocoPlant, BatchPlant
 
     rig = MujocoPlant("two_mass", output="load", actuator="motor", control_dt=TS)
@@ -112,7 +112,7 @@ def test_plant_configs_are_plain_data_that_rebuild_the_plant():
 SNIPPET = textwrap.dedent('''
     from adrc_mj import PID, ErrorADRC, OutputADRC, TransferFunctionADRC
     from adrc_mj.plants import LTIPlant, MujocoPlant
-    from adrc_mj.assistant import LinearPlant as TransferFunctionPlant
+    from adrc_mj.assistant import TransferFunctionPlant
     from adrc_mj.batch import BatchLTIPlant, BatchPlant
     from adrc_mj.batch.mujoco import BatchMujocoPlant
     from adrc_mj.protocols import Controller, DisturbanceEstimator, LinearPlant, Plant

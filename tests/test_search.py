@@ -199,7 +199,7 @@ def test_lattice_stability_with_dead_time_matches_the_eigenvalues():
 def test_huge_inputs_are_named_errors_or_exact_results_without_warnings():
     import warnings
 
-    from adrc_mj.assistant import LinearPlant
+    from adrc_mj.assistant import TransferFunctionPlant
     from adrc_mj.plants.lti import LTIPlant
     from adrc_mj.signals import SensorModel
 
@@ -210,7 +210,7 @@ def test_huge_inputs_are_named_errors_or_exact_results_without_warnings():
             with pytest.raises(ValueError, match="binding constraint u_noise"):
                 tune(two_mass, 1, sensor=sensor)
         with pytest.raises(ValueError, match="dead time must be at most 100000 periods"):
-            tune(LinearPlant(control.tf([1.0], [1.0, 2.0, 1.0]), TS, delay=1e6 * TS), 2)
+            tune(TransferFunctionPlant(control.tf([1.0], [1.0, 2.0, 1.0]), TS, delay=1e6 * TS), 2)
         # without sensor noise the loop does not depend on the plant's gain: b0 scales with it
         big = tune(LTIPlant([1e300], [1.0, 1.0], ts=TS), 1, sensor=SensorModel())
     unit = tune(LTIPlant([1.0], [1.0, 1.0], ts=TS), 1, sensor=SensorModel())

@@ -45,7 +45,8 @@ if TYPE_CHECKING:
     from adrc_mj.design import ADRCDesign
     from adrc_mj.errors import DivergenceError
     from adrc_mj.plants import LTIPlant, MujocoPlant
-    from adrc_mj.protocols import Controller, ControllerDesign, LinearPlant
+    from adrc_mj.protocols import (Controller, ControllerDesign, LinearPlant, ParametricPlant,
+                                   Plant)
     from adrc_mj.registry import DefaultTuning
     from adrc_mj.signals import Scenario
     from adrc_mj.simulate import Trajectory
@@ -301,7 +302,7 @@ def resolve(config: CompareConfig | None = None) -> ResolvedCompare:
     return dataclasses.replace(resolved, custom=custom)
 
 
-def _check_scenario(scenario: Scenario, plant: Any) -> None:
+def _check_scenario(scenario: Scenario, plant: Plant) -> None:
     """Refuse what only the plant can judge before any run: an angle-tied load on an output
     the plant lacks, plant changes on a plant that has no parameters to change."""
     from adrc_mj.disturbances import angle_terms
@@ -315,7 +316,7 @@ def _check_scenario(scenario: Scenario, plant: Any) -> None:
         raise ValueError(f"plant_change needs a MuJoCo plant (one with parameters to "
                          f"change), got {type(plant).__name__}")
     for change in scenario.changes:
-        plant.nominal_parameter(change.parameter)  # a known name
+        cast("ParametricPlant", plant).nominal_parameter(change.parameter)  # a known name
         if change.parameter == "load_inertia" and not change.value > 0:
             raise ValueError(f"plant_change load_inertia must be > 0, got {change.value!r}")
 

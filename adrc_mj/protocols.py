@@ -17,7 +17,8 @@ from typing import Any, Protocol, runtime_checkable
 
 import numpy as np
 
-__all__ = ["Controller", "ControllerDesign", "Plant", "LinearPlant", "DisturbanceEstimator"]
+__all__ = ["Controller", "ControllerDesign", "Plant", "LinearPlant", "ParametricPlant",
+           "Sampled", "DisturbanceEstimator"]
 
 
 @runtime_checkable
@@ -203,3 +204,23 @@ class Plant(Protocol):
 
     def linear_model(self) -> Any:
         """Continuous linear model from u to the output (a ``control.TransferFunction``)."""
+
+
+@runtime_checkable
+class ParametricPlant(Plant, Protocol):
+    """A :class:`Plant` whose model parameters change during a run (``scenario.changes``):
+    :class:`adrc_mj.plants.MujocoPlant`."""
+
+    def set_parameter(self, name: str, value: float) -> None:
+        """Set parameter ``name`` from the next step on; ``reset`` restores it."""
+
+    def nominal_parameter(self, name: str) -> float:
+        """The model's own value of parameter ``name``, whatever was changed since reset."""
+
+
+class Sampled(Protocol):
+    """Anything stepped at one sample period: a plant, scalar or batch."""
+
+    @property
+    def ts(self) -> float:
+        """Sample period (s)."""

@@ -11,13 +11,13 @@ from __future__ import annotations
 import dataclasses
 import math
 from collections.abc import Sequence
-from typing import Any
+from typing import Any, cast
 
 import numpy as np
 from numpy.typing import ArrayLike
 
 from adrc_mj.errors import DivergenceError
-from adrc_mj.protocols import Controller, DisturbanceEstimator, Plant
+from adrc_mj.protocols import Controller, DisturbanceEstimator, ParametricPlant, Plant, Sampled
 from adrc_mj.signals import Reference, Scenario
 from adrc_mj.validation import TIME_TOL, real
 
@@ -148,7 +148,7 @@ def _all_finite(values: ArrayLike) -> bool:
     return math.isfinite(sum(flat)) or all(map(math.isfinite, flat))
 
 
-def change_samples(plant: Any, changes: Sequence[Any]) -> list[tuple[int, Any]]:
+def change_samples(plant: Sampled, changes: Sequence[Any]) -> list[tuple[int, Any]]:
     """``(k, change)`` of the plant changes ``changes`` (sorted by time): each applied before
     the period of the first sample ``t_k`` at or after its time; ValueError if the plant has
     no ``set_parameter`` (or, for a relative change, no ``nominal_parameter``). The plant's
@@ -340,7 +340,7 @@ class ClosedLoop:
         """Set the plant parameters whose change is due at sample k (scenario.changes)."""
         while self._changes and self._changes[0][0] <= self.k:
             change = self._changes.pop(0)[1]
-            plant: Any = self.plant
+            plant = cast(ParametricPlant, self.plant)  # change_samples checked it
             value = change.target(plant.nominal_parameter(change.parameter)
                                   if change.relative else 1.0)
             plant.set_parameter(change.parameter, value)

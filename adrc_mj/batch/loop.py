@@ -82,6 +82,17 @@ class BatchPlant(Protocol):
         """Plain-data description of lane i (as the scalar plant's ``config()``)."""
 
 
+class ParametricBatchPlant(BatchPlant, Protocol):
+    """A :class:`BatchPlant` whose lanes' model parameters change during a run
+    (``scenario.changes``): :class:`adrc_mj.batch.BatchMujocoPlant`."""
+
+    def set_parameter(self, lanes: Any, name: str, value: float) -> None:
+        """Set parameter ``name`` of ``lanes`` (indices) from the next step on."""
+
+    def nominal_parameter(self, lane: int, name: str) -> float:
+        """Lane ``lane``'s model's own value of parameter ``name``."""
+
+
 @runtime_checkable
 class BatchController(Protocol):
     """N sampled controllers (lanes) stepped together (:class:`adrc_mj.batch.BatchADRC`,
@@ -371,7 +382,7 @@ class _LaneChanges:
                                  f"(BatchMujocoPlant), got {type(plant).__name__}")
             for i, s in enumerate(scenarios):
                 due += [(k, i, c) for k, c in change_samples(plant, s.changes)]
-        self.plant: Any = plant
+        self.plant = cast(ParametricBatchPlant, plant)  # checked above when changes exist
         self.due = sorted(due, key=lambda item: (item[0], item[1]))
 
     def apply(self, k: int) -> None:

@@ -102,6 +102,10 @@ class EpisodeLoad(RandomLoadSteps):
         return Sum((steps, OrnsteinUhlenbeck(0.0, self.ou_std, self.ou_tau, self.ou_dt)))
 
 
+#: The encoder faults a v1 env's ``sensor_faults`` may set (SensorModel fields).
+FAULTS = ("outlier_rate", "outlier_std", "dropout_rate", "dropout_length")
+
+
 @dataclasses.dataclass(frozen=True)
 class LearningConfig:
     """Defaults of one v1 env (see the env classes for the meaning of each)."""
@@ -152,6 +156,9 @@ class LearningEnv(TrackingEnv):
         Load torque (N m): drawn per episode, or a fixed schedule.
     changes : sequence of adrc_mj.disturbances.PlantChange
         Plant parameters changed in every episode.
+    sensor_faults : dict, optional
+        Encoder faults (:class:`adrc_mj.sensors.SensorModel`): ``outlier_rate`` (1/s),
+        ``outlier_std`` (rad), ``dropout_rate`` (1/s), ``dropout_length`` (s).
     noise_std, encoder_counts, sensor_delay : optional
         The encoder (as :class:`~adrc_mj.envs.tracking.TrackingEnv`).
     du_weight, u_weight : float
@@ -167,7 +174,8 @@ class LearningEnv(TrackingEnv):
     def __init__(self, model: str = "two_mass", *, control_dt: float | None = None,
                  duration: float | None = None, reference: RandomReference | None = None,
                  load: EpisodeLoad | Disturbance | None = None,
-                 changes: tuple[PlantChange, ...] = (), noise_std: float = 2e-4,
+                 changes: tuple[PlantChange, ...] = (),
+                 sensor_faults: dict[str, float] | None = None, noise_std: float = 2e-4,
                  encoder_counts: int = 4096, sensor_delay: int = 0, du_weight: float = 0.1,
                  u_weight: float = 0.0, error_limit: float | None = None,
                  velocity: bool = True, last_action: bool = True, error_integral: bool = True,
@@ -191,6 +199,12 @@ class LearningEnv(TrackingEnv):
         super().__init__(model, task=task, xml_file=xml_file, control_dt=dt,
                          render_mode=render_mode, render_size=render_size, record=record)
         self.changes = Scenario(task.reference, self.duration, changes=changes).changes
+        faults: dict[str, Any] = dict(sensor_faults or {})
+        unknown = set(faults) - set(FAULTS)
+        if unknown:
+            raise ValueError(f"sensor_faults may set {', '.join(FAULTS)}, got "
+                             f"{sorted(unknown)}")
+        self.sensor = dataclasses.replace(self.sensor, **faults)
         self.error_limit = real("error_limit", cfg.error_limit if error_limit is None
                                 else error_limit, positive=True)
         self.du_weight = real("du_weight", du_weight, nonnegative=True)
@@ -311,7 +325,12 @@ _DOC = """
     ## Arguments
     `gym.make("{env_id}", control_dt={dt}, duration={duration}, du_weight=0.1, u_weight=0.0,
     velocity=True, last_action=True, error_integral=True, noise_std=2e-4, encoder_counts=4096,
-    reference=RandomReference(...), load=EpisodeLoad(...), changes=(), render_mode=None)`;
+    reference=RandomReference(...), load=EpisodeLoad(...), changes=(), sensor_faults=None,
+    render_mode=None)`; `load` may also be any `adrc_mj.disturbances` model (OU, periodic,
+    ramp, random steps, a cogging torque, a `Sum`; N m), `changes` plant changes
+    (`PlantChange`: load inertia, friction, motor damping from a time on, in every episode),
+    `sensor_faults` encoder outliers and dropouts (`outlier_rate` 1/s, `outlier_std` rad,
+    `dropout_rate` 1/s, `dropout_length` s); the vector env takes all but a cogging torque.
     `control_dt` is one of 0.001, 0.002, 0.005, 0.01 s. `render_mode="rgb_array"` renders
     one frame per step (`render_fps` = 1 / control_dt, real-time playback); headless
     rendering needs `MUJOCO_GL=egl` set before `import mujoco`.

@@ -23,6 +23,7 @@ from adrc_mj.envs.learning import DCMotorEnv, LearningEnv, TwoMassEnv
 from adrc_mj.features import REF_DERIVATIVES, FeatureState
 from adrc_mj.sensors import Sensor
 from adrc_mj.signals import Scenario
+from adrc_mj.simulate import change_samples
 from adrc_mj.validation import integer
 
 __all__ = ["LearningVectorEnv", "TwoMassVectorEnv", "DCMotorVectorEnv"]
@@ -44,9 +45,6 @@ class LearningVectorEnv(gym.vector.VectorEnv):
     metadata = {"autoreset_mode": gym.vector.AutoresetMode.NEXT_STEP, "render_modes": []}
 
     def __init__(self, env: LearningEnv, num_envs: int, nthread: int = 1) -> None:
-        if env.changes:
-            raise ValueError("changes (plant parameters changed during a run) need the plain "
-                             "env: the batch engine has none")
         if isinstance(env.load, Disturbance) and angle_terms(env.load):
             raise ValueError("an AngleHarmonics load needs the plain env (the vector env "
                              "evaluates loads by time only)")
@@ -67,6 +65,7 @@ class LearningVectorEnv(gym.vector.VectorEnv):
         self._k = np.zeros(n, dtype=int)
         self._ended = np.zeros(n, dtype=bool)
         self._safe = [(name, limit) for name, limit in env.safe_range.items()]
+        self._changes = change_samples(self.plant, env.changes)  # (control period, change)
 
     def reset(self, *, seed: int | list[int | None] | None = None,
               options: dict[str, Any] | None = None) -> tuple[np.ndarray, dict[str, Any]]:
@@ -95,6 +94,7 @@ class LearningVectorEnv(gym.vector.VectorEnv):
         env, lanes, restart = self.env, np.arange(self.num_envs), self._ended.copy()
         u = env.volts(a)
         k = np.minimum(self._k, env.n_steps - 1)
+        self._apply_changes(restart)
         y = self.plant.step(np.where(restart, 0.0, u), np.where(restart, 0.0, self._d[lanes, k]))
         self._k += 1
         e = self._ref[lanes, self._k.clip(max=env.n_steps), 0] - y
@@ -126,6 +126,16 @@ class LearningVectorEnv(gym.vector.VectorEnv):
         self._ref[i] = reference.evaluate(self._t, REF_DERIVATIVES)
         self._d[i] = scenario.run_disturbance(env.control_dt).evaluate(self._t)
         self._sensors[i] = env.sensor.make(env.control_dt, scenario.rng())
+
+    def _apply_changes(self, restart: np.ndarray) -> None:
+        """The plant changes due before this step's period in each running lane (as the
+        plain env's closed loop: at the first control period at or after their time)."""
+        for k, change in self._changes:
+            lanes = np.flatnonzero((self._k == k) & ~restart)
+            if lanes.size:
+                nominal = (self.plant.nominal_parameter(0, change.parameter) if change.relative
+                           else 1.0)
+                self.plant.set_parameter(lanes, change.parameter, change.target(nominal))
 
     def _restart(self, lanes: np.ndarray) -> np.ndarray:
         y = self.plant.reset_lanes(lanes)

@@ -16,6 +16,7 @@ from gymnasium.utils.env_checker import check_env
 import adrc_mj  # noqa: F401
 from adrc_mj import simulate
 from adrc_mj.envs import LEARNING_ENVS
+from adrc_mj.disturbances import PlantChange
 from adrc_mj.envs.learning import EpisodeLoad
 from adrc_mj.features import ObservationSpec
 from adrc_mj.mlp import MLPController, MLPPolicy
@@ -103,9 +104,17 @@ def test_reference_and_load_drawn_per_episode_from_the_seed():
                                                                    "OrnsteinUhlenbeck"]
 
 
-def test_vector_env_lanes_equal_plain_envs():
+SCENARIO_MODELS = {  # plant changes and encoder faults in every episode
+    "changes": (PlantChange(0.2, "load_inertia", 2.0, relative=True),
+                PlantChange(0.3, "friction", 0.02)),
+    "sensor_faults": {"outlier_rate": 20.0, "outlier_std": 0.01, "dropout_rate": 10.0,
+                      "dropout_length": 0.02}}
+
+
+@pytest.mark.parametrize("models", [{}, SCENARIO_MODELS], ids=["plain", "changes+faults"])
+def test_vector_env_lanes_equal_plain_envs(models):
     load = EpisodeLoad(1, (0.1, 0.4), (-0.05, 0.05), ou_std=0.01)
-    n, kwargs = 2, {"duration": 0.5, "load": load}  # 50-step episodes: autoresets
+    n, kwargs = 2, {"duration": 0.5, "load": load, **models}  # 50-step episodes: autoresets
     venv = gym.make_vec("adrc_mj/TwoMass-v1", num_envs=n, vectorization_mode="vector_entry_point",
                         **kwargs)
     envs = [gym.make("adrc_mj/TwoMass-v1", **kwargs) for _ in range(n)]
@@ -123,6 +132,29 @@ def test_vector_env_lanes_equal_plain_envs():
             done[i] = t1 or t2
             ends += done[i]
     assert ends >= 2 * n
+
+
+def test_plant_changes_and_faults_act_in_the_v1_env():
+    """One episode with and without each: a plant change leaves the run equal up to its time
+    (0.2 s: sample 20 at 10 ms) and changes it after; dropouts hold the measured angle."""
+    def episode(**models):
+        env = gym.make("adrc_mj/TwoMass-v1", duration=0.5, record=True,
+                       load=EpisodeLoad(1, (0.1, 0.4), (-0.05, 0.05)), **models).unwrapped
+        env.reset(seed=4)
+        for _ in range(50):
+            env.step(np.array([0.3], dtype=np.float32))
+        return env.trajectory("run")
+
+    plain = episode()
+    changed = episode(changes=SCENARIO_MODELS["changes"])
+    assert np.array_equal(plain.y[:21], changed.y[:21])
+    assert np.max(np.abs(plain.y[22:] - changed.y[22:])) > 1e-4
+    faulty = episode(sensor_faults={"dropout_rate": 10.0, "dropout_length": 0.05})
+    held = np.count_nonzero(np.diff(faulty.y_meas) == 0)
+    assert held > np.count_nonzero(np.diff(plain.y_meas) == 0) + 4  # >= one 5-sample hold
+    with pytest.raises(ValueError, match="sensor_faults may set"):
+        gym.make("adrc_mj/TwoMass-v1", sensor_faults={"spikes": 1.0})
+
 
 
 def test_headless_render_without_mujoco_gl_names_it():

@@ -28,6 +28,7 @@ from adrc_mj.validation import integer, real
 if TYPE_CHECKING:
     from adrc_mj.batch import BatchPlant
     from adrc_mj.batch.lanes import ScalarLanes
+    from adrc_mj.batch.loop import ParametricBatchPlant
     from adrc_mj.plants import LTIPlant, MujocoPlant
     from adrc_mj.protocols import Controller, LinearPlant
 
@@ -376,12 +377,12 @@ class GainPlant:
         return self.plant.u_max
 
     def set_parameter(self, lanes: Any, name: str, value: float) -> None:
-        """The wrapped plant's (plant changes during a run)."""
-        self.plant.set_parameter(lanes, name, value)
+        """The wrapped plant's (plant changes during a run: a MuJoCo batch plant)."""
+        cast("ParametricBatchPlant", self.plant).set_parameter(lanes, name, value)
 
     def nominal_parameter(self, lane: int, name: str) -> float:
         """The wrapped plant's."""
-        return float(self.plant.nominal_parameter(lane, name))
+        return cast("ParametricBatchPlant", self.plant).nominal_parameter(lane, name)
 
     @property
     def diverged(self) -> np.ndarray:

@@ -460,7 +460,7 @@ def _tune(args: argparse.Namespace) -> int:
           f"{report.describe_targets()}")
     if isinstance(plant, MujocoPlant) and args.model is not None:
         print(chirp_line(plant))
-    if getattr(plant, "delay", 0.0) > 0:
+    if isinstance(plant, MujocoPlant) and plant.delay > 0:
         print(f"dead time {1e3 * plant.delay:g} ms in the loop: the model's actuator delay "
               f"{1e3 * float(plant.model.actuator_delay[plant.indices.actuator]):g} ms, up to whole "
               "control periods")

@@ -49,7 +49,7 @@ class LearningVectorEnv(gym.vector.VectorEnv):
             raise ValueError("an AngleHarmonics load needs the plain env (the vector env "
                              "evaluates loads by time only)")
         self.env, self.num_envs = env, integer("num_envs", num_envs, 1)
-        self.plant = BatchMujocoPlant(env.plant.source, output=env.output, n_lanes=num_envs,
+        self.plant = BatchMujocoPlant(env.plant.config()["model"], output=env.output, n_lanes=num_envs,
                                       control_dt=env.control_dt, nthread=nthread)
         self.single_observation_space = env.observation_space
         self.single_action_space = env.action_space

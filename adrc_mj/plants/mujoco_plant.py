@@ -274,15 +274,8 @@ class MujocoPlant:
         return self._rig
 
     @property
-    def source(self) -> str | os.PathLike[str]:
-        """The model as given: a bundled model's name or the MJCF file's path."""
-        return self._source
-
-    @property
     def fd_model(self) -> FDModel | None:
-        """The finite-difference linear model of a rig by joint names (its
-        :meth:`linear_model`, :mod:`adrc_mj.plants.linearize`), None for a bundled layout
-        (whose linear model is the closed-form one)."""
+        """A rig's finite-difference linear model (None for a bundled layout's closed form)."""
         return self._fd
 
     @property

@@ -16,30 +16,33 @@ from typing import TYPE_CHECKING, Any
 
 import adrc_mj.envs  # noqa: F401  (registration only; imports gymnasium, not mujoco)
 # the function simulate shares its name with its module: bound here, once the module is
-# imported, so that importing adrc_mj.simulate later cannot rebind it (numpy only)
-from adrc_mj.simulate import Trajectory, simulate
+# imported, so that importing adrc_mj.simulation.simulate later cannot rebind it (numpy only)
+from adrc_mj.simulation.simulate import Trajectory, simulate
 
 if TYPE_CHECKING:  # what __getattr__ returns, for type checkers
     __version__: str
-    from adrc_mj import analysis, assistant, metrics, policies, signals, transfer, tuning
-    from adrc_mj.assistant import TuningReport, tune
+    from adrc_mj.linear import analysis, assistant, transfer
+    from adrc_mj.simulation import metrics, signals
+    from adrc_mj.agents import policies
+    from adrc_mj.kernel import tuning
+    from adrc_mj.linear.assistant import TuningReport, tune
     from adrc_mj.batch import BatchTrajectory, simulate_batch
-    from adrc_mj.controllers import PID, ErrorADRC, OutputADRC
-    from adrc_mj.design import ADRCDesign
-    from adrc_mj.errors import DivergenceError
+    from adrc_mj.kernel.controllers import PID, ErrorADRC, OutputADRC
+    from adrc_mj.kernel.design import ADRCDesign
+    from adrc_mj.core.errors import DivergenceError
     from adrc_mj.identification.fit import identify
-    from adrc_mj.policies import run_episode
-    from adrc_mj.tf_controller import TransferFunctionADRC
-    from adrc_mj.transfer import transfer_functions
+    from adrc_mj.agents.policies import run_episode
+    from adrc_mj.linear.tf_controller import TransferFunctionADRC
+    from adrc_mj.linear.transfer import transfer_functions
 
 #: Public name -> module that defines it.
 _ATTRIBUTES = {
-    "ADRCDesign": "adrc_mj.design", "DivergenceError": "adrc_mj.errors",
-    "OutputADRC": "adrc_mj.controllers", "ErrorADRC": "adrc_mj.controllers",
-    "PID": "adrc_mj.controllers", "TransferFunctionADRC": "adrc_mj.tf_controller",
+    "ADRCDesign": "adrc_mj.kernel.design", "DivergenceError": "adrc_mj.core.errors",
+    "OutputADRC": "adrc_mj.kernel.controllers", "ErrorADRC": "adrc_mj.kernel.controllers",
+    "PID": "adrc_mj.kernel.controllers", "TransferFunctionADRC": "adrc_mj.linear.tf_controller",
     "simulate_batch": "adrc_mj.batch", "BatchTrajectory": "adrc_mj.batch",
-    "run_episode": "adrc_mj.policies", "transfer_functions": "adrc_mj.transfer",
-    "tune": "adrc_mj.assistant", "TuningReport": "adrc_mj.assistant",
+    "run_episode": "adrc_mj.agents.policies", "transfer_functions": "adrc_mj.linear.transfer",
+    "tune": "adrc_mj.linear.assistant", "TuningReport": "adrc_mj.linear.assistant",
     "identify": "adrc_mj.identification.fit",
 }
 #: Submodules reachable as attributes of the package.
@@ -52,7 +55,7 @@ def __getattr__(name: str) -> Any:
     """A public name or submodule, imported on first access; ``__version__`` from the
     installed package's metadata."""
     if name == "__version__":
-        from adrc_mj.cliformat import package_version
+        from adrc_mj.io.cliformat import package_version
 
         value: Any = package_version()
     elif name in _ATTRIBUTES:

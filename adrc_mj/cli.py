@@ -3,7 +3,7 @@
 One ``_add_X(sub)`` / ``_X(args)`` pair per command; nothing heavy is imported before a
 command runs (``adrc-mj --help`` stays quick). Every command checks its arguments and output
 paths before it computes anything and writes nothing when it refuses; outputs appear whole
-or not at all (:mod:`adrc_mj.atomic`). A failure is one line on stderr: exit status 2 for a
+or not at all (:mod:`adrc_mj.core.atomic`). A failure is one line on stderr: exit status 2 for a
 refused argument or path, 1 for a diverged simulation or a dead worker process, 130 for
 Ctrl-C, 143 for SIGTERM.
 """
@@ -17,26 +17,27 @@ import sys
 from pathlib import Path
 from typing import TYPE_CHECKING, Any, cast
 
-from adrc_mj import export_cli, scenario_text
-from adrc_mj.cliformat import HelpFormatter, VersionAction, add_quiet, as_typed
+from adrc_mj import export_cli
+from adrc_mj.studies import scenario_text
+from adrc_mj.io.cliformat import HelpFormatter, VersionAction, add_quiet, as_typed
 from adrc_mj.identification import cli as identify_cli
-from adrc_mj.children import run_in_group as run_viewer
-from adrc_mj.errors import DivergenceError, Terminated, WorkerError
-from adrc_mj.robustness import cli as robustness_cli
-from adrc_mj.sweep import cli as sweep_cli
-from adrc_mj.registry import DESIGN_TARGETS, MODELS
-from adrc_mj.tables import TRACE_FORMATS
-from adrc_mj.user_model import add_model_options, chirp_line, model_options
-from adrc_mj.search import U_NOISE_ACTUATOR_FRACTION
-from adrc_mj.validation import integer
-from adrc_mj.viewer import (HOST, check_port, free_port, rerun_executable,  # noqa: F401
+from adrc_mj.io.children import run_in_group as run_viewer
+from adrc_mj.core.errors import DivergenceError, Terminated, WorkerError
+from adrc_mj.studies.robustness import cli as robustness_cli
+from adrc_mj.studies.sweep import cli as sweep_cli
+from adrc_mj.studies.registry import DESIGN_TARGETS, MODELS
+from adrc_mj.simulation.tables import TRACE_FORMATS
+from adrc_mj.studies.user_model import add_model_options, chirp_line, model_options
+from adrc_mj.linear.search import U_NOISE_ACTUATOR_FRACTION
+from adrc_mj.core.validation import integer
+from adrc_mj.io.viewer import (HOST, check_port, free_port, rerun_executable,  # noqa: F401
                             viewer_command, viewer_ports, viewer_url)
 
 if TYPE_CHECKING:
-    from adrc_mj.compare import ResolvedCompare
+    from adrc_mj.studies.compare import ResolvedCompare
     from adrc_mj.plants.mujoco_plant import MujocoPlant
 
-#: compare's default structures (:class:`adrc_mj.compare.CompareConfig`).
+#: compare's default structures (:class:`adrc_mj.studies.compare.CompareConfig`).
 STRUCTURES = ("oADRC-A", "oADRC-B", "eADRC")
 
 #: What ``adrc-mj --help`` says (the module docstring is for developers).
@@ -144,7 +145,7 @@ def _add_compare(sub: argparse._SubParsersAction[argparse.ArgumentParser]) -> No
     p.add_argument("--controller", action="append", default=[], metavar="MODULE:FACTORY[:LABEL]",
                    help="a user's controller: factory(info) gets the plant's ts, limits and "
                    "linear model and returns a Controller (step, reset, ts) or a policy (act); "
-                   "run like a structure; repeatable (see adrc_mj.custom)")
+                   "run like a structure; repeatable (see adrc_mj.agents.custom)")
     p.add_argument("--c-controller", action="append", default=[], metavar="DIR",
                    help="a folder of C sources with the exporter's ABI (adrc-mj export's "
                    "files or hand-written), built with cc and run in the loop next to the "
@@ -189,7 +190,7 @@ def _loads(args: argparse.Namespace) -> tuple[Any, Any, Any]:
     """``(load_times, loads, models)`` of the ``--loads`` values (None each: the model's)."""
     if args.loads is None:
         return None, None, None
-    from adrc_mj.registry import MODELS
+    from adrc_mj.studies.registry import MODELS
 
     outputs = getattr(MODELS.get(args.plant), "outputs", ())
     angle = next((o for o in ("motor_angle", "angle") if o in outputs), "angle")
@@ -230,8 +231,8 @@ def _compare_config(args: argparse.Namespace) -> ResolvedCompare:
 def _resolve_compare(args: argparse.Namespace) -> ResolvedCompare:
     import dataclasses
 
-    from adrc_mj.compare import CompareConfig, resolve
-    from adrc_mj.design import case_label
+    from adrc_mj.studies.compare import CompareConfig, resolve
+    from adrc_mj.kernel.design import case_label
 
     step_times, step_levels = _pairs(args.steps, "--steps")
     load_times, loads, models = _loads(args)
@@ -270,7 +271,8 @@ def compare_paths(args: argparse.Namespace) -> dict[str, Path]:
 
 def _check_outputs(paths: dict[str, Path]) -> None:
     """Refuse bad output paths before anything is simulated, writing nothing that stays."""
-    from adrc_mj import atomic, recording
+    from adrc_mj.core import atomic
+    from adrc_mj.io import recording
 
     if paths["--png"].suffix.lower() != ".png":
         raise ValueError(f"--png must name a .png file, got {str(paths['--png'])!r}")
@@ -290,7 +292,7 @@ def _check_outputs(paths: dict[str, Path]) -> None:
 
 def _print_setting(config: ResolvedCompare) -> None:
     """The design, the tuning's source and the scenario, before anything runs."""
-    from adrc_mj.report import setting_rows
+    from adrc_mj.studies.report import setting_rows
 
     print(f"plant {config.plant} ({config.output}), order {config.order}, "
           f"omega_cl = {config.omega_cl:.4g} rad/s, k_eso = {config.k_eso:.4g}, "
@@ -338,7 +340,7 @@ def _bar_label(config: ResolvedCompare, label: str) -> str:
 
 
 def _compare(args: argparse.Namespace) -> int:
-    from adrc_mj import compare
+    from adrc_mj.studies import compare
 
     paths = compare_paths(args)
     _check_outputs(paths)
@@ -379,7 +381,7 @@ def _compare(args: argparse.Namespace) -> int:
 
 def _write_traces(result: Any, path: Path) -> None:
     """Seed 0 and the noise-free twin of every run of a comparison as one tidy table."""
-    from adrc_mj.tables import batch_frame, write_traces
+    from adrc_mj.simulation.tables import batch_frame, write_traces
 
     labels = list(result.trajectories)
     runs = [result.trajectories[k] for k in labels] + [result.twins[k] for k in labels]
@@ -432,10 +434,10 @@ def _add_tune(sub: argparse._SubParsersAction[argparse.ArgumentParser]) -> None:
 def _tune(args: argparse.Namespace) -> int:
     from tqdm import tqdm
 
-    from adrc_mj import assistant
+    from adrc_mj.linear import assistant
     from adrc_mj.plants.mujoco_plant import MujocoPlant
-    from adrc_mj.signals import SensorModel
-    from adrc_mj.user_model import user_model
+    from adrc_mj.simulation.signals import SensorModel
+    from adrc_mj.studies.user_model import user_model
 
     spec = MODELS[args.plant] if args.model is None else user_model(
         args.model, output=args.output or "", actuator=args.actuator,
@@ -490,7 +492,7 @@ def _add_replay(sub: argparse._SubParsersAction[argparse.ArgumentParser]) -> Non
 
 
 def _replay(args: argparse.Namespace) -> int:
-    from adrc_mj import recording
+    from adrc_mj.io import recording
 
     # refuses a missing, corrupt or (unless --partial) incomplete file before any viewer
     runs = recording.load(args.file, allow_partial=args.partial)
@@ -526,7 +528,7 @@ def _add_paper(sub: argparse._SubParsersAction[argparse.ArgumentParser]) -> None
 
 
 def _paper(args: argparse.Namespace) -> int:
-    from adrc_mj import paper
+    from adrc_mj.studies import paper
 
     paper.main(args.out, grid=args.grid,
                progress=None if args.quiet else lambda msg: print(msg, file=sys.stderr))

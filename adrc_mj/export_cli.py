@@ -1,4 +1,4 @@
-"""``adrc-mj export``: a tuned ADRC as C99 source (:func:`adrc_mj.export.to_c`)."""
+"""``adrc-mj export``: a tuned ADRC as C99 source (:func:`adrc_mj.kernel.export.to_c`)."""
 
 from __future__ import annotations
 
@@ -7,7 +7,7 @@ import math
 from pathlib import Path
 from typing import Any
 
-from adrc_mj.cliformat import HelpFormatter
+from adrc_mj.io.cliformat import HelpFormatter
 
 __all__ = ["add_parser", "run"]
 
@@ -54,9 +54,9 @@ def add_parser(sub: Any) -> None:
 
 def run(args: argparse.Namespace) -> int:
     """Export the controller of ``args``; print the files written."""
-    from adrc_mj.design import ADRCDesign
-    from adrc_mj.export import MAX_ORDER, to_c
-    from adrc_mj.validation import integer
+    from adrc_mj.kernel.design import ADRCDesign
+    from adrc_mj.kernel.export import MAX_ORDER, to_c
+    from adrc_mj.core.validation import integer
 
     integer("--order", args.order, 1, MAX_ORDER)  # before the design, which blames the gains
     if args.out.exists() and not args.out.is_dir():

@@ -15,14 +15,14 @@ The v1 envs (:class:`adrc_mj.envs.learning.TwoMassEnv`, ``DCMotorEnv``) register
 (``gym.make_vec(id, n, vectorization_mode="vector_entry_point")``); the v0 envs are kept as
 they were. The v0 envs are :class:`adrc_mj.envs.tracking.TrackingEnv`; keyword arguments to ``gym.make`` choose
 the task (see its docstring) and ``xml_file=PATH`` your own MJCF of the model's layout. The
-ids come from the model registry (:data:`adrc_mj.registry.MODELS`, ``env_id``). The env
+ids come from the model registry (:data:`adrc_mj.studies.registry.MODELS`, ``env_id``). The env
 module is imported only when an env is made, so ``import adrc_mj`` does not import MuJoCo
 (``MUJOCO_GL`` can still be set afterwards).
 """
 
 from gymnasium.envs.registration import register, registry
 
-from adrc_mj.registry import MODELS
+from adrc_mj.studies.registry import MODELS
 
 __all__ = ["ENV_MODELS", "LEARNING_ENVS"]
 

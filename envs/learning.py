@@ -4,8 +4,8 @@ drawn anew every episode. The v0 envs (:mod:`adrc_mj.envs.tracking`) are kept un
 :class:`TwoMassEnv` (``adrc_mj/TwoMass-v1``) and :class:`DCMotorEnv` (``adrc_mj/DCMotor-v1``)
 are :class:`LearningEnv` with their own defaults; :class:`adrc_mj.envs.vector.LearningVectorEnv`
 steps N of them on the batch engine (``gym.make_vec(..., vectorization_mode=
-"vector_entry_point")``). The observation is :class:`adrc_mj.features.ObservationSpec`'s, the
-same one :class:`adrc_mj.mlp.MLPController` computes, so a policy trained here runs in
+"vector_entry_point")``). The observation is :class:`adrc_mj.agents.features.ObservationSpec`'s, the
+same one :class:`adrc_mj.agents.mlp.MLPController` computes, so a policy trained here runs in
 :func:`adrc_mj.simulate` as a controller.
 """
 
@@ -20,12 +20,12 @@ import gymnasium as gym
 import mujoco
 import numpy as np
 
-from adrc_mj.disturbances import Disturbance, OrnsteinUhlenbeck, PlantChange, Sum
+from adrc_mj.simulation.disturbances import Disturbance, OrnsteinUhlenbeck, PlantChange, Sum
 from adrc_mj.envs.tasks import RandomLoadSteps, TrackingTask, pair
 from adrc_mj.envs.tracking import TrackingEnv
-from adrc_mj.features import REF_DERIVATIVES, FeatureState, ObservationSpec
-from adrc_mj.signals import FilteredSteps, Scenario
-from adrc_mj.validation import integer, real
+from adrc_mj.agents.features import REF_DERIVATIVES, FeatureState, ObservationSpec
+from adrc_mj.simulation.signals import FilteredSteps, Scenario
+from adrc_mj.core.validation import integer, real
 
 __all__ = ["RandomReference", "EpisodeLoad", "LearningConfig", "LearningEnv", "TwoMassEnv",
            "DCMotorEnv", "CONTROL_DTS", "CONFIGS", "max_episode_steps"]
@@ -81,7 +81,7 @@ class RandomReference:
 @dataclasses.dataclass(frozen=True)
 class EpisodeLoad(RandomLoadSteps):
     """Random load steps (:class:`~adrc_mj.envs.tasks.RandomLoadSteps`) plus an
-    Ornstein-Uhlenbeck load (:class:`adrc_mj.disturbances.OrnsteinUhlenbeck`, drawn from the
+    Ornstein-Uhlenbeck load (:class:`adrc_mj.simulation.disturbances.OrnsteinUhlenbeck`, drawn from the
     episode's scenario seed) of std ``ou_std`` (N m), correlation time ``ou_tau`` (s) on a
     grid of ``ou_dt`` (s); ``ou_std = 0``: none."""
 
@@ -152,12 +152,12 @@ class LearningEnv(TrackingEnv):
     duration : float, optional
         Episode length (s), a whole number of control periods.
     reference : RandomReference, optional
-    load : EpisodeLoad or adrc_mj.disturbances.Disturbance, optional
+    load : EpisodeLoad or adrc_mj.simulation.disturbances.Disturbance, optional
         Load torque (N m): drawn per episode, or a fixed schedule.
-    changes : sequence of adrc_mj.disturbances.PlantChange
+    changes : sequence of adrc_mj.simulation.disturbances.PlantChange
         Plant parameters changed in every episode.
     sensor_faults : dict, optional
-        Encoder faults (:class:`adrc_mj.sensors.SensorModel`): ``outlier_rate`` (1/s),
+        Encoder faults (:class:`adrc_mj.simulation.sensors.SensorModel`): ``outlier_rate`` (1/s),
         ``outlier_std`` (rad), ``dropout_rate`` (1/s), ``dropout_length`` (s).
     noise_std, encoder_counts, sensor_delay : optional
         The encoder (as :class:`~adrc_mj.envs.tracking.TrackingEnv`).
@@ -166,7 +166,7 @@ class LearningEnv(TrackingEnv):
     error_limit : float, optional
         Largest true ``|r - y|`` (rad) before the episode terminates.
     velocity, last_action, error_integral : bool
-        Optional observation entries (:class:`adrc_mj.features.ObservationSpec`).
+        Optional observation entries (:class:`adrc_mj.agents.features.ObservationSpec`).
     xml_file, render_mode, render_size, record
         As :class:`~adrc_mj.envs.tracking.TrackingEnv`.
     """
@@ -298,7 +298,7 @@ _DOC = """
 
     ## Observation space
     `Box(-10, 10, ({size},), float32)`, each entry divided by its scale and clipped to +-10
-    (:mod:`adrc_mj.features`; `Y` = 1 rad, `T` = {tau} s, the reference filter's time
+    (:mod:`adrc_mj.agents.features`; `Y` = 1 rad, `T` = {tau} s, the reference filter's time
     constant):
 
     | entry | meaning | unit | scale |
@@ -326,7 +326,7 @@ _DOC = """
     `gym.make("{env_id}", control_dt={dt}, duration={duration}, du_weight=0.1, u_weight=0.0,
     velocity=True, last_action=True, error_integral=True, noise_std=2e-4, encoder_counts=4096,
     reference=RandomReference(...), load=EpisodeLoad(...), changes=(), sensor_faults=None,
-    render_mode=None)`; `load` may also be any `adrc_mj.disturbances` model (OU, periodic,
+    render_mode=None)`; `load` may also be any `adrc_mj.simulation.disturbances` model (OU, periodic,
     ramp, random steps, a cogging torque, a `Sum`; N m), `changes` plant changes
     (`PlantChange`: load inertia, friction, motor damping from a time on, in every episode),
     `sensor_faults` encoder outliers and dropouts (`outlier_rate` 1/s, `outlier_std` rad,

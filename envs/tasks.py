@@ -4,7 +4,7 @@ A :class:`TrackingTask` holds the reference, the load-torque schedule, the senso
 episode length, the reward weight and the safe range; the MuJoCo model it runs on is
 chosen apart from it, so one model serves several tasks and one task several models of the
 same layout (``gym.make(..., xml_file=PATH)``). :data:`TASKS` holds the default task of
-each registered env's model (:data:`adrc_mj.registry.MODELS`).
+each registered env's model (:data:`adrc_mj.studies.registry.MODELS`).
 """
 
 from __future__ import annotations
@@ -16,10 +16,10 @@ from typing import Any
 
 import numpy as np
 
-from adrc_mj.limits import MAX_DELAY_SAMPLES
-from adrc_mj.signals import (Disturbance, FilteredStep, Reference, SensorModel,
+from adrc_mj.core.limits import MAX_DELAY_SAMPLES
+from adrc_mj.simulation.signals import (Disturbance, FilteredStep, Reference, SensorModel,
                              StepDisturbance)
-from adrc_mj.validation import integer, real
+from adrc_mj.core.validation import integer, real
 
 __all__ = ["TrackingTask", "RandomLoadSteps", "TASKS", "pair"]
 
@@ -66,7 +66,7 @@ class RandomLoadSteps:
             raise ValueError(f"times must lie in t >= 0, got {self.times!r}")
 
     def draw(self, rng: np.random.Generator) -> Disturbance:
-        """The :class:`~adrc_mj.signals.StepDisturbance` of one episode, drawn from ``rng``."""
+        """The :class:`~adrc_mj.simulation.signals.StepDisturbance` of one episode, drawn from ``rng``."""
         times = np.sort(rng.uniform(*self.times, self.count))
         return StepDisturbance(tuple(times.tolist()),
                                tuple(rng.uniform(*self.torques, self.count).tolist()))
@@ -82,10 +82,10 @@ class TrackingTask:
         Controlled output (a key of the plant's outputs, e.g. ``load_angle``).
     measured : tuple of str
         Observed encoder angles, the controlled output first.
-    reference : adrc_mj.signals.Reference
+    reference : adrc_mj.simulation.signals.Reference
         Reference with exact derivatives (``FilteredSteps``/``FilteredStep``, ``Sine``,
         ``MotionProfile``, a ``CallableReference``), with at least ``ref_derivatives``.
-    load : adrc_mj.signals.Disturbance or RandomLoadSteps
+    load : adrc_mj.simulation.signals.Disturbance or RandomLoadSteps
         Load torque (N m) on the load joint: a fixed schedule or steps drawn per episode
         (within the episode).
     duration : float
@@ -99,7 +99,7 @@ class TrackingTask:
     encoder_counts : int
         Encoder counts per revolution for quantisation, 0 = off.
     sensor_delay : int
-        Measurement delay in samples, 0 .. :data:`adrc_mj.limits.MAX_DELAY_SAMPLES`.
+        Measurement delay in samples, 0 .. :data:`adrc_mj.core.limits.MAX_DELAY_SAMPLES`.
     reward_weight : float
         Weight w of the voltage in the reward ``-(e**2 + w u**2) dt`` (rad^2/V^2), >= 0.
     """
@@ -123,7 +123,7 @@ class TrackingTask:
                              f"{self.output!r}, got {self.measured!r}")
         m = integer("ref_derivatives", self.ref_derivatives, 0)
         if not isinstance(self.reference, Reference):
-            raise ValueError(f"reference must be an adrc_mj.signals.Reference (FilteredSteps, "
+            raise ValueError(f"reference must be an adrc_mj.simulation.signals.Reference (FilteredSteps, "
                              f"Sine, MotionProfile, CallableReference, ...), got "
                              f"{self.reference!r}")
         if self.reference.max_derivatives < m:
@@ -131,7 +131,7 @@ class TrackingTask:
                              f"{type(self.reference).__name__} has "
                              f"{self.reference.max_derivatives}")
         if not isinstance(self.load, (Disturbance, RandomLoadSteps)):
-            raise ValueError(f"load must be an adrc_mj.signals.Disturbance (e.g. "
+            raise ValueError(f"load must be an adrc_mj.simulation.signals.Disturbance (e.g. "
                              f"StepDisturbance) or a RandomLoadSteps, got {self.load!r}")
         duration = real("duration", self.duration, positive=True)
         if isinstance(self.load, RandomLoadSteps) and self.load.times[1] > duration:
@@ -182,7 +182,7 @@ def _two_mass_task() -> TrackingTask:
 #: ``1/(tau s + 1)^n`` (DC motor tau = 50 ms, n = 2; two-mass tau = 0.1 s, n = 4, so that
 #: oADRC case B of any tuning up to order 4 gets its derivatives; ``ref_derivatives`` is at
 #: least the order of the model's default tuning, the tuning assistant's design of
-#: :class:`adrc_mj.registry.AssistantRule`: orders 2, 1 and 4 for the DC motor, the two-mass
+#: :class:`adrc_mj.studies.registry.AssistantRule`: orders 2, 1 and 4 for the DC motor, the two-mass
 #: and the vertical two-mass models).
 #: Load: one step, 0.2 N m at 1 s on the DC motor (10 % of its 2.07 N m stall torque at
 #: 10 V), 0.05 N m at 3 s on the two-mass load link (once the step response has settled).

@@ -3,9 +3,9 @@
 Physics and task are separate (as in dm_control): a :class:`adrc_mj.plants.mujoco_plant.MujocoPlant`
 (a registered model, or your own MJCF of its layout: ``xml_file``) knows nothing of
 references or rewards; :class:`TrackingEnv` puts a :class:`adrc_mj.envs.tasks.TrackingTask`
-on it, built from the foundation's :mod:`adrc_mj.signals` pieces (a ``Reference``, a
-load-torque ``Disturbance``, a ``SensorModel``), as one :class:`adrc_mj.signals.Scenario` per
-episode, and runs the episode through the foundation's :class:`adrc_mj.simulate.ClosedLoop`,
+on it, built from the foundation's :mod:`adrc_mj.simulation.signals` pieces (a ``Reference``, a
+load-torque ``Disturbance``, a ``SensorModel``), as one :class:`adrc_mj.simulation.signals.Scenario` per
+episode, and runs the episode through the foundation's :class:`adrc_mj.simulation.simulate.ClosedLoop`,
 so an episode is exactly a closed-loop run whose trajectory :meth:`TrackingEnv.trajectory`
 returns. One model serves several tasks (``task=``), one task several models.
 
@@ -19,7 +19,7 @@ measured outputs      noisy, quantised, delayed encoder angles (rad): DC motor
                       output) then ``motor_angle`` (the motor-side encoder)
 ====================  ==============================================================
 
-Both encoders of the two-mass models get the same :class:`~adrc_mj.signals.SensorModel`,
+Both encoders of the two-mass models get the same :class:`~adrc_mj.simulation.signals.SensorModel`,
 each with its own noise stream. No true state is observed; ``info`` carries it:
 
 - ``t`` (s), ``r``, ``rd`` (ndarray (m,)): time and reference of the observation;
@@ -29,7 +29,7 @@ each with its own noise stream. No true state is observed; ``info`` carries it:
 - ``termination``: only on a terminated step, why: which safe-range limit was exceeded,
   or the message of the physics' divergence;
 - ``divergence``: only when the physics diverged, the plant's
-  :class:`adrc_mj.errors.DivergenceError` (``t``, ``cause``: MuJoCo's warning names).
+  :class:`adrc_mj.core.errors.DivergenceError` (``t``, ``cause``: MuJoCo's warning names).
 
 Action: ``Box`` of shape (1,), the motor's terminal voltage in V, bounds the actuator's
 ctrlrange; a value outside it is saturated as the amplifier does (``info["u"]`` is the
@@ -63,11 +63,11 @@ import gymnasium as gym
 import mujoco
 import numpy as np
 
-from adrc_mj.errors import DivergenceError
-from adrc_mj.registry import MODELS
-from adrc_mj.signals import Disturbance, Reference, Scenario
-from adrc_mj.simulate import ClosedLoop, Trajectory
-from adrc_mj.validation import flag, integer
+from adrc_mj.core.errors import DivergenceError
+from adrc_mj.studies.registry import MODELS
+from adrc_mj.simulation.signals import Disturbance, Reference, Scenario
+from adrc_mj.simulation.simulate import ClosedLoop, Trajectory
+from adrc_mj.core.validation import flag, integer
 
 from .tasks import TASKS, RandomLoadSteps, TrackingTask, pair
 
@@ -97,7 +97,7 @@ class TrackingEnv(gym.Env[np.ndarray, np.ndarray]):
     Parameters
     ----------
     model : {"dc_motor", "two_mass", "two_mass_vertical"}
-        Registered model (:data:`adrc_mj.registry.MODELS`); it fixes the layout, the
+        Registered model (:data:`adrc_mj.studies.registry.MODELS`); it fixes the layout, the
         render view and the default task in :data:`~adrc_mj.envs.tasks.TASKS`.
     task : TrackingTask, optional
         The task; default: the model's.
@@ -108,11 +108,11 @@ class TrackingEnv(gym.Env[np.ndarray, np.ndarray]):
         then controlling and measuring that output (safe range: the task's for its output).
     actuator, output : str, optional
         The rig of ``xml_file``: its actuator and ``JOINT[:angle|:speed]``.
-    reference : adrc_mj.signals.Reference, optional
+    reference : adrc_mj.simulation.signals.Reference, optional
         Reference with exact derivatives: ``FilteredSteps``/``FilteredStep``, ``Sine``,
         ``MotionProfile`` or a user's ``CallableReference``; must provide
         ``ref_derivatives`` derivatives.
-    load : adrc_mj.signals.Disturbance or RandomLoadSteps, optional
+    load : adrc_mj.simulation.signals.Disturbance or RandomLoadSteps, optional
         Load torque (N m) on the load joint: a fixed schedule (``StepDisturbance``) or steps
         drawn per episode.
     noise_std : float, optional
@@ -150,10 +150,10 @@ class TrackingEnv(gym.Env[np.ndarray, np.ndarray]):
     output : str
         Name of the controlled output (also its entry in ``observation_names``).
     reference, load, sensor, ref_derivatives, duration, reward_weight, safe_range
-        The task's (``sensor``: its :class:`~adrc_mj.signals.SensorModel`).
+        The task's (``sensor``: its :class:`~adrc_mj.simulation.signals.SensorModel`).
     control_dt, record
         As given.
-    scenario : adrc_mj.signals.Scenario or None
+    scenario : adrc_mj.simulation.signals.Scenario or None
         Scenario of the current episode (after ``reset``).
     """
 
@@ -219,7 +219,7 @@ class TrackingEnv(gym.Env[np.ndarray, np.ndarray]):
     # -- construction helpers -----------------------------------------------------------
     def _rig_plant(self, xml_file: Any, actuator: Any, output: Any, control_dt: float) -> Any:
         """The rig of ``xml_file`` (see the class docstring); the task follows its output."""
-        from adrc_mj.user_model import user_model
+        from adrc_mj.studies.user_model import user_model
 
         if xml_file is None or output is None:
             raise ValueError(f"actuator and output select a rig of an xml_file: give both "
@@ -335,7 +335,7 @@ class TrackingEnv(gym.Env[np.ndarray, np.ndarray]):
 
     # -- beyond gymnasium -------------------------------------------------------------------
     def trajectory(self, label: str, controller_config: Any = None) -> Trajectory:
-        """The episode so far as an :class:`adrc_mj.simulate.Trajectory` (applied samples);
+        """The episode so far as an :class:`adrc_mj.simulation.simulate.Trajectory` (applied samples);
         the episode must be recorded (``record``)."""
         if self._loop is None:
             raise RuntimeError("call reset() and step() before trajectory()")

@@ -18,13 +18,13 @@ from gymnasium.utils import seeding
 from gymnasium.vector.utils import batch_space
 
 from adrc_mj.batch.mujoco import BatchMujocoPlant
-from adrc_mj.disturbances import Disturbance, angle_terms
+from adrc_mj.simulation.disturbances import Disturbance, angle_terms
 from adrc_mj.envs.learning import DCMotorEnv, LearningEnv, TwoMassEnv
-from adrc_mj.features import REF_DERIVATIVES, FeatureState
-from adrc_mj.sensors import Sensor
-from adrc_mj.signals import Scenario
-from adrc_mj.simulate import change_samples
-from adrc_mj.validation import integer
+from adrc_mj.agents.features import REF_DERIVATIVES, FeatureState
+from adrc_mj.simulation.sensors import Sensor
+from adrc_mj.simulation.signals import Scenario
+from adrc_mj.simulation.simulate import change_samples
+from adrc_mj.core.validation import integer
 
 __all__ = ["LearningVectorEnv", "TwoMassVectorEnv", "DCMotorVectorEnv"]
 

@@ -16,7 +16,7 @@ from pathlib import Path
 import numpy as np
 
 from adrc_mj import ErrorADRC
-from adrc_mj.export import to_c
+from adrc_mj.kernel.export import to_c
 
 out = Path(sys.argv[1] if len(sys.argv) > 1 else "runs/c_export")
 cc = shutil.which("cc") or sys.exit("needs a C compiler on the PATH (cc)")

@@ -9,9 +9,11 @@ Open the recording with `adrc-mj replay OUT_DIR/dc_motor.rrd`.
 import sys
 from pathlib import Path
 
-from adrc_mj import metrics, recording, simulate, tune
+from adrc_mj import simulate, tune
+from adrc_mj.simulation import metrics
+from adrc_mj.io import recording
 from adrc_mj.plants import MujocoPlant
-from adrc_mj.signals import FilteredStep, Scenario, SensorModel, StepDisturbance
+from adrc_mj.simulation.signals import FilteredStep, Scenario, SensorModel, StepDisturbance
 
 out = Path(sys.argv[1] if len(sys.argv) > 1 else "runs")
 ts = 1e-3

@@ -1,4 +1,4 @@
-"""LQR with integral action as a user's controller (the protocol of :mod:`adrc_mj.custom`):
+"""LQR with integral action as a user's controller (the protocol of :mod:`adrc_mj.agents.custom`):
 ``adrc-mj compare --controller examples/lqr_controller.py:make:LQR``. Designed with
 python-control on the plant's linear model (ZOH at ts), a steady-state Kalman filter as
 observer (current form), the integrator of e = r - y held while u saturates."""
@@ -36,14 +36,14 @@ class LQR:
 
 
 def make(info):
-    """The factory: ``info`` is an :class:`adrc_mj.custom.PlantInfo`."""
+    """The factory: ``info`` is an :class:`adrc_mj.agents.custom.PlantInfo`."""
     return LQR(info)
 
 
 if __name__ == "__main__":  # python examples/lqr_controller.py OUT: LQR next to eADRC
     import sys
 
-    from adrc_mj import compare
+    from adrc_mj.studies import compare
 
     config = compare.CompareConfig(structures=("eADRC",), seeds=1, duration=4.0,
                                    step_times=(0.1,), step_levels=(1.0,), load_times=(3.0,),

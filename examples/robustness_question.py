@@ -9,9 +9,10 @@ import sys
 
 import numpy as np
 
-from adrc_mj import ErrorADRC, analysis
+from adrc_mj import ErrorADRC
+from adrc_mj.linear import analysis
 from adrc_mj.plants import paper_plant
-from adrc_mj.sweep import run_study, spec_from_dict
+from adrc_mj.studies.sweep import run_study, spec_from_dict
 
 out = sys.argv[1] if len(sys.argv) > 1 else "runs/robustness"
 ts = 1e-3

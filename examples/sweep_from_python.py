@@ -8,7 +8,7 @@ The same study as a TOML file runs with `adrc-mj sweep SPEC.toml --out DIR`.
 
 import sys
 
-from adrc_mj.sweep import read_results, run_study, spec_from_dict
+from adrc_mj.studies.sweep import read_results, run_study, spec_from_dict
 
 out = sys.argv[1] if len(sys.argv) > 1 else "runs/sweep"
 

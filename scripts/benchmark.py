@@ -85,8 +85,8 @@ def bench_plants(quick: bool) -> dict[str, Any]:
     import mujoco
 
     from adrc_mj import simulate
-    from adrc_mj.registry import MODELS
-    from adrc_mj.signals import FilteredStep, Scenario, SensorModel
+    from adrc_mj.studies.registry import MODELS
+    from adrc_mj.simulation.signals import FilteredStep, Scenario, SensorModel
 
     n_calls, repeat = (500, 3) if quick else (2000, 5)
     out = {}
@@ -133,7 +133,8 @@ def bench_logging(quick: bool) -> dict[str, Any]:
     plant, with body poses at 100 Hz) to rerun, against the time it took to simulate them."""
     import time
 
-    from adrc_mj import compare, recording
+    from adrc_mj.studies import compare
+    from adrc_mj.io import recording
 
     config = compare.resolve(compare.CompareConfig(
         duration=5.0, step_times=(0.0, 2.5), step_levels=(1.0, 0.0), load_times=(1.25, 3.75))
@@ -156,7 +157,7 @@ def bench_paper(quick: bool) -> dict[str, Any]:
     import tempfile
     import time
 
-    from adrc_mj import paper
+    from adrc_mj.studies import paper
 
     grid = "reduced" if quick else "full"
     with tempfile.TemporaryDirectory() as tmp:

@@ -4,7 +4,7 @@ GP2 ``1/(s+1)^2`` with an order-2 oADRC, 2 s at ts = 1 ms (2001 samples per run)
 N = 4096 lanes through :func:`adrc_mj.batch.simulate_batch` (``keep="none"``, the sweep
 mode, and ``keep="all"``) against a few scalar :func:`adrc_mj.simulate` runs, extrapolated
 per sample. One BLAS thread, best of 3 repeats. Writes
-``scripts/benchmark_batch_results.json`` (through :func:`adrc_mj.atomic.atomic_file`).
+``scripts/benchmark_batch_results.json`` (through :func:`adrc_mj.core.atomic.atomic_file`).
 
 Run: ``python scripts/benchmark_batch.py [--lanes N] [--out PATH]``.
 """
@@ -23,10 +23,11 @@ from typing import Any
 import numpy as np
 from threadpoolctl import threadpool_limits  # type: ignore[import-untyped]
 
-from adrc_mj import signals, simulate
-from adrc_mj.atomic import atomic_file
+from adrc_mj import simulate
+from adrc_mj.simulation import signals
+from adrc_mj.core.atomic import atomic_file
 from adrc_mj.batch import BatchADRC, BatchLTIPlant, simulate_batch
-from adrc_mj.design import ADRCDesign
+from adrc_mj.kernel.design import ADRCDesign
 from adrc_mj.plants import paper_plant
 
 RESULTS = Path(__file__).with_name("benchmark_batch_results.json")

@@ -32,7 +32,7 @@ import mujoco
 import numpy as np
 from mujoco import rollout
 
-from adrc_mj.atomic import atomic_file
+from adrc_mj.core.atomic import atomic_file
 from adrc_mj.batch.mujoco import BatchMujocoPlant
 from adrc_mj.plants import MujocoPlant
 

@@ -31,7 +31,7 @@ from pathlib import Path
 import numpy as np
 from scipy.optimize import least_squares
 
-from adrc_mj.atomic import atomic_file
+from adrc_mj.core.atomic import atomic_file
 from adrc_mj.identification import bench, fit, plan
 
 FACTORS = {"inertia": 1.2, "motor_inertia": 0.9, "stiffness": 0.8, "shaft_damping": 1.5,

@@ -17,10 +17,10 @@ from pathlib import Path
 
 import numpy as np
 
-import adrc_mj.controllers  # noqa: F401  (registers the ADRC structures)
+import adrc_mj.kernel.controllers  # noqa: F401  (registers the ADRC structures)
 from adrc_mj import ADRCDesign
-from adrc_mj.features import ObservationSpec
-from adrc_mj.mlp import MLPController, MLPPolicy
+from adrc_mj.agents.features import ObservationSpec
+from adrc_mj.agents.mlp import MLPController, MLPPolicy
 
 NPZ = Path(__file__).resolve().parent / "sac_two_mass.npz"
 

@@ -1,6 +1,6 @@
 """Costs of the open test-bed (issue 22), each against its baseline run side by side.
 
-- ``sil``: a software-in-the-loop run (the exported C step through :func:`adrc_mj.sil.load_c`,
+- ``sil``: a software-in-the-loop run (the exported C step through :func:`adrc_mj.agents.sil.load_c`,
   double, float, and double with the one-sample delay) against the same design's Python
   controller, both in :func:`adrc_mj.simulate` on the two-mass rig (load angle, 1 ms, 10 s,
   the reference step, load step, noise and quantiser of ``tests/test_sil.py``). Target:
@@ -33,13 +33,13 @@ from collections.abc import Callable
 from pathlib import Path
 from typing import Any
 
-from adrc_mj.atomic import atomic_file
-from adrc_mj.design import ADRCDesign
-from adrc_mj.export import to_c
+from adrc_mj.core.atomic import atomic_file
+from adrc_mj.kernel.design import ADRCDesign
+from adrc_mj.kernel.export import to_c
 from adrc_mj.plants import MujocoPlant
-from adrc_mj.signals import FilteredSteps, Scenario, SensorModel, StepDisturbance
-from adrc_mj.sil import load_c
-from adrc_mj.simulate import simulate
+from adrc_mj.simulation.signals import FilteredSteps, Scenario, SensorModel, StepDisturbance
+from adrc_mj.agents.sil import load_c
+from adrc_mj.simulation.simulate import simulate
 
 RESULTS = Path(__file__).with_name("benchmark_open_results.json")
 TUNING = dict(order=1, b0=5.458, omega_cl=5.5, k_eso=8.5, ts=1e-3, u_min=-10.0, u_max=10.0)

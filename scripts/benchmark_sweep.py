@@ -26,8 +26,8 @@ from typing import Any
 
 import pandas as pd
 
-from adrc_mj.atomic import atomic_file
-from adrc_mj.sweep import load_spec, run_study
+from adrc_mj.core.atomic import atomic_file
+from adrc_mj.studies.sweep import load_spec, run_study
 
 HERE = Path(__file__).parent
 RESULTS = HERE / "benchmark_sweep_results.json"

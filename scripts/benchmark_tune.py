@@ -2,7 +2,7 @@
 targets, against the search it replaced (commit f357aec: a 40-point omega_cl grid per k_eso,
 local refinement), run side by side in this process, interleaved.
 
-The baseline's sources are read with ``git show f357aec:adrc_mj/assistant.py`` (and its
+The baseline's sources are read with ``git show f357aec:adrc_mj/linear/assistant.py`` (and its
 ``loopscreen.py``) and imported as a private package that uses the installed adrc_mj for
 everything else. Writes ``scripts/benchmark_tune_results.json`` and prints the times (best
 and median of the repeats, wall and process CPU time, s; both searches use one BLAS thread, so
@@ -42,7 +42,7 @@ def baseline_tune() -> Any:
         source = subprocess.run(["git", "-C", str(ROOT), "show",
                                  f"{BASELINE}:adrc_mj/{name}.py"],
                                 capture_output=True, text=True, check=True).stdout
-        source = source.replace("from adrc_mj.loopscreen", "from adrc_mj_baseline.loopscreen")
+        source = source.replace("from adrc_mj.linear.loopscreen", "from adrc_mj_baseline.loopscreen")
         (package / f"{name}.py").write_text(source)
     sys.path.insert(0, str(folder))
     spec = importlib.util.find_spec("adrc_mj_baseline.assistant")
@@ -59,8 +59,8 @@ def main(argv: list[str] | None = None) -> int:
 
     from threadpoolctl import threadpool_limits  # type: ignore[import-untyped]
 
-    from adrc_mj import assistant
-    from adrc_mj.registry import MODELS
+    from adrc_mj.linear import assistant
+    from adrc_mj.studies.registry import MODELS
 
     old_tune = baseline_tune()
     plant = MODELS["two_mass"].make_plant()

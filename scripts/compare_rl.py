@@ -1,6 +1,6 @@
 """ADRC (three structures), PID and the SAC policy on the same seeds and scenarios.
 
-See :mod:`adrc_mj.baseline` for the controllers and scenarios. Writes ``--out`` (JSON: every
+See :mod:`adrc_mj.studies.baseline` for the controllers and scenarios. Writes ``--out`` (JSON: every
 run's metrics, the policy's training meta, the machine load), ``--figure`` (PNG: seed 0,
 y and u of every controller in each scenario) and ``--robust-figure`` (PNG: the b / b0 map
 and the Monte Carlo's IAE distribution under plant variation, ``--draws`` draws),
@@ -19,9 +19,9 @@ from pathlib import Path
 
 import numpy as np
 
-from adrc_mj import baseline
-from adrc_mj.atomic import atomic_file
-from adrc_mj.mlp import MLPPolicy
+from adrc_mj.studies import baseline
+from adrc_mj.core.atomic import atomic_file
+from adrc_mj.agents.mlp import MLPPolicy
 
 HERE = Path(__file__).resolve().parent
 COLORS = {"oADRC-A": "tab:blue", "oADRC-B": "tab:orange", "eADRC": "tab:green",

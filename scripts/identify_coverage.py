@@ -18,7 +18,7 @@ import os
 import time
 from pathlib import Path
 
-from adrc_mj.atomic import atomic_file
+from adrc_mj.core.atomic import atomic_file
 from adrc_mj.identification.bench import coverage_study
 
 FACTORS = {"motor_inertia": 1.3, "friction": 1.5, "gain": 0.9}

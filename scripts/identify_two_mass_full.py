@@ -9,7 +9,7 @@ default 20 s plan.
 - the six mechanical parameters and the delay: each estimate against the truth and its
   interval; then the ADRC tuned on the calibrated twin (its identified values;
   adrc_mj.tune with the registry's DESIGN_TARGETS) is checked on the hidden rig with
-  adrc_mj.analysis.loop_analysis;
+  adrc_mj.linear.analysis.loop_analysis;
 - all nine: the log cannot separate them. Scaling every inertia, the shaft's stiffness
   and damping, the friction and the amplifier gain by c, the viscous damping to
   c B + (c - 1) N^2 K^2 / R (or the resistance by 1/c instead of the gain) leaves the
@@ -32,11 +32,11 @@ import time
 from pathlib import Path
 
 import adrc_mj
-from adrc_mj.analysis import loop_analysis
-from adrc_mj.atomic import atomic_file
+from adrc_mj.linear.analysis import loop_analysis
+from adrc_mj.core.atomic import atomic_file
 from adrc_mj.identification import bench, calibrate, fit, plan
 from adrc_mj.plants import MujocoPlant
-from adrc_mj.registry import DESIGN_TARGETS
+from adrc_mj.studies.registry import DESIGN_TARGETS
 
 FACTORS = {"inertia": 1.2, "motor_inertia": 0.9, "stiffness": 0.8, "shaft_damping": 1.5,
            "friction": 1.5, "damping": 1.3}

@@ -1,6 +1,6 @@
 """Reproduce the paper on its LTI plants: figures, results.json and summary.md.
 
-Thin entry point of :func:`adrc_mj.paper.main` (the CLI equivalent is
+Thin entry point of :func:`adrc_mj.studies.paper.main` (the CLI equivalent is
 ``adrc-mj paper --out DIR``)::
 
     python scripts/reproduce_paper.py --out out/paper [--grid reduced]
@@ -11,7 +11,7 @@ from __future__ import annotations
 import argparse
 import sys
 
-from adrc_mj import paper
+from adrc_mj.studies import paper
 
 
 def main(argv: list[str] | None = None) -> int:

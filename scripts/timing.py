@@ -13,7 +13,7 @@ import numpy as np
 
 import adrc_mj.envs  # noqa: F401  (registers the env ids)
 from adrc_mj.plants.mujoco_plant import MujocoPlant
-from adrc_mj.validation import integer, real
+from adrc_mj.core.validation import integer, real
 
 __all__ = ["step_overhead"]
 

@@ -2,17 +2,17 @@
 
 Needs the ``rl`` extra (``make rl-train`` installs it and runs this). The env draws the
 reference steps, the load steps and an Ornstein-Uhlenbeck load anew each episode and adds
-encoder noise; its observation is already scaled (:mod:`adrc_mj.features`), SB3's
+encoder noise; its observation is already scaled (:mod:`adrc_mj.agents.features`), SB3's
 ``Monitor`` logs the episodes. Seeds are fixed (``--seed``). Training stops at ``--steps``
 or at ``--minutes`` of wall time, whichever comes first.
 
 Every ``validation.every`` steps the deterministic actor (exported to numpy) runs one
 episode on each validation seed (the training distribution, seeds never used in training)
-and, for information only, :mod:`adrc_mj.baseline`'s compare scenario (seed 0); the
+and, for information only, :mod:`adrc_mj.studies.baseline`'s compare scenario (seed 0); the
 snapshot of the best validation return is exported (its step count in the meta, beside
 the steps trained, the configuration, wall time, load and the whole curve).
 
-Outputs: ``--out`` (``.npz``, :class:`adrc_mj.mlp.MLPPolicy`), ``--curve`` (PNG of the
+Outputs: ``--out`` (``.npz``, :class:`adrc_mj.agents.mlp.MLPPolicy`), ``--curve`` (PNG of the
 episode returns, the validation returns and the compare IAE), both written atomically. The
 export is checked against SB3's ``predict(deterministic=True)`` on 2000 observations
 (largest difference printed).
@@ -33,8 +33,8 @@ import numpy as np
 
 # imported before training starts, so that a long run uses one version of the package
 import adrc_mj  # noqa: F401  (registers the envs)
-from adrc_mj.atomic import atomic_file
-from adrc_mj.mlp import MLPPolicy
+from adrc_mj.core.atomic import atomic_file
+from adrc_mj.agents.mlp import MLPPolicy
 
 HERE = Path(__file__).resolve().parent
 
@@ -155,12 +155,13 @@ def validate(policy: MLPPolicy, env, seeds: list[int]) -> float:  # type: ignore
 
 
 def compare_iae(policy: MLPPolicy) -> float:
-    """IAE (rad s) of the policy on :mod:`adrc_mj.baseline`'s ``compare default`` scenario,
+    """IAE (rad s) of the policy on :mod:`adrc_mj.studies.baseline`'s ``compare default`` scenario,
     seed 0 (inf if it diverges): information only, never used to choose a policy."""
-    from adrc_mj import baseline, metrics
-    from adrc_mj.errors import DivergenceError
-    from adrc_mj.mlp import MLPController
-    from adrc_mj.simulate import simulate
+    from adrc_mj.studies import baseline
+    from adrc_mj.simulation import metrics
+    from adrc_mj.core.errors import DivergenceError
+    from adrc_mj.agents.mlp import MLPController
+    from adrc_mj.simulation.simulate import simulate
 
     config = baseline._config()
     plant = config.model.make_plant(config.output, baseline.SAC_DT)

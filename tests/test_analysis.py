@@ -8,9 +8,10 @@ import control
 import numpy as np
 import pytest
 
-from adrc_mj import ErrorADRC, OutputADRC, analysis, simulate, transfer
+from adrc_mj import ErrorADRC, OutputADRC, simulate
+from adrc_mj.linear import analysis, transfer
 from adrc_mj.plants import MujocoPlant, paper_plant
-from adrc_mj.signals import FilteredStep, Scenario
+from adrc_mj.simulation.signals import FilteredStep, Scenario
 
 GP1 = control.tf([1.0], [1.0, 1.0])  # e^(-0.2 s) / (s + 1), eqn:first_order_plant
 GP2 = control.tf([1.0], [1.0, 2.0, 1.0])  # eqn:second_order_plant

@@ -1,4 +1,4 @@
-"""The tuning assistant (adrc_mj.assistant), checked against independent computations:
+"""The tuning assistant (adrc_mj.linear.assistant), checked against independent computations:
 python-control's ``margin`` on a loop built here from the controller's matrices and
 ``control.c2d``, a closed-loop simulation for the noise integral, hand cases of b0."""
 
@@ -8,11 +8,12 @@ import control
 import numpy as np
 import pytest
 
-from adrc_mj import assistant, simulate
-from adrc_mj.assistant import TransferFunctionPlant, Targets, tune
+from adrc_mj import simulate
+from adrc_mj.linear import assistant
+from adrc_mj.linear.assistant import TransferFunctionPlant, Targets, tune
 from adrc_mj.plants.lti import LTIPlant
-from adrc_mj.registry import DESIGN_TARGETS, MODELS
-from adrc_mj.signals import FilteredSteps, Scenario, SensorModel, StepDisturbance
+from adrc_mj.studies.registry import DESIGN_TARGETS, MODELS
+from adrc_mj.simulation.signals import FilteredSteps, Scenario, SensorModel, StepDisturbance
 
 TS = 1e-3
 GP2 = control.tf([1.0], [1.0, 2.0, 1.0])  # the paper's second-order plant

@@ -1,4 +1,4 @@
-"""adrc_mj.atomic: outputs appear whole or not at all. Checked on the file system itself:
+"""adrc_mj.core.atomic: outputs appear whole or not at all. Checked on the file system itself:
 folder listings, byte contents of replaced files, and real processes racing for one target."""
 
 import os
@@ -9,7 +9,7 @@ from pathlib import Path
 
 import pytest
 
-from adrc_mj import atomic
+from adrc_mj.core import atomic
 
 
 def listing(folder):
@@ -104,7 +104,7 @@ def test_racing_processes_leave_one_complete_output(tmp_path):
     target holds one writer's complete output."""
     script = textwrap.dedent(f"""
         import sys, time
-        from adrc_mj import atomic
+        from adrc_mj.core import atomic
         me = sys.argv[1]
         with atomic.atomic_file({str(tmp_path / "f.txt")!r}) as tmp, \\
                 atomic.atomic_dir({str(tmp_path / "d")!r}, kind="paper") as folder:

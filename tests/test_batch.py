@@ -8,12 +8,13 @@ import pytest
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
-from adrc_mj import PID, DivergenceError, metrics, simulate
-from adrc_mj import signals as S
+from adrc_mj import PID, DivergenceError, simulate
+from adrc_mj.simulation import metrics
+from adrc_mj.simulation import signals as S
 from adrc_mj.batch import (BatchADRC, BatchBlock, BatchLTIPlant, BatchPID, BatchTrajectory,
                            simulate_batch)
 from adrc_mj.batch import metrics as bmetrics
-from adrc_mj.design import ADRCDesign
+from adrc_mj.kernel.design import ADRCDesign
 from adrc_mj.plants import LTIPlant
 
 GP2 = ((1.0,), (1.0, 2.0, 1.0))

@@ -18,12 +18,12 @@ import mujoco
 import numpy as np
 import pytest
 
-from adrc_mj import signals as S
+from adrc_mj.simulation import signals as S
 from adrc_mj import simulate
 from adrc_mj.batch import BatchADRC, simulate_batch
 from adrc_mj.batch.mujoco import PARAMETERS, BatchMujocoPlant
-from adrc_mj.design import ADRCDesign
-from adrc_mj.errors import DivergenceError
+from adrc_mj.kernel.design import ADRCDesign
+from adrc_mj.core.errors import DivergenceError
 from adrc_mj.plants import MujocoPlant
 
 T = 300  # control periods of the equality runs

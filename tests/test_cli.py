@@ -21,8 +21,10 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from adrc_mj import cli, compare, recording
-from adrc_mj.simulate import Trajectory
+from adrc_mj import cli
+from adrc_mj.studies import compare
+from adrc_mj.io import recording
+from adrc_mj.simulation.simulate import Trajectory
 
 ADRC_MJ = str(Path(sys.executable).with_name("adrc-mj"))
 #: GP2 with its events inside a short run
@@ -317,7 +319,7 @@ def test_replay_serves_the_recording_at_the_printed_address(small_recording):
 
 
 def test_paper_refuses_a_folder_of_other_files_before_computing(tmp_path, capsys, monkeypatch):
-    from adrc_mj import paper
+    from adrc_mj.studies import paper
 
     monkeypatch.setattr(paper, "_reproduce", lambda *a: pytest.fail("computed anyway"))
     (tmp_path / "notes.txt").write_bytes(b"mine")

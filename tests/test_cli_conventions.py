@@ -23,7 +23,7 @@ import pytest
 
 import adrc_mj
 from adrc_mj import cli
-from adrc_mj.cliformat import HelpFormatter
+from adrc_mj.io.cliformat import HelpFormatter
 
 ROOT = Path(__file__).resolve().parents[1]
 ADRC_MJ = str(Path(sys.executable).with_name("adrc-mj"))

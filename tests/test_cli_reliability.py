@@ -15,8 +15,9 @@ import time
 import numpy as np
 import pytest
 
-from adrc_mj import cli, recording
-from adrc_mj.simulate import Trajectory
+from adrc_mj import cli
+from adrc_mj.io import recording
+from adrc_mj.simulation.simulate import Trajectory
 
 ADRC_MJ = str(pathlib.Path(sys.executable).with_name("adrc-mj"))
 

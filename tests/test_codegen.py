@@ -9,9 +9,10 @@ from decimal import Decimal
 import numpy as np
 import pytest
 
-from adrc_mj import PID, ErrorADRC, OutputADRC, TransferFunctionADRC, codegen
+from adrc_mj import PID, ErrorADRC, OutputADRC, TransferFunctionADRC
+from adrc_mj.kernel import codegen
 from adrc_mj.batch import BatchADRC, BatchPID
-from adrc_mj.design import ADRCDesign, PIDDesign
+from adrc_mj.kernel.design import ADRCDesign, PIDDesign
 from adrc_mj.plants import LTIPlant
 
 

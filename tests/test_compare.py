@@ -13,7 +13,10 @@ import mujoco
 import numpy as np
 import pytest
 
-from adrc_mj import cli, compare, metrics, recording, simulate
+from adrc_mj import cli, simulate
+from adrc_mj.studies import compare
+from adrc_mj.simulation import metrics
+from adrc_mj.io import recording
 from adrc_mj.plants import MujocoPlant
 from test_recording import read_rrd, scalars
 
@@ -200,7 +203,7 @@ def test_recorded_body_poses_follow_the_joint_angles(default_run):
 def test_figure_has_every_line_legend_entry_and_unit(rerun):
     import matplotlib.pyplot as plt
 
-    from adrc_mj import report
+    from adrc_mj.studies import report
 
     fig = report.figure(rerun)
     try:
@@ -240,7 +243,7 @@ def test_figure_draws_limits_when_u_comes_near(rerun):
 
     import matplotlib.pyplot as plt
 
-    from adrc_mj import report
+    from adrc_mj.studies import report
 
     traj = rerun.trajectories["eADRC"]
     ctrl = {**traj.config["controller"], "u_max": 1.2 * float(np.max(traj.u))}

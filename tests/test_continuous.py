@@ -1,4 +1,4 @@
-"""The continuous-time loops of the paper reproduction (adrc_mj.paper.continuous) against
+"""The continuous-time loops of the paper reproduction (adrc_mj.studies.paper.continuous) against
 independent references: closed-form responses by sympy from the paper's transfer functions
 (Table 2, corrected), the frequency response of a dead-time loop, and a hand-written
 solve_ivp loop."""
@@ -11,8 +11,8 @@ import sympy as sp
 from scipy.integrate import solve_ivp
 from scipy.linalg import expm
 
-from adrc_mj.paper import continuous as ct
-from adrc_mj.signals import FilteredStep, Scenario, SensorModel, Sine, StepDisturbance
+from adrc_mj.studies.paper import continuous as ct
+from adrc_mj.simulation.signals import FilteredStep, Scenario, SensorModel, Sine, StepDisturbance
 
 WC, K_ESO, TAU = 2, 3, sp.Rational(1, 2)  # omega_cl, k_eso, reference filter time constant
 

@@ -10,12 +10,13 @@ import sympy as sp
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
-from adrc_mj import PID, ErrorADRC, OutputADRC, simulate, tuning
-from adrc_mj.design import ADRCDesign
+from adrc_mj import PID, ErrorADRC, OutputADRC, simulate
+from adrc_mj.kernel import tuning
+from adrc_mj.kernel.design import ADRCDesign
 from adrc_mj.plants import LTIPlant, paper_plant
-from adrc_mj.signals import (FilteredStep, FilteredSteps, Scenario, SensorModel, Sine,
+from adrc_mj.simulation.signals import (FilteredStep, FilteredSteps, Scenario, SensorModel, Sine,
                              StepDisturbance)
-from adrc_mj.tf_controller import TransferFunctionADRC
+from adrc_mj.linear.tf_controller import TransferFunctionADRC
 
 
 def reference_adrc(n, b0, w, k_eso, ts, m, structure, observer, r, y, rd, u_lim=math.inf,

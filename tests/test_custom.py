@@ -10,8 +10,8 @@ import numpy as np
 import pytest
 from scipy import linalg
 
-from adrc_mj import compare
-from adrc_mj.custom import PlantInfo, load_factory
+from adrc_mj.studies import compare
+from adrc_mj.agents.custom import PlantInfo, load_factory
 
 EXAMPLE = str(Path(__file__).resolve().parents[1] / "examples" / "lqr_controller.py")
 SHORT = dict(plant="two_mass", structures=("eADRC",), seeds=1, duration=4.0,
@@ -101,12 +101,12 @@ def test_bad_controller_specs_are_refused_by_name(spec, match):
 def test_a_sweep_runs_a_user_controller_as_the_scalar_loop_does(tmp_path):
     """``[study] controller = "module:factory"``: each run of the user's controller is the
     scalar loop of a fresh instance on the run's scenario (its IAE recomputed from
-    ``simulate`` and :func:`adrc_mj.metrics.iae`); a user's controller has no linear
+    ``simulate`` and :func:`adrc_mj.simulation.metrics.iae`); a user's controller has no linear
     model, so the verdict is the loop's and the tail rule's (linear_growth NaN)."""
-    from adrc_mj import metrics
-    from adrc_mj.simulate import simulate
-    from adrc_mj.sweep import build, run_study
-    from adrc_mj.sweep.spec import spec_from_dict
+    from adrc_mj.simulation import metrics
+    from adrc_mj.simulation.simulate import simulate
+    from adrc_mj.studies.sweep import build, run_study
+    from adrc_mj.studies.sweep.spec import spec_from_dict
 
     spec = spec_from_dict({"study": {"name": "lqr", "plant": "two_mass", "duration": 2.0,
                                      "controller": f"{EXAMPLE}:make:LQR"},

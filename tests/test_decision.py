@@ -2,7 +2,7 @@
 
 import pytest
 
-from adrc_mj.decision import choose_structure
+from adrc_mj.linear.decision import choose_structure
 
 
 @pytest.mark.parametrize("order, available, shaping, label, modules", [

@@ -8,11 +8,11 @@ import numpy as np
 import pytest
 
 from adrc_mj import ErrorADRC, OutputADRC, simulate
-from adrc_mj.design import ADRCDesign, PIDDesign, parse_label
+from adrc_mj.kernel.design import ADRCDesign, PIDDesign, parse_label
 from adrc_mj.plants import LTIPlant
-from adrc_mj.signals import FilteredStep, Scenario, StepDisturbance
-from adrc_mj.tf_controller import TransferFunctionADRC
-from adrc_mj.transfer import transfer_functions, transfer_functions_of
+from adrc_mj.simulation.signals import FilteredStep, Scenario, StepDisturbance
+from adrc_mj.linear.tf_controller import TransferFunctionADRC
+from adrc_mj.linear.transfer import transfer_functions, transfer_functions_of
 
 #: Table tab:ConsideredControlSchemesEXT (n = 3) and tab:ConsideredControlSchemes
 PAPER_CASES = {3: {"oADRC-A": 0, "oADRC-A1": 1, "oADRC-A2": 2, "oADRC-B": 3},
@@ -119,8 +119,8 @@ def test_rate_limit_and_form_are_fields_of_the_design():
 FRESH = """
 import sys
 {imports}
-from adrc_mj.design import ADRCDesign, PIDDesign
-from adrc_mj.protocols import ControllerDesign
+from adrc_mj.kernel.design import ADRCDesign, PIDDesign
+from adrc_mj.core.protocols import ControllerDesign
 a = ADRCDesign(2, 1.0, 3.0, 8.0, 1e-3)
 p = PIDDesign(2.0, 1.0, 0.1, 1e-3, 0.01)
 assert isinstance(a, ControllerDesign) and isinstance(p, ControllerDesign)

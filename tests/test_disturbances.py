@@ -11,8 +11,8 @@ import pytest
 from scipy import stats
 
 from adrc_mj import PID, simulate
-from adrc_mj import disturbances as D
-from adrc_mj import signals as S
+from adrc_mj.simulation import disturbances as D
+from adrc_mj.simulation import signals as S
 from adrc_mj.batch import BatchLTIPlant, BatchPID, simulate_batch
 from adrc_mj.plants import LTIPlant
 
@@ -165,7 +165,7 @@ def test_one_seed_one_run_in_simulate_and_simulate_batch():
 
 
 def two_mass_run(changes, plant, duration=1.0):
-    from adrc_mj.registry import MODELS  # noqa: F401  (imports mujoco)
+    from adrc_mj.studies.registry import MODELS  # noqa: F401  (imports mujoco)
 
     scenario = S.Scenario(S.FilteredStep(1.0, tau=0.1), duration,
                           D.StepDisturbance((0.5,), (0.05,)), changes=changes)
@@ -198,7 +198,7 @@ def test_plant_change_equals_a_model_compiled_with_it():
 
 
 def test_recording_settings_name_every_model_with_its_unit():
-    from adrc_mj.recording.layout import settings_markdown
+    from adrc_mj.io.recording.layout import settings_markdown
 
     scenario = S.Scenario(S.FilteredStep(), 0.01, D.Sum((D.OrnsteinUhlenbeck(std=0.2),
                                                           D.Ramp(0.5))),

@@ -12,7 +12,7 @@ import pytest
 from adrc_mj import DivergenceError, OutputADRC, simulate
 from adrc_mj.plants import paper_plant
 from adrc_mj.plants.mujoco_plant import MujocoPlant
-from adrc_mj.signals import CallableReference, FilteredStep, Scenario, StepDisturbance
+from adrc_mj.simulation.signals import CallableReference, FilteredStep, Scenario, StepDisturbance
 
 TS = 1e-3
 ONE = CallableReference(lambda t, m: np.ones((t.size, 1)), 0)  # r(t) = 1 exactly

@@ -22,7 +22,7 @@ import numpy as np
 import pytest
 
 import adrc_mj  # noqa: F401  (registers the envs)
-from adrc_mj.signals import StepDisturbance
+from adrc_mj.simulation.signals import StepDisturbance
 
 ROOT = pathlib.Path(__file__).resolve().parents[1]
 TWO_MASS = (ROOT / "models" / "two_mass.xml").read_text()

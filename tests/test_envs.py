@@ -19,12 +19,12 @@ from gymnasium.utils.env_checker import check_env
 
 import adrc_mj.envs
 from adrc_mj.envs.tracking import RandomLoadSteps, TrackingEnv
-from adrc_mj.errors import DivergenceError
+from adrc_mj.core.errors import DivergenceError
 from adrc_mj.plants.mujoco_plant import MujocoPlant
-from adrc_mj.policies import ADRCPolicy, default_tuning, run_episode
-from adrc_mj.signals import (CallableReference, FilteredSteps, MotionProfile, Sine,
+from adrc_mj.agents.policies import ADRCPolicy, default_tuning, run_episode
+from adrc_mj.simulation.signals import (CallableReference, FilteredSteps, MotionProfile, Sine,
                              StepDisturbance)
-from adrc_mj.simulate import simulate
+from adrc_mj.simulation.simulate import simulate
 
 ENV_IDS = tuple(adrc_mj.envs.ENV_MODELS)
 ENCODER_STEP = 2 * math.pi / 4096  # rad, the default 4096 counts per revolution
@@ -443,7 +443,7 @@ def test_xml_file_runs_your_own_mjcf_of_the_models_layout(tmp_path):
     J1 = 70^2 4.606e-7 + 5.2822e-5 + 1.0e-4; load J2 = bar m (l^2 + w^2) / 12 + per disc
     m (r^2 / 2 + d^2); the load angle's rigid-body inertia is J1 + J2, so
     disturbance_gain = 1 / (J1 + J2)."""
-    from adrc_mj.registry import MODELS
+    from adrc_mj.studies.registry import MODELS
 
     text = MODELS["two_mass"].path().read_text()
     assert text.count('mass="0.123"') == 2
@@ -468,7 +468,7 @@ def test_xml_file_runs_your_own_mjcf_of_the_models_layout(tmp_path):
 
 
 def test_xml_file_of_another_layout_is_refused(tmp_path):
-    from adrc_mj.registry import MODELS
+    from adrc_mj.studies.registry import MODELS
 
     with pytest.raises(ValueError, match="lacks required elements"):
         gym.make("adrc_mj/TwoMass-v0", xml_file=str(MODELS["dc_motor"].path()))

@@ -10,8 +10,8 @@ import numpy as np
 import pytest
 
 from adrc_mj import DivergenceError, TransferFunctionADRC
-from adrc_mj.design import ADRCDesign, PIDDesign
-from adrc_mj.export import Float32Twin, c_literal, c_sources, to_c
+from adrc_mj.kernel.design import ADRCDesign, PIDDesign
+from adrc_mj.kernel.export import Float32Twin, c_literal, c_sources, to_c
 
 CC = shutil.which("cc")
 FLAGS = ["-std=c99", "-pedantic", "-O2", "-ffp-contract=off", "-Wall", "-Werror"]

@@ -9,7 +9,7 @@ import subprocess
 import pytest
 
 from adrc_mj import export_cli
-from adrc_mj.design import ADRCDesign
+from adrc_mj.kernel.design import ADRCDesign
 
 
 def parse(argv):
@@ -143,8 +143,8 @@ def test_a_failed_second_replace_removes_a_new_first_file(tmp_path, monkeypatch)
     """The pair did not exist: after a failed replace of the source, no header is left."""
     import os
 
-    from adrc_mj import atomic
-    from adrc_mj.export import to_c
+    from adrc_mj.core import atomic
+    from adrc_mj.kernel.export import to_c
 
     calls = []
     real_replace = os.replace

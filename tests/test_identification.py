@@ -104,8 +104,8 @@ def test_missing_or_unknown_units_are_refused(tmp_path):
 
 
 def test_a_recording_gives_its_runs_u_and_measured_y(tmp_path):
-    from adrc_mj import recording
-    from adrc_mj.simulate import Trajectory
+    from adrc_mj.io import recording
+    from adrc_mj.simulation.simulate import Trajectory
 
     t, u, out = _arrays()
     y = out["angle"]
@@ -236,8 +236,8 @@ def test_an_unconverged_fit_reports_nothing_as_found(dc_plan, rig):
 
 def test_adrc_tuned_on_the_twin_meets_the_targets_on_the_hidden_rig(fits, rig, tmp_path):
     import adrc_mj
-    from adrc_mj.analysis import loop_analysis
-    from adrc_mj.registry import DESIGN_TARGETS
+    from adrc_mj.linear.analysis import loop_analysis
+    from adrc_mj.studies.registry import DESIGN_TARGETS
 
     twin = calibrate.calibrated_plant(fits[0], "angle")
     hidden = rig.plant("angle", tmp_path)
@@ -436,9 +436,10 @@ def test_a_longer_fitted_delay_lowers_the_tuned_bandwidth(tmp_path, capsys):
     import control
     from test_assistant import independent_loop
 
-    from adrc_mj import assistant, cli
-    from adrc_mj.registry import DESIGN_TARGETS
-    from adrc_mj.user_model import user_model
+    from adrc_mj import cli
+    from adrc_mj.linear import assistant
+    from adrc_mj.studies.registry import DESIGN_TARGETS
+    from adrc_mj.studies.user_model import user_model
 
     reports, plants = {}, {}
     for delay in (1e-3, 6e-3):
@@ -490,8 +491,8 @@ def test_two_mass_full_set_finds_the_correlated_pair_through_its_combination(two
     level allows (binomial, p < 0.01); the ADRC tuned on calibrated.xml meets the
     assistant's targets on the hidden rig (its own linear loop, loop_analysis)."""
     import adrc_mj
-    from adrc_mj.analysis import loop_analysis
-    from adrc_mj.registry import DESIGN_TARGETS
+    from adrc_mj.linear.analysis import loop_analysis
+    from adrc_mj.studies.registry import DESIGN_TARGETS
 
     rig, result = two_mass_fit
     (combo,) = result.combinations

@@ -16,10 +16,10 @@ from gymnasium.utils.env_checker import check_env
 import adrc_mj  # noqa: F401
 from adrc_mj import simulate
 from adrc_mj.envs import LEARNING_ENVS
-from adrc_mj.disturbances import PlantChange
+from adrc_mj.simulation.disturbances import PlantChange
 from adrc_mj.envs.learning import EpisodeLoad
-from adrc_mj.features import ObservationSpec
-from adrc_mj.mlp import MLPController, MLPPolicy
+from adrc_mj.agents.features import ObservationSpec
+from adrc_mj.agents.mlp import MLPController, MLPPolicy
 
 
 @pytest.mark.parametrize("env_id", sorted(LEARNING_ENVS))
@@ -234,7 +234,7 @@ def test_held_controller_at_1ms_is_the_10ms_loop():
     """A 10 ms policy stepped at 1 ms (acting every 10th sample, holding u) on a 1 ms plant
     runs the loop of the same policy at 10 ms on a 10 ms plant: the same mj_step sequence."""
     from adrc_mj.plants.mujoco_plant import MujocoPlant
-    from adrc_mj.signals import FilteredSteps, Scenario, SensorModel, StepDisturbance
+    from adrc_mj.simulation.signals import FilteredSteps, Scenario, SensorModel, StepDisturbance
 
     policy = _small_policy()
     sc = Scenario(FilteredSteps((0.0, 0.6), (0.5, -0.3), 0.2, 2), 1.0,
@@ -256,10 +256,11 @@ def test_sac_in_the_robustness_lanes_is_the_held_controller_on_the_varied_plant(
     """The SAC lanes of baseline.run_robustness (the sweep's custom-controller path at 1 ms,
     gain ratio and MJCF overrides of the study) against simulate() of the held controller on
     a MujocoPlant with the same overrides and the gain applied by hand."""
-    from adrc_mj import baseline, metrics
+    from adrc_mj.studies import baseline
+    from adrc_mj.simulation import metrics
     from adrc_mj.batch.mujoco import BatchMujocoPlant
-    from adrc_mj.robustness import studies as rs
-    from adrc_mj.sweep import runner
+    from adrc_mj.studies.robustness import studies as rs
+    from adrc_mj.studies.sweep import runner
 
     policy = _small_policy(5)
     study = next(s for s in rs.studies(2) if s.kind == "mc" and s.plant == "two_mass")

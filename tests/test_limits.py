@@ -14,9 +14,10 @@ from typing import Any
 
 import pytest
 
-from adrc_mj import cli, limits
-from adrc_mj.sweep import build, check_spec, spec_from_dict
-from adrc_mj.sweep.store import StudyStore
+from adrc_mj import cli
+from adrc_mj.core import limits
+from adrc_mj.studies.sweep import build, check_spec, spec_from_dict
+from adrc_mj.studies.sweep.store import StudyStore
 
 
 def doc(**sections: Any) -> dict[str, Any]:
@@ -30,7 +31,7 @@ def run_limited(code: str, headroom: int) -> subprocess.CompletedProcess[str]:
     script = textwrap.dedent(f"""
         import resource
         import numpy as np
-        import adrc_mj, adrc_mj.batch, adrc_mj.sweep.runner
+        import adrc_mj, adrc_mj.batch, adrc_mj.studies.sweep.runner
         size = int(open("/proc/self/statm").read().split()[0]) * resource.getpagesize()
         resource.setrlimit(resource.RLIMIT_AS, (size + {headroom}, resource.RLIM_INFINITY))
     """) + textwrap.dedent(code)
@@ -54,7 +55,7 @@ def test_huge_studies_are_refused_naming_the_limit() -> None:
 def test_a_1e9_point_axis_is_refused_before_it_is_allocated() -> None:
     """It allocated 7.45 GiB; here under a 256 MB headroom."""
     done = run_limited("""
-        from adrc_mj.sweep import spec_from_dict
+        from adrc_mj.studies.sweep import spec_from_dict
         try:
             spec_from_dict({"study": {"name": "x", "plant": "GP2", "duration": 1.0},
                             "grid": {"scenario.step": {"log": [1.0, 10.0, 10**9]}}})
@@ -72,9 +73,9 @@ def test_keep_all_beyond_the_memory_budget_is_a_valueerror_not_a_memoryerror() -
     half of what RLIMIT_AS leaves)."""
     done = run_limited("""
         from adrc_mj.batch import BatchADRC, BatchLTIPlant, simulate_batch
-        from adrc_mj.design import ADRCDesign
+        from adrc_mj.kernel.design import ADRCDesign
         from adrc_mj.plants import LTIPlant
-        from adrc_mj.signals import FilteredStep, Scenario
+        from adrc_mj.simulation.signals import FilteredStep, Scenario
         n = 5000
         plant = BatchLTIPlant([LTIPlant([1.0], [1.0, 2.0, 1.0], ts=1e-3)] * n)
         ctrl = BatchADRC([ADRCDesign(2, 1.0, 3.0, 8.0, 1e-3)] * n)
@@ -90,7 +91,7 @@ def test_keep_all_beyond_the_memory_budget_is_a_valueerror_not_a_memoryerror() -
 
 def test_memory_budget_is_the_least_of_the_cap_free_ram_and_the_address_space() -> None:
     done = run_limited("""
-        from adrc_mj import limits
+        from adrc_mj.core import limits
         print(limits.memory_budget() <= 2**28)  # half of the 512 MB headroom at most
     """, 512 * 2**20)
     assert done.stdout == "True\n", done.stderr

@@ -9,7 +9,7 @@ from hypothesis import given, settings
 from hypothesis import strategies as st
 from scipy import optimize
 
-from adrc_mj import metrics
+from adrc_mj.simulation import metrics
 
 DT = 1e-3
 T_LAG = 0.5  # first-order time constant (s)

@@ -19,7 +19,7 @@ import numpy as np
 import pytest
 from scipy import linalg
 
-from adrc_mj.errors import DivergenceError
+from adrc_mj.core.errors import DivergenceError
 from adrc_mj.plants.mujoco_plant import MujocoPlant
 
 # --- sources ---------------------------------------------------------------------------
@@ -533,7 +533,7 @@ def test_a_warning_handler_installed_before_the_first_plant_is_kept(tmp_path):
         "import mujoco\n"
         "seen = []\n"
         "mujoco.set_mju_user_warning(seen.append)\n"
-        "from adrc_mj.errors import DivergenceError\n"
+        "from adrc_mj.core.errors import DivergenceError\n"
         "from adrc_mj.plants.mujoco_plant import MujocoPlant\n"
         "try:\n"
         f"    MujocoPlant('two_mass', output='load_angle').step(0.0, {2.0 * D_CRITICAL!r})\n"
@@ -661,8 +661,9 @@ def test_adrc_closed_loop_follows_its_linear_prediction(name, output, order, ome
     plus 1 % of the response peak for the physics integration (the frequency-response
     tests put it below 0.25 %).
     """
-    from adrc_mj import OutputADRC, metrics, simulate
-    from adrc_mj.signals import FilteredStep, Scenario, StepDisturbance
+    from adrc_mj import OutputADRC, simulate
+    from adrc_mj.simulation import metrics
+    from adrc_mj.simulation.signals import FilteredStep, Scenario, StepDisturbance
 
     plant = MujocoPlant(name, output=output)
     ctrl = OutputADRC(order, plant.nominal_b0, omega_cl, k_eso, plant.ts, u_min=-V_MAX,

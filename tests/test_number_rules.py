@@ -11,7 +11,7 @@ from hypothesis import strategies as st
 
 from adrc_mj import PID, DivergenceError, ErrorADRC, OutputADRC, TransferFunctionADRC
 from adrc_mj.plants import LTIPlant
-from adrc_mj.signals import FilteredSteps, MotionProfile, Sine
+from adrc_mj.simulation.signals import FilteredSteps, MotionProfile, Sine
 
 PARAMETERS = ("order", "b0", "omega_cl", "k_eso", "ts", "u_min", "u_max", "observer",
               "ref_derivatives", "kp", "ki", "kd", "derivative_filter_tau")

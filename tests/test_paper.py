@@ -1,4 +1,4 @@
-"""The paper reproduction (adrc_mj.paper) against independent references: scipy's continuous
+"""The paper reproduction (adrc_mj.studies.paper) against independent references: scipy's continuous
 loop, the analysis module's frequency responses, superposition, long simulations, and a smoke
 run of ``adrc-mj paper`` with the reduced grid."""
 
@@ -12,11 +12,14 @@ import numpy as np
 import pytest
 from scipy.integrate import solve_ivp
 
-from adrc_mj import analysis, cli, paper, tuning
-from adrc_mj.controllers import adrc_from_label
+from adrc_mj import cli
+from adrc_mj.linear import analysis
+from adrc_mj.studies import paper
+from adrc_mj.kernel import tuning
+from adrc_mj.kernel.controllers import adrc_from_label
 from adrc_mj.plants import paper_plant
-from adrc_mj.signals import FilteredStep, Scenario, SensorModel, Sine, StepDisturbance
-from adrc_mj.simulate import simulate
+from adrc_mj.simulation.signals import FilteredStep, Scenario, SensorModel, Sine, StepDisturbance
+from adrc_mj.simulation.simulate import simulate
 
 # GP3 = 1/(s^3 + s^2 + s + 1) in controllable canonical form
 GP3_A = np.array([[0.0, 1.0, 0.0], [0.0, 0.0, 1.0], [-1.0, -1.0, -1.0]])
@@ -67,7 +70,7 @@ def test_gp3_intermediate_cases_converge_to_continuous_loop_at_first_order(label
 
 @pytest.fixture(scope="module")
 def fig11():
-    from adrc_mj.paper import loops
+    from adrc_mj.studies.paper import loops
 
     omega_cl, k_eso = paper.PAPER_TUNING["GP3"]
     labels = (*paper.GP3_CASES, "eADRC")
@@ -141,7 +144,7 @@ def test_superposition_by_difference_of_runs_gp2():
     noise (reference and disturbance present) and the disturbance response with r = 0 agree
     across structures (eqn:dist_rejection_tf, eqn:noise_sensitivity_tf); paper.superposition
     reports the same spreads and peaks."""
-    from adrc_mj.paper import loops
+    from adrc_mj.studies.paper import loops
 
     scenarios = [paper.step_test_scenario(), paper.step_test_scenario(noise=False),
                  paper.step_test_scenario(reference=False, noise=False)]
@@ -217,8 +220,8 @@ def test_largest_omega_cl_is_the_last_grid_point_with_pm_30():
 def test_results_serialize_to_the_documented_schema():
     """A margins-table entry and a sweep become the JSON of results.json: flat margins with
     their config, inf as "inf", NaN as null, the varied parameter as a list (hand-written)."""
-    from adrc_mj.paper import results
-    from adrc_mj.serialize import to_plain
+    from adrc_mj.studies.paper import results
+    from adrc_mj.core.serialize import to_plain
 
     cfg = results.Config("GP1", "eADRC", 3.0, 8.0, 1.0, 1e-3, "current", 1)
     m = results.TableMargins(math.inf, 45.0, math.nan, 2.0, 0.1, True, cfg)
@@ -362,9 +365,9 @@ def test_cli_paper_reduced_grid_smoke(tmp_path, capsys):
 
 @pytest.mark.parametrize("plant, omega_cl, k_eso", [("GP2", 3.0, 8.0), ("GP1", 0.93, 8.0)])
 def test_literal_eadrc_equals_the_library_in_closed_loop(plant, omega_cl, k_eso):
-    """The paper's error-form equations implemented on their own (adrc_mj.paper.literal)
+    """The paper's error-form equations implemented on their own (adrc_mj.studies.paper.literal)
     against the library's ErrorADRC, Figs. 7-8 scenario with noise: u to 1e-12 of its peak."""
-    from adrc_mj.paper.literal import LiteralErrorADRC
+    from adrc_mj.studies.paper.literal import LiteralErrorADRC
 
     scenario = paper.step_test_scenario()
     n = paper.plant_order(plant)
@@ -377,7 +380,7 @@ def test_literal_eadrc_equals_the_library_in_closed_loop(plant, omega_cl, k_eso)
 def test_literal_observer_gain_places_every_pole_at_z_eso():
     """The current observer's error dynamics Ad - L c Ad have the characteristic polynomial
     (z - z_eso)^(n+1), n = 1, 2, 3 (coefficients against the binomial ones)."""
-    from adrc_mj.paper.literal import current_observer_gain, zoh_error_eso
+    from adrc_mj.studies.paper.literal import current_observer_gain, zoh_error_eso
 
     for n, (wc, k) in ((1, (3.0, 8.0)), (2, (3.0, 8.0)), (3, (2.5, 5.0))):
         ad, _ = zoh_error_eso(n, 1.0, paper.TS)
@@ -390,8 +393,8 @@ def test_literal_observer_gain_places_every_pole_at_z_eso():
 def test_literal_g_fb_equals_the_library_g_fb():
     """u/e of the literal eADRC, continuous and discrete, against the library's G_FB of the
     output form (case A) at the paper's tunings."""
-    from adrc_mj import transfer
-    from adrc_mj.paper.literal import literal_g_fb
+    from adrc_mj.linear import transfer
+    from adrc_mj.studies.paper.literal import literal_g_fb
 
     w = np.geomspace(1e-2, 0.9 * math.pi / paper.TS, 50)
     for n, (wc, k) in ((1, (3.0, 8.0)), (2, (3.0, 8.0)), (3, (2.5, 5.0))):
@@ -407,7 +410,7 @@ def test_batch_runs_equal_scalar_simulate():
     """Sweep points of GP1 and the 1/(s+1) plant of the order test (one order, different
     dead times) as lanes of one shared batch, the 10 s sweeps cut from 20 s lanes, against
     scalar simulate: bit for bit."""
-    from adrc_mj.paper import loops
+    from adrc_mj.studies.paper import loops
     from adrc_mj.plants.lti import LTIPlant
 
     sweep, step = paper.sweep_scenario(), paper.step_test_scenario()
@@ -431,8 +434,8 @@ def test_batch_runs_equal_scalar_simulate():
 def test_overshoot_counts_keep_never_settling_runs_apart():
     """A run that never settles (overshoot 0 %) is not counted as lower overshoot; a case
     above eADRC where both settle is an exception (hand-made entries)."""
-    from adrc_mj.paper import results
-    from adrc_mj.paper.verdicts import overshoot_counts
+    from adrc_mj.studies.paper import results
+    from adrc_mj.studies.paper.verdicts import overshoot_counts
 
     def point(os_a, st_a, os_b, os_e):
         cfg = results.ScenarioConfig("GP2", "x", 3.0, 8.0, 1.0, 1e-3, "current", 2, {})
@@ -457,8 +460,8 @@ def test_one_code_path_claims_are_by_construction_and_cite_the_independent_evide
     eADRC's and the continuous runs' numbers; a failing one keeps its verdict; others stay."""
     from types import SimpleNamespace
 
-    from adrc_mj.paper import results
-    from adrc_mj.paper.verdicts import BY_CONSTRUCTION, FAILS, HOLDS, by_construction
+    from adrc_mj.studies.paper import results
+    from adrc_mj.studies.paper.verdicts import BY_CONSTRUCTION, FAILS, HOLDS, by_construction
 
     run = SimpleNamespace(u_max_rel_difference=3e-13)
     x = SimpleNamespace(

@@ -36,12 +36,13 @@ import numpy as np
 import pytest
 import scipy.signal
 
-from adrc_mj import metrics, registry
-from adrc_mj.controllers import PID, ErrorADRC, OutputADRC
-from adrc_mj.errors import DivergenceError
-from adrc_mj.policies import ADRCPolicy, PIDPolicy, default_tuning, run_episode
-from adrc_mj.signals import StepDisturbance
-from adrc_mj.simulate import Trajectory
+from adrc_mj.simulation import metrics
+from adrc_mj.studies import registry
+from adrc_mj.kernel.controllers import PID, ErrorADRC, OutputADRC
+from adrc_mj.core.errors import DivergenceError
+from adrc_mj.agents.policies import ADRCPolicy, PIDPolicy, default_tuning, run_episode
+from adrc_mj.simulation.signals import StepDisturbance
+from adrc_mj.simulation.simulate import Trajectory
 
 ENV_IDS = ("adrc_mj/DCMotor-v0", "adrc_mj/TwoMass-v0", "adrc_mj/TwoMassVertical-v0")
 NUMERIC_ALLOWANCE = 2e-4  # rad

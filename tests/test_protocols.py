@@ -1,4 +1,4 @@
-"""Every controller and plant of the project satisfies the protocols of adrc_mj.protocols:
+"""Every controller and plant of the project satisfies the protocols of adrc_mj.core.protocols:
 at run time (``isinstance`` with the runtime-checkable protocols) and for mypy (typed
 assignments in a snippet checked by mypy itself, with a wrong one that it must refuse)."""
 
@@ -12,8 +12,8 @@ from mypy import api as mypy_api
 
 from adrc_mj import PID, ErrorADRC, OutputADRC, TransferFunctionADRC, simulate
 from adrc_mj.plants import LTIPlant, MujocoPlant
-from adrc_mj.protocols import Controller, DisturbanceEstimator, LinearPlant, Plant
-from adrc_mj.signals import FilteredStep, Scenario
+from adrc_mj.core.protocols import Controller, DisturbanceEstimator, LinearPlant, Plant
+from adrc_mj.simulation.signals import FilteredStep, Scenario
 
 TS = 1e-3
 ROOT = pathlib.Path(__file__).resolve().parents[1]
@@ -48,7 +48,7 @@ def test_every_plant_is_a_linear_plant_and_the_batch_plants_batch_plants():
     the signatures)."""
     import control
 
-    from adrc_mj.assistant import TransferFunctionPlant
+    from adrc_mj.linear.assistant import TransferFunctionPlant
     from adrc_mj.batch import BatchLTIPlant, BatchMujocoPlant, BatchPlant
 
     rig = MujocoPlant("two_mass", output="load", actuator="motor", control_dt=TS)
@@ -112,10 +112,10 @@ def test_plant_configs_are_plain_data_that_rebuild_the_plant():
 SNIPPET = textwrap.dedent('''
     from adrc_mj import PID, ErrorADRC, OutputADRC, TransferFunctionADRC
     from adrc_mj.plants import LTIPlant, MujocoPlant
-    from adrc_mj.assistant import TransferFunctionPlant
+    from adrc_mj.linear.assistant import TransferFunctionPlant
     from adrc_mj.batch import BatchLTIPlant, BatchPlant
     from adrc_mj.batch.mujoco import BatchMujocoPlant
-    from adrc_mj.protocols import Controller, DisturbanceEstimator, LinearPlant, Plant
+    from adrc_mj.core.protocols import Controller, DisturbanceEstimator, LinearPlant, Plant
 
     controllers: list[Controller] = [
         OutputADRC(2, 1.0, 3.0, 8.0, 1e-3), ErrorADRC(2, 1.0, 3.0, 8.0, 1e-3),

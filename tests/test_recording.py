@@ -1,4 +1,4 @@
-"""Tests of adrc_mj.recording, read back with rerun's own reader (rr.chunk.RrdReader).
+"""Tests of adrc_mj.io.recording, read back with rerun's own reader (rr.chunk.RrdReader).
 
 The reader helpers here are written against rerun's chunk API directly, independent of
 ``recording.load``; the expected values come from the synthetic trajectories themselves and
@@ -18,8 +18,8 @@ import numpy as np
 import pytest
 import rerun as rr
 
-from adrc_mj import recording
-from adrc_mj.simulate import Trajectory
+from adrc_mj.io import recording
+from adrc_mj.simulation.simulate import Trajectory
 
 TS = 1e-3 / 3  # t = k ts is not a whole number of ns: the timeline rounds, the data must not
 N = 400
@@ -293,7 +293,7 @@ def test_blueprint_panels_carry_units_and_run_order(written):
 
 
 def test_legend_goes_to_the_emptiest_corner():
-    from adrc_mj.recording.blueprint import legend_corner
+    from adrc_mj.io.recording.blueprint import legend_corner
     from rerun.blueprint.components import Corner2D
 
     t = np.linspace(0, 1, 101)
@@ -436,7 +436,7 @@ def test_partial_survives_a_hard_crash(tmp_path):
     script = textwrap.dedent(f"""
         import os, sys
         sys.path.insert(0, {str(tmp_path)!r})
-        from adrc_mj import recording
+        from adrc_mj.io import recording
         from test_helper_runs import run
         recorder = recording.Recorder({str(path)!r}).__enter__()
         recorder.add(run)
@@ -444,7 +444,7 @@ def test_partial_survives_a_hard_crash(tmp_path):
     """)
     (tmp_path / "test_helper_runs.py").write_text(textwrap.dedent("""
         import numpy as np
-        from adrc_mj.simulate import Trajectory
+        from adrc_mj.simulation.simulate import Trajectory
         t = np.arange(300) * 1e-3
         run = Trajectory(t=t, r=np.sin(t), rd=np.empty((300, 0)), y=np.cos(t), y_meas=t,
                          u=t ** 2, d=0 * t, x_hat=None, outputs={}, config={}, label="A")
@@ -544,12 +544,12 @@ def test_format_1_recordings_still_load(tmp_path):
     for name in ("y", "u", "f_hat"):
         rec.send_columns(f"/runs/oADRC-A/{name}", indexes=index,
                          columns=rr.Scalars.columns(scalars=getattr(run, name)))
-    doc = {"format": "adrc_mj.recording/1", "label": run.label, "position": 0, "samples": N,
+    doc = {"format": "adrc_mj.io.recording/1", "label": run.label, "position": 0, "samples": N,
            "entity": "/runs/oADRC-A", "data": layout, "config": run.config}
     rec.log("/runs/oADRC-A/config", rr.TextDocument(json.dumps(doc, default=float)),
             static=True)
     rec.log("/adrc_mj/manifest", rr.TextDocument(json.dumps(
-        {"format": "adrc_mj.recording.manifest/1", "runs": [[run.label, N]]})), static=True)
+        {"format": "adrc_mj.io.recording.manifest/1", "runs": [[run.label, N]]})), static=True)
     rec.flush()
     rec.disconnect()
     [back] = recording.load(path)
@@ -583,7 +583,7 @@ def test_static_data_stays_small_the_tables_are_on_the_timeline(written):
 def test_long_legends_are_hidden_short_ones_shown(written, tmp_path):
     """A legend of more than MAX_LEGEND entries would cover much of its panel: hidden (the
     names show on hover); a panel of three runs keeps its legend."""
-    from adrc_mj.recording.blueprint import MAX_LEGEND
+    from adrc_mj.io.recording.blueprint import MAX_LEGEND
 
     _, _, path, _ = written
     views = blueprint_views(path)

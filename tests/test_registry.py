@@ -6,7 +6,8 @@ import gymnasium as gym
 import pytest
 
 import adrc_mj.envs  # noqa: F401  (registers the env ids)
-from adrc_mj import policies, registry
+from adrc_mj.agents import policies
+from adrc_mj.studies import registry
 from adrc_mj.plants import LTIPlant, MujocoPlant, paper_plant
 from adrc_mj.plants.mujoco_plant import BUNDLED_MODELS
 
@@ -81,7 +82,7 @@ def test_a_copy_of_a_bundled_file_gets_the_same_designed_tuning(tmp_path):
 def test_nominal_tunings_are_the_assistants_design_for_the_stated_targets():
     """Each MuJoCo model's nominal tuning is tune() with DESIGN_TARGETS and the encoder; its
     PID gains stay those of the bandwidth rule."""
-    from adrc_mj import assistant
+    from adrc_mj.linear import assistant
 
     for name in ("two_mass", "dc_motor"):
         plant = registry.MODELS[name].make_plant()

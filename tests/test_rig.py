@@ -9,9 +9,9 @@ import gymnasium
 import numpy as np
 import pytest
 
-from adrc_mj import compare
+from adrc_mj.studies import compare
 from adrc_mj.plants import MujocoPlant
-from adrc_mj.user_model import user_model
+from adrc_mj.studies.user_model import user_model
 
 ASSETS = Path(gymnasium.__file__).parent / "envs" / "mujoco" / "assets"
 REACHER, SWIMMER, PENDULUM = (str(ASSETS / f"{n}.xml") for n in
@@ -98,7 +98,7 @@ def test_gym_make_runs_a_third_party_rig():
     import gymnasium as gym
 
     import adrc_mj  # noqa: F401  (registers the envs)
-    from adrc_mj.signals import StepDisturbance
+    from adrc_mj.simulation.signals import StepDisturbance
 
     env = gym.make("adrc_mj/DCMotor-v0", xml_file=REACHER, actuator="joint0", output="joint0",
                    control_dt=0.01, load=StepDisturbance())
@@ -116,8 +116,8 @@ def test_a_small_sweep_on_a_third_party_rig(tmp_path):
     """``[study] model = {file, actuator, output}``: the spec round-trips, every run of the
     grid gets a row, a faster loop tracks better (IAE falls with omega_cl on a stable loop),
     and MJCF parameter overrides, which need the bundled layout, are refused by name."""
-    from adrc_mj.sweep import run_study
-    from adrc_mj.sweep.spec import spec_from_dict
+    from adrc_mj.studies.sweep import run_study
+    from adrc_mj.studies.sweep.spec import spec_from_dict
 
     doc = {"study": {"name": "swimmer", "duration": 2.0, "ts": 0.01,
                      "model": {"file": SWIMMER, "actuator": "#0", "output": "motor1_rot"}},
@@ -142,7 +142,7 @@ def test_the_printed_chirp_check_tells_a_linear_rig_from_a_nonlinear_one():
     unstable rig is not driven open loop."""
     import re
 
-    from adrc_mj.user_model import chirp_line
+    from adrc_mj.studies.user_model import chirp_line
 
     def gain_error(line):
         return float(re.search(r"gain error ([0-9.e+-]+) dB", line).group(1))

@@ -19,10 +19,10 @@ import pytest
 import scipy.linalg
 import scipy.signal
 
-from adrc_mj.robustness import cli
-from adrc_mj.robustness import studies as S
-from adrc_mj.metrics import Windows
-from adrc_mj.sweep.metrics import StreamingMetrics
+from adrc_mj.studies.robustness import cli
+from adrc_mj.studies.robustness import studies as S
+from adrc_mj.simulation.metrics import Windows
+from adrc_mj.studies.sweep.metrics import StreamingMetrics
 
 TS = 1e-3
 
@@ -79,7 +79,7 @@ def gp2_gain_margins(omega: float) -> np.ndarray:
 
 
 def test_quick_outputs_exist_and_are_complete(quick: pathlib.Path) -> None:
-    from adrc_mj.recording import load
+    from adrc_mj.io.recording import load
 
     table = pd.read_parquet(quick / "results.parquet")
     assert set(table["study"]) == {"b0", "mc"} and set(table["plant"]) == set(S.PLANTS)
@@ -283,7 +283,7 @@ def test_spearman_p_values_are_those_of_a_permutation_test() -> None:
     scipy.stats.spearmanr from n = 30; inf values tie at the worst rank."""
     from scipy import stats
 
-    from adrc_mj.robustness.tables import spearman
+    from adrc_mj.studies.robustness.tables import spearman
 
     rng = np.random.default_rng(7)
     for n in (5, 7, 15, 40):
@@ -310,7 +310,7 @@ def test_spearman_p_values_are_those_of_a_permutation_test() -> None:
 def test_sensitivities_rank_censored_draws_worst_and_drop_none(quick: pathlib.Path) -> None:
     """Every Monte Carlo draw enters each correlation (n = draws); a draw that is not ok or
     never recovered is censored, counted, and ties at the worst rank."""
-    from adrc_mj.robustness.tables import sensitivities
+    from adrc_mj.studies.robustness.tables import sensitivities
 
     table = pd.read_parquet(quick / "results.parquet")
     rho = sensitivities(table)
@@ -329,7 +329,7 @@ def test_sensitivities_rank_censored_draws_worst_and_drop_none(quick: pathlib.Pa
 
 
 def test_bad_options_are_refused_before_any_run(tmp_path: pathlib.Path) -> None:
-    from adrc_mj.robustness.run import run_robustness
+    from adrc_mj.studies.robustness.run import run_robustness
 
     with pytest.raises(ValueError, match=r"draws must be an integer in 1..10000000, got 0"):
         run_robustness(tmp_path / "a", draws=0)
@@ -347,7 +347,7 @@ def test_figures_mark_the_nominal_point_and_carry_units_and_n(quick: pathlib.Pat
     """The maps mark b / b0 = 1 at the given nominal omega_cl and name the IAE's unit on the
     colour bar; each box is labelled with its n, the finite values of the stable draws
     counted here from the table (status ok)."""
-    from adrc_mj.robustness import figures
+    from adrc_mj.studies.robustness import figures
 
     table = pd.read_parquet(quick / "results.parquet")
     figs: dict[str, Any] = {}

@@ -12,9 +12,10 @@ import numpy as np
 import pandas as pd
 import scipy.optimize
 
-from adrc_mj import cli, transfer
-from adrc_mj.sweep.linear import GROWTH_LIMIT, pid_law
-from adrc_mj.user_model import user_model
+from adrc_mj import cli
+from adrc_mj.linear import transfer
+from adrc_mj.studies.sweep.linear import GROWTH_LIMIT, pid_law
+from adrc_mj.studies.user_model import user_model
 
 REACHER = str(Path(gymnasium.__file__).parent / "envs" / "mujoco" / "assets" / "reacher.xml")
 TS = 0.01  # reacher's physics timestep, longer than the study's 1 ms

@@ -9,8 +9,8 @@ import math
 import numpy as np
 import pytest
 
-from adrc_mj import disturbances as D
-from adrc_mj import scenario_text as T
+from adrc_mj.simulation import disturbances as D
+from adrc_mj.studies import scenario_text as T
 from adrc_mj.cli import main
 
 
@@ -106,7 +106,7 @@ def test_compare_runs_the_new_models_into_json_and_recording(tmp_path, capsys):
                                   "parameter": "load_inertia", "value": 2.0, "relative": True}]
     assert config["outlier_rate"] == 5.0
 
-    from adrc_mj.recording import load
+    from adrc_mj.io.recording import load
 
     [run] = [r for r in load(out / "compare.rrd") if r.label == "eADRC"]
     # d = the step plus the OU part drawn from seed 0's stream (Sum part 1)

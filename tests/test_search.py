@@ -1,4 +1,4 @@
-"""The tuning assistant's global search (adrc_mj.search via adrc_mj.assistant.tune) against an
+"""The tuning assistant's global search (adrc_mj.linear.search via adrc_mj.linear.assistant.tune) against an
 independent brute force written here: the discrete loop built from the paper's equations in z
 (closed-form observer gains of orders 1 and 2, the ZOH plant from ``control.c2d``), margins by
 a dense Nyquist scan, stability from the closed-loop eigenvalues, the noise by the trapezoidal
@@ -12,8 +12,8 @@ import numpy as np
 import pytest
 from threadpoolctl import threadpool_limits
 
-from adrc_mj.assistant import DEFAULT_TARGETS, ENCODER, tune
-from adrc_mj.registry import MODELS
+from adrc_mj.linear.assistant import DEFAULT_TARGETS, ENCODER, tune
+from adrc_mj.studies.registry import MODELS
 
 TS = 1e-3
 SIGMA = math.hypot(ENCODER.noise_std, ENCODER.resolution / math.sqrt(12))
@@ -173,8 +173,8 @@ def test_b0_takes_the_sign_of_the_high_frequency_gain():
 def test_lattice_stability_with_dead_time_matches_the_eigenvalues():
     """GP1 (200 samples of dead time): the lattice's Nyquist verdict (exact exp(-j w tau),
     no delay states) against the eigenvalues of the loop with 200 delay states built here."""
-    from adrc_mj.loopscreen import Lattice
-    from adrc_mj.signals import SensorModel
+    from adrc_mj.linear.loopscreen import Lattice
+    from adrc_mj.simulation.signals import SensorModel
 
     plant = MODELS["GP1"].make_plant()
     G = control.tf(plant.linear_model())
@@ -199,9 +199,9 @@ def test_lattice_stability_with_dead_time_matches_the_eigenvalues():
 def test_huge_inputs_are_named_errors_or_exact_results_without_warnings():
     import warnings
 
-    from adrc_mj.assistant import TransferFunctionPlant
+    from adrc_mj.linear.assistant import TransferFunctionPlant
     from adrc_mj.plants.lti import LTIPlant
-    from adrc_mj.signals import SensorModel
+    from adrc_mj.simulation.signals import SensorModel
 
     two_mass = MODELS["two_mass"].make_plant()
     with warnings.catch_warnings():
@@ -221,7 +221,7 @@ def test_huge_inputs_are_named_errors_or_exact_results_without_warnings():
 def test_u_noise_is_capped_by_the_actuator_range():
     """With no target (or one above the cap) the std of u from the encoder stays within 10 %
     of the two-mass amplifier's half-range (1 V of 10 V), by the independent noise integral."""
-    from adrc_mj.assistant import Targets
+    from adrc_mj.linear.assistant import Targets
 
     plant = MODELS["dc_motor"].make_plant()
     loop = BruteLoop(control.tf(plant.linear_model()), 2)
@@ -239,7 +239,7 @@ def test_u_noise_is_capped_by_the_actuator_range():
 def test_lattice_verdicts_on_the_two_mass_match_the_independent_loop(order):
     """Type-2 loop (the plant's integrator) with the shaft resonance: the lattice's Nyquist
     stability and margins against the eigenvalues and the dense scan of the loop built here."""
-    from adrc_mj.loopscreen import Lattice
+    from adrc_mj.linear.loopscreen import Lattice
 
     plant = MODELS["two_mass"].make_plant()
     lattice = Lattice(plant, ENCODER, TS, "current", 1e-5)

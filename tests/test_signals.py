@@ -1,4 +1,4 @@
-"""Tests of adrc_mj.signals against sympy, scipy and first principles."""
+"""Tests of adrc_mj.simulation.signals against sympy, scipy and first principles."""
 
 import dataclasses
 import json
@@ -9,7 +9,7 @@ import pytest
 import scipy.signal
 import sympy as sp
 
-from adrc_mj.signals import (
+from adrc_mj.simulation.signals import (
     CallableReference,
     FilteredStep,
     FilteredSteps,

@@ -1,4 +1,4 @@
-"""Software in the loop: the exported C, built and loaded by adrc_mj.sil, in the closed loop on
+"""Software in the loop: the exported C, built and loaded by adrc_mj.agents.sil, in the closed loop on
 the MuJoCo plant against the Python controller (a second implementation: generated Python);
 a hand-written C controller with the ABI against the same law written here in Python."""
 
@@ -10,12 +10,12 @@ import numpy as np
 import pytest
 
 from adrc_mj import DivergenceError
-from adrc_mj.design import ADRCDesign
-from adrc_mj.export import Float32Twin, to_c
+from adrc_mj.kernel.design import ADRCDesign
+from adrc_mj.kernel.export import Float32Twin, to_c
 from adrc_mj.plants import MujocoPlant
-from adrc_mj.signals import FilteredSteps, Scenario, SensorModel, StepDisturbance
-from adrc_mj.sil import CController, OneSampleDelay, load_c
-from adrc_mj.simulate import simulate
+from adrc_mj.simulation.signals import FilteredSteps, Scenario, SensorModel, StepDisturbance
+from adrc_mj.agents.sil import CController, OneSampleDelay, load_c
+from adrc_mj.simulation.simulate import simulate
 
 pytestmark = pytest.mark.skipif(shutil.which("cc") is None, reason="no C compiler (cc)")
 

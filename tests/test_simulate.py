@@ -6,9 +6,11 @@ import numpy as np
 import pytest
 from scipy.integrate import solve_ivp
 
-from adrc_mj import PID, ErrorADRC, OutputADRC, TransferFunctionADRC, metrics, simulate, tuning
+from adrc_mj import PID, ErrorADRC, OutputADRC, TransferFunctionADRC, simulate
+from adrc_mj.simulation import metrics
+from adrc_mj.kernel import tuning
 from adrc_mj.plants import LTIPlant, paper_plant
-from adrc_mj.signals import FilteredStep, Scenario, SensorModel, Sine, StepDisturbance
+from adrc_mj.simulation.signals import FilteredStep, Scenario, SensorModel, Sine, StepDisturbance
 
 
 def continuous_loop(n, b0, w, k_eso, m, structure, plant_A, plant_B, plant_C, reference, t):
@@ -262,7 +264,7 @@ def test_switch_pid_to_eadrc_on_gp2_is_bumpless():
 
 def test_switch_pid_to_eadrc_on_two_mass_mujoco_is_bumpless():
     from adrc_mj.plants import MujocoPlant
-    from adrc_mj.registry import default_tuning
+    from adrc_mj.studies.registry import default_tuning
 
     def plant():
         return MujocoPlant("two_mass", output="load_angle")

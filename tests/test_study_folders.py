@@ -15,8 +15,9 @@ import numpy as np
 import pandas as pd
 import pytest
 
-from adrc_mj import atomic, cli
-from adrc_mj.sweep import runner
+from adrc_mj import cli
+from adrc_mj.core import atomic
+from adrc_mj.studies.sweep import runner
 
 #: The issue's S: a 48-run GP2 study in 12 chunks (4 omega_cl x 12 gain ratios), 1 s runs.
 SPEC = """\
@@ -258,7 +259,7 @@ def test_a_study_refused_midway_leaves_no_folder_and_the_corrected_one_runs(
 def test_robustness_with_a_refused_executor_creates_no_folder(
         tmp_path: pathlib.Path, option: list[str], capsys: pytest.CaptureFixture[str],
         monkeypatch: pytest.MonkeyPatch) -> None:
-    from adrc_mj.sweep import execute
+    from adrc_mj.studies.sweep import execute
 
     monkeypatch.setattr(execute, "CONNECT_TIMEOUT", 1.0)
     out = tmp_path / "R"

@@ -17,7 +17,7 @@ from collections.abc import Iterator
 import pytest
 
 from adrc_mj import cli
-from adrc_mj.limits import max_workers
+from adrc_mj.core.limits import max_workers
 
 pytestmark = pytest.mark.skipif(not sys.platform.startswith("linux"),
                                 reason="reads /proc, PR_SET_PDEATHSIG is Linux's")

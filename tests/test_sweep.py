@@ -1,4 +1,4 @@
-"""Sweeps: streaming metrics against adrc_mj.metrics, bitwise determinism across chunkings
+"""Sweeps: streaming metrics against adrc_mj.simulation.metrics, bitwise determinism across chunkings
 and executors, resume, bad specs refused before any run, divergence as a result, and the
 status against the linear loop's stability."""
 
@@ -16,18 +16,20 @@ import numpy as np
 import pandas as pd
 import pytest
 
-from adrc_mj import DivergenceError, analysis, metrics
-from adrc_mj import signals as S
+from adrc_mj import DivergenceError
+from adrc_mj.linear import analysis
+from adrc_mj.simulation import metrics
+from adrc_mj.simulation import signals as S
 from adrc_mj.batch import BatchADRC, BatchLTIPlant, simulate_batch
-from adrc_mj.controllers import PID, adrc_from_label
-from adrc_mj.design import ADRCDesign
+from adrc_mj.kernel.controllers import PID, adrc_from_label
+from adrc_mj.kernel.design import ADRCDesign
 from adrc_mj.plants import LTIPlant
-from adrc_mj.simulate import simulate
-from adrc_mj.sweep import (check_spec, evaluate_chunk, load_spec, read_results, run_study,
+from adrc_mj.simulation.simulate import simulate
+from adrc_mj.studies.sweep import (check_spec, evaluate_chunk, load_spec, read_results, run_study,
                            spec_from_dict)
-from adrc_mj.sweep import execute, runner
-from adrc_mj.metrics import RECOVERY_BAND, Windows
-from adrc_mj.sweep.metrics import StreamingMetrics, reference_at
+from adrc_mj.studies.sweep import execute, runner
+from adrc_mj.simulation.metrics import RECOVERY_BAND, Windows
+from adrc_mj.studies.sweep.metrics import StreamingMetrics, reference_at
 
 ROOT = pathlib.Path(__file__).resolve().parents[1]
 GP2 = ((1.0,), (1.0, 2.0, 1.0))
@@ -100,7 +102,7 @@ def test_streaming_metrics_equal_the_metrics_of_the_kept_trajectories(block: int
             expected = math.nan if want[key] is None else want[key]
             assert got[key][i] == expected or (math.isnan(got[key][i]) and
                                                math.isnan(expected)), (i, key)
-    for i in (1, 4):  # the tail's u noise std: adrc_mj.metrics' without a twin
+    for i in (1, 4):  # the tail's u noise std: adrc_mj.simulation.metrics' without a twin
         w = cases[i][3].tail
         want_std = metrics.u_tail_std(traj.lane(i), w)
         assert got["u_tail_std"][i] == pytest.approx(want_std, rel=1e-9), i
@@ -110,7 +112,7 @@ def test_streaming_metrics_equal_the_metrics_of_the_kept_trajectories(block: int
 
 
 def test_kept_trajectories_give_the_table_metrics(tmp_path: pathlib.Path) -> None:
-    """End to end: the npz of kept runs, measured by adrc_mj.metrics over the windows of
+    """End to end: the npz of kept runs, measured by adrc_mj.simulation.metrics over the windows of
     the paper's scenario (step 0..10 s, load 10 s up to the noise start 15 s when noisy),
     give the table's numbers."""
     spec = spec_from_dict(gp2_doc(keep=[1, 6, 23]))
@@ -473,13 +475,13 @@ def test_results_carry_version_resolved_tuning_and_units(tmp_path: pathlib.Path)
 
     import pyarrow.parquet as pq
 
-    from adrc_mj.sweep.metadata import results_metadata
+    from adrc_mj.studies.sweep.metadata import results_metadata
 
     run_study(spec_from_dict(gp2_doc(chunk_size=24)), tmp_path / "gp2")
     schema = pq.read_schema(tmp_path / "gp2" / "results.parquet")
     meta = schema.metadata
     assert meta[b"adrc_mj.version"].decode() == importlib.metadata.version("adrc-mj")
-    [tuning] = json.loads(meta[b"adrc_mj.sweep.tuning"]).values()
+    [tuning] = json.loads(meta[b"adrc_mj.studies.sweep.tuning"]).values()
     assert (tuning["order"], tuning["omega_cl"], tuning["k_eso"], tuning["b0"]) == (2, 3, 8, 1)
     unit = {f.name: (f.metadata or {}).get(b"unit", b"").decode() for f in schema}
     assert unit["iae"] == "s" and unit["overshoot_pct"] == "%" and unit["u_peak"] == "-"

@@ -9,7 +9,7 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from adrc_mj.sweep import check_spec, load_spec, run_study, spec_from_dict
+from adrc_mj.studies.sweep import check_spec, load_spec, run_study, spec_from_dict
 
 ROOT = Path(__file__).resolve().parents[1]
 EXAMPLE = ROOT / "scripts" / "sweeps" / "two_mass_ou.toml"

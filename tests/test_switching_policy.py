@@ -5,7 +5,7 @@ import numpy as np
 import pytest
 
 import adrc_mj  # noqa: F401  (registers the envs)
-from adrc_mj.policies import ADRCPolicy, PIDPolicy, SwitchingPolicy, default_tuning, run_episode
+from adrc_mj.agents.policies import ADRCPolicy, PIDPolicy, SwitchingPolicy, default_tuning, run_episode
 
 
 @pytest.fixture(scope="module")

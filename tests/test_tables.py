@@ -11,10 +11,10 @@ from scipy import io
 
 from adrc_mj import ErrorADRC, OutputADRC, cli, simulate
 from adrc_mj.batch import BatchADRC, BatchLTIPlant, simulate_batch
-from adrc_mj.design import ADRCDesign
+from adrc_mj.kernel.design import ADRCDesign
 from adrc_mj.plants import MujocoPlant, paper_plant
-from adrc_mj.signals import FilteredStep, Scenario, StepDisturbance
-from adrc_mj.tables import batch_frame, write_traces
+from adrc_mj.simulation.signals import FilteredStep, Scenario, StepDisturbance
+from adrc_mj.simulation.tables import batch_frame, write_traces
 
 TS = 1e-3
 SCENARIO = Scenario(FilteredStep(1.0, tau=0.2, filter_order=2), duration=0.2,

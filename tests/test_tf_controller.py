@@ -6,10 +6,13 @@ import math
 import numpy as np
 import pytest
 
-from adrc_mj import ErrorADRC, OutputADRC, metrics, simulate, transfer, tuning
+from adrc_mj import ErrorADRC, OutputADRC, simulate
+from adrc_mj.simulation import metrics
+from adrc_mj.linear import transfer
+from adrc_mj.kernel import tuning
 from adrc_mj.plants import LTIPlant, paper_plant
-from adrc_mj.signals import FilteredStep, Scenario, SensorModel, StepDisturbance
-from adrc_mj.tf_controller import TransferFunctionADRC
+from adrc_mj.simulation.signals import FilteredStep, Scenario, SensorModel, StepDisturbance
+from adrc_mj.linear.tf_controller import TransferFunctionADRC
 
 # Stable tunings of the paper's plants (GP1 with its 0.2 s dead time needs omega_cl = 1).
 LOOPS = {1: ("GP1", 1.0, 8.0), 2: ("GP2", 3.0, 8.0), 3: ("GP3", 2.5, 5.0)}

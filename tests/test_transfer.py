@@ -9,7 +9,9 @@ import pytest
 import scipy.signal
 import sympy as sp
 
-from adrc_mj import ErrorADRC, OutputADRC, transfer, tuning
+from adrc_mj import ErrorADRC, OutputADRC
+from adrc_mj.linear import transfer
+from adrc_mj.kernel import tuning
 
 # Test points in s, away from the zeros of G_FB, where evaluating a polynomial amplifies the
 # rounding of its coefficients.

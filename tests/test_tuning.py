@@ -10,7 +10,7 @@ import sympy as sp
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
-from adrc_mj import tuning
+from adrc_mj.kernel import tuning
 
 
 @pytest.mark.parametrize("n", [1, 2, 3, 4, 5])

@@ -6,7 +6,7 @@ from pathlib import Path
 
 import numpy as np
 
-from adrc_mj.mlp import MLPPolicy
+from adrc_mj.agents.mlp import MLPPolicy
 
 ROOT = Path(__file__).resolve().parents[1]
 

@@ -1,12 +1,12 @@
 """Batch controllers: N ADRC or PID lanes stepping as numpy arrays.
 
-The lane step is the numpy rendering (:func:`adrc_mj.codegen.lanes_source`) of the
-statements the scalar step is rendered from (:func:`adrc_mj.codegen.adrc_program`,
-:func:`adrc_mj.codegen.pid_program`), with one number per lane: lane i of :class:`BatchADRC`
+The lane step is the numpy rendering (:func:`adrc_mj.kernel.codegen.lanes_source`) of the
+statements the scalar step is rendered from (:func:`adrc_mj.kernel.codegen.adrc_program`,
+:func:`adrc_mj.kernel.codegen.pid_program`), with one number per lane: lane i of :class:`BatchADRC`
 computes what the scalar controller of ``designs[i]`` (:class:`adrc_mj.OutputADRC` /
 :class:`adrc_mj.ErrorADRC`) computes, and lane i of :class:`BatchPID` what
 :class:`adrc_mj.PID` computes, operation by operation, bit for bit up to the sign of a zero
-result (see :mod:`adrc_mj.codegen`). Lanes are grouped by the shape of their step (observer
+result (see :mod:`adrc_mj.kernel.codegen`). Lanes are grouped by the shape of their step (observer
 form, positional or incremental form, and for the incremental form whether a limit exists);
 within a group they may differ in structure, reference derivatives, gains and limits.
 
@@ -24,9 +24,9 @@ from typing import Any
 
 import numpy as np
 
-from adrc_mj import codegen
-from adrc_mj.design import STRUCTURES, ADRCDesign, PIDDesign
-from adrc_mj.validation import integer, real
+from adrc_mj.kernel import codegen
+from adrc_mj.kernel.design import STRUCTURES, ADRCDesign, PIDDesign
+from adrc_mj.core.validation import integer, real
 
 __all__ = ["BatchADRC", "BatchPID", "lane_array"]
 
@@ -133,7 +133,7 @@ class BatchADRC(_Lanes):
 
     Parameters
     ----------
-    designs : sequence of adrc_mj.design.ADRCDesign
+    designs : sequence of adrc_mj.kernel.design.ADRCDesign
         One design per lane, all of one ``order`` and one sample time ``ts``; structure,
         b0, omega_cl, k_eso, ref_derivatives, observer, form (positional / incremental),
         limits and rate limits may differ.
@@ -307,7 +307,7 @@ class BatchPID(_Lanes):
 
     @classmethod
     def from_designs(cls, designs: Sequence[PIDDesign]) -> BatchPID:
-        """The batch of one lane per :class:`adrc_mj.design.PIDDesign` (one sample time)."""
+        """The batch of one lane per :class:`adrc_mj.kernel.design.PIDDesign` (one sample time)."""
         designs = tuple(designs)
         if not designs or not all(isinstance(d, PIDDesign) for d in designs):
             raise ValueError(f"designs must be a non-empty sequence of PIDDesign, got "

@@ -1,4 +1,4 @@
-"""Scalar controllers as batch lanes: any :class:`adrc_mj.protocols.Controller` (a user's
+"""Scalar controllers as batch lanes: any :class:`adrc_mj.core.protocols.Controller` (a user's
 Python controller, a compiled C step) in the batch engine, one instance per lane.
 
 Each lane's step is the scalar controller's own ``step`` called with that lane's floats, so
@@ -17,7 +17,7 @@ from typing import Any
 
 import numpy as np
 
-from adrc_mj.simulate import Trajectory, describe
+from adrc_mj.simulation.simulate import Trajectory, describe
 
 __all__ = ["ScalarLanes", "FirstLane"]
 

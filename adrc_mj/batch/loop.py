@@ -1,13 +1,13 @@
 """The batch closed loop: N lanes of :func:`adrc_mj.simulate` stepped as numpy arrays.
 
-Per sample k every lane does what :class:`adrc_mj.simulate.ClosedLoop` does: the sensor
+Per sample k every lane does what :class:`adrc_mj.simulation.simulate.ClosedLoop` does: the sensor
 measures the plant output (delay, quantisation, then the noise of the lane's own seed), the
 controller computes u[k] from r[k], y_meas[k], rd[k] (reset at the first measurement), and
 the plant advances one period with u[k] and d[k] held. A lane that diverges (its controller
 or plant flags it, or a non-finite y or u) is frozen and marked; the others go on.
 
 Memory: ``keep="all"`` keeps every signal, ``(N, T)`` floats each (refused before any
-run above :func:`adrc_mj.limits.memory_budget`); ``keep="none"`` keeps none, and ``on_block`` hooks see every block of samples as the run goes (see
+run above :func:`adrc_mj.core.limits.memory_budget`); ``keep="none"`` keeps none, and ``on_block`` hooks see every block of samples as the run goes (see
 :func:`simulate_batch`), so a sweep can compute its metrics without the ``(N, T)`` arrays.
 """
 
@@ -21,11 +21,11 @@ from typing import Any, Protocol, cast, runtime_checkable
 
 import numpy as np
 
-from adrc_mj.disturbances import Disturbance
+from adrc_mj.simulation.disturbances import Disturbance
 from adrc_mj.batch.sensors import BatchSensors as _Sensors
-from adrc_mj.limits import check_kept_bytes
-from adrc_mj.signals import Scenario
-from adrc_mj.simulate import (ClosedLoop, Trajectory, change_samples, check_same_ts,
+from adrc_mj.core.limits import check_kept_bytes
+from adrc_mj.simulation.signals import Scenario
+from adrc_mj.simulation.simulate import (ClosedLoop, Trajectory, change_samples, check_same_ts,
                               describe, estimate_f)
 
 __all__ = ["BatchPlant", "BatchController", "BatchBlock", "BatchTrajectory", "SIGNALS",
@@ -36,7 +36,7 @@ __all__ = ["BatchPlant", "BatchController", "BatchBlock", "BatchTrajectory", "SI
 class BatchPlant(Protocol):
     """N sampled plants (lanes) stepped together: ``y = step(u, d)`` with arrays of shape (N,).
 
-    Lane i is one scalar :class:`adrc_mj.protocols.Plant`: ``step`` holds ``u[i]`` and
+    Lane i is one scalar :class:`adrc_mj.core.protocols.Plant`: ``step`` holds ``u[i]`` and
     ``d[i]`` over one period ``ts`` (u clipped to ``[u_min[i], u_max[i]]`` as the scalar
     plant does) and returns every lane's output after it.
 
@@ -258,12 +258,12 @@ class BatchTrajectory:
     def to_pandas(self) -> Any:
         """Every :meth:`lane` in one tidy DataFrame with a ``lane`` column (:func:`adrc_mj.
         tables.batch_frame`)."""
-        from adrc_mj.tables import batch_frame
+        from adrc_mj.simulation.tables import batch_frame
 
         return batch_frame(map(self.lane, range(self.n_lanes)), {"lane": range(self.n_lanes)})
 
     def lane(self, i: int) -> Trajectory:
-        """Lane i as the :class:`adrc_mj.simulate.Trajectory` that ``simulate`` gives (only
+        """Lane i as the :class:`adrc_mj.simulation.simulate.Trajectory` that ``simulate`` gives (only
         the samples before a divergence)."""
         if not (isinstance(i, Integral) and -self.n_lanes <= i < self.n_lanes):
             raise ValueError(f"i must be a lane index in 0..{self.n_lanes - 1}, got {i!r}")
@@ -290,7 +290,7 @@ def _cache_key(obj: Any, *extra: Any) -> Any:
 
 
 def _run_disturbances(scenarios: Sequence[Scenario], ts: float) -> list[Disturbance]:
-    """Each lane's :meth:`adrc_mj.signals.Scenario.run_disturbance` (one per distinct
+    """Each lane's :meth:`adrc_mj.simulation.signals.Scenario.run_disturbance` (one per distinct
     scenario object)."""
     made: dict[int, Disturbance] = {}
     return [made.setdefault(id(s), s.run_disturbance(ts)) for s in scenarios]
@@ -369,9 +369,9 @@ def _lanes(scenarios: Scenario | Sequence[Scenario], n: int, ts: float) -> list[
 
 
 class _LaneChanges:
-    """The lanes' plant changes (:attr:`adrc_mj.signals.Scenario.changes`) by sample: each
+    """The lanes' plant changes (:attr:`adrc_mj.simulation.signals.Scenario.changes`) by sample: each
     applied before the period of the first sample at or after its time, as in
-    :class:`adrc_mj.simulate.ClosedLoop`, through the batch plant's
+    :class:`adrc_mj.simulation.simulate.ClosedLoop`, through the batch plant's
     ``set_parameter(lanes, name, value)``."""
 
     def __init__(self, scenarios: Sequence[Scenario], plant: BatchPlant) -> None:
@@ -399,7 +399,7 @@ class _LaneChanges:
 
 def _lane_angle_terms(scenarios: Sequence[Scenario], plant: BatchPlant) -> list[tuple[int, Any]]:
     """``(lane, AngleHarmonics)`` of every angle-tied load, checked against the outputs."""
-    from adrc_mj.disturbances import angle_terms
+    from adrc_mj.simulation.disturbances import angle_terms
 
     terms = [(i, term) for i, s in enumerate(scenarios) for term in angle_terms(s.disturbance)]
     known = plant.outputs() if terms else {}
@@ -456,7 +456,7 @@ class _BatchLoop:
         return extra
 
     def run_block(self, k0: int, k1: int) -> BatchBlock:
-        """Samples k0..k1-1 of every lane (see :class:`adrc_mj.simulate.ClosedLoop`)."""
+        """Samples k0..k1-1 of every lane (see :class:`adrc_mj.simulation.simulate.ClosedLoop`)."""
         v = self._views(k0, k1)
         t = np.arange(k0, k1) * self.ts
         _inputs(self.lanes, self.disturbances, self.m, t, v["r"], v["rd"], v["d"])
@@ -562,8 +562,8 @@ def simulate_batch(controller: BatchController, plant: BatchPlant,
         ``block x N`` per signal instead of ``T x N``.
     block : int
         Samples per block (reference and disturbance are evaluated a block at a time; the
-        default is :class:`adrc_mj.simulate.ClosedLoop`'s, so even a
-        :class:`adrc_mj.signals.CallableReference` sees the same time arrays as in
+        default is :class:`adrc_mj.simulation.simulate.ClosedLoop`'s, so even a
+        :class:`adrc_mj.simulation.signals.CallableReference` sees the same time arrays as in
         ``simulate``).
 
     Returns

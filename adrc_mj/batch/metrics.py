@@ -1,6 +1,6 @@
 """Metrics of a batch of runs: each function returns one value per lane, shape (N,).
 
-Lane i's value is the scalar metric of :mod:`adrc_mj.metrics` on lane i (the same function on
+Lane i's value is the scalar metric of :mod:`adrc_mj.simulation.metrics` on lane i (the same function on
 the same samples, so the same number bit for bit, with its windows, bands and tolerances).
 A lane whose status is "diverged" gets NaN: its run stopped before the end.
 
@@ -17,7 +17,7 @@ from typing import Any
 
 import numpy as np
 
-from adrc_mj import metrics as scalar
+from adrc_mj.simulation import metrics as scalar
 
 __all__ = ["iae", "ise", "itae", "overshoot_pct", "settling_time", "u_peak",
            "total_variation", "disturbance_peak", "recovery_time", "u_noise_std", "summary"]
@@ -66,55 +66,55 @@ def _per_lane(metric: Callable[..., float], batch: Any, *args: Any,
 
 
 def iae(batch: Any, window: tuple[float, float] | None = None) -> np.ndarray:
-    """:func:`adrc_mj.metrics.iae` per lane, shape (N,)."""
+    """:func:`adrc_mj.simulation.metrics.iae` per lane, shape (N,)."""
     return _per_lane(scalar.iae, batch, window)
 
 
 def ise(batch: Any, window: tuple[float, float] | None = None) -> np.ndarray:
-    """:func:`adrc_mj.metrics.ise` per lane, shape (N,)."""
+    """:func:`adrc_mj.simulation.metrics.ise` per lane, shape (N,)."""
     return _per_lane(scalar.ise, batch, window)
 
 
 def itae(batch: Any, window: tuple[float, float] | None = None) -> np.ndarray:
-    """:func:`adrc_mj.metrics.itae` per lane, shape (N,)."""
+    """:func:`adrc_mj.simulation.metrics.itae` per lane, shape (N,)."""
     return _per_lane(scalar.itae, batch, window)
 
 
 def overshoot_pct(batch: Any, window: tuple[float, float] | None = None) -> np.ndarray:
-    """:func:`adrc_mj.metrics.overshoot_pct` per lane, shape (N,) (ValueError if a running
+    """:func:`adrc_mj.simulation.metrics.overshoot_pct` per lane, shape (N,) (ValueError if a running
     lane's reference has no step in the window)."""
     return _per_lane(scalar.overshoot_pct, batch, window)
 
 
 def settling_time(batch: Any, window: tuple[float, float] | None = None,
                   band: float = scalar.SETTLING_BAND) -> np.ndarray:
-    """:func:`adrc_mj.metrics.settling_time` per lane, shape (N,)."""
+    """:func:`adrc_mj.simulation.metrics.settling_time` per lane, shape (N,)."""
     return _per_lane(scalar.settling_time, batch, window, band)
 
 
 def u_peak(batch: Any, window: tuple[float, float] | None = None) -> np.ndarray:
-    """:func:`adrc_mj.metrics.u_peak` per lane, shape (N,)."""
+    """:func:`adrc_mj.simulation.metrics.u_peak` per lane, shape (N,)."""
     return _per_lane(scalar.u_peak, batch, window)
 
 
 def total_variation(batch: Any, window: tuple[float, float] | None = None) -> np.ndarray:
-    """:func:`adrc_mj.metrics.total_variation` per lane, shape (N,)."""
+    """:func:`adrc_mj.simulation.metrics.total_variation` per lane, shape (N,)."""
     return _per_lane(scalar.total_variation, batch, window)
 
 
 def disturbance_peak(batch: Any, t_d: float, window_end: float | None = None) -> np.ndarray:
-    """:func:`adrc_mj.metrics.disturbance_peak` per lane, shape (N,)."""
+    """:func:`adrc_mj.simulation.metrics.disturbance_peak` per lane, shape (N,)."""
     return _per_lane(scalar.disturbance_peak, batch, t_d, window_end)
 
 
 def recovery_time(batch: Any, t_d: float, window_end: float | None = None,
                   band: float = 0.02) -> np.ndarray:
-    """:func:`adrc_mj.metrics.recovery_time` per lane, shape (N,)."""
+    """:func:`adrc_mj.simulation.metrics.recovery_time` per lane, shape (N,)."""
     return _per_lane(scalar.recovery_time, batch, t_d, window_end, band)
 
 
 def u_noise_std(batch: Any, twin: Any, window: tuple[float, float] | None = None) -> np.ndarray:
-    """:func:`adrc_mj.metrics.u_noise_std` of lane i against lane i of ``twin`` (the noise-free
+    """:func:`adrc_mj.simulation.metrics.u_noise_std` of lane i against lane i of ``twin`` (the noise-free
     batch), shape (N,); NaN where either lane diverged."""
     twins = dict(_lanes(twin))
     out = []
@@ -130,7 +130,7 @@ def u_noise_std(batch: Any, twin: Any, window: tuple[float, float] | None = None
 
 
 def summary(batch: Any, **kwargs: Any) -> dict[str, np.ndarray]:
-    """:func:`adrc_mj.metrics.summary` per lane: a dict of arrays (N,), NaN where the scalar
+    """:func:`adrc_mj.simulation.metrics.summary` per lane: a dict of arrays (N,), NaN where the scalar
     summary gives None or the lane diverged; ``twin`` (a batch) gives ``u_noise_std``."""
     twin = kwargs.pop("twin", None)
     twins = dict(_lanes(twin)) if twin is not None else {}

@@ -33,7 +33,7 @@ from mujoco import batch as mjbatch
 from adrc_mj.plants.layout import Layout
 from adrc_mj.plants.mujoco_plant import BUNDLED_MODELS, MujocoPlant
 from adrc_mj.plants.parameters import axis_inertia as _axis_inertia
-from adrc_mj.validation import integer, real
+from adrc_mj.core.validation import integer, real
 
 __all__ = ["BatchMujocoPlant", "PARAMETERS", "Parameter"]
 

@@ -1,6 +1,6 @@
 """The sensor of every lane of a batch run, vectorised (:class:`BatchSensors`): delay,
 quantisation, then each lane's noise, outliers and dropouts from the scalar
-:class:`adrc_mj.sensors.Sensor`'s own streams (same draws, same order), so a lane measures
+:class:`adrc_mj.simulation.sensors.Sensor`'s own streams (same draws, same order), so a lane measures
 exactly what :func:`adrc_mj.simulate` measures."""
 
 from __future__ import annotations
@@ -11,15 +11,15 @@ from typing import cast
 
 import numpy as np
 
-from adrc_mj.sensors import FaultStream
-from adrc_mj.signals import Scenario
+from adrc_mj.simulation.sensors import FaultStream
+from adrc_mj.simulation.signals import Scenario
 
 __all__ = ["BatchSensors"]
 
 
 def _noise_stream(scenario: Scenario, ts: float) -> Iterator[float]:
     """The noise samples of ``scenario``'s sensor: the generator behind the scalar
-    :class:`adrc_mj.signals.Sensor`'s noise (its draws in its order)."""
+    :class:`adrc_mj.simulation.signals.Sensor`'s noise (its draws in its order)."""
     sensor = scenario.sensor.make(ts, scenario.rng())
     return cast(Iterator[float], getattr(sensor._noise, "__self__"))
 
@@ -30,8 +30,8 @@ def _fault_stream(scenario: Scenario, ts: float) -> FaultStream:
 
 
 class BatchSensors:
-    """The sensor of every lane (:class:`adrc_mj.signals.SensorModel`), vectorised: delay,
-    quantisation, then the noise of each lane's own :class:`adrc_mj.signals.Sensor` stream."""
+    """The sensor of every lane (:class:`adrc_mj.simulation.signals.SensorModel`), vectorised: delay,
+    quantisation, then the noise of each lane's own :class:`adrc_mj.simulation.signals.Sensor` stream."""
 
     def __init__(self, scenarios: Sequence[Scenario], ts: float) -> None:
         models = [s.sensor for s in scenarios]

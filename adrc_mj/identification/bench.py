@@ -3,7 +3,7 @@
 A *hidden rig* is a perturbed copy of a bundled model (parameters away from the nominal by
 stated factors, an input delay, Coulomb friction); :func:`bench_log` runs an input on it
 (:func:`~adrc_mj.identification.simulation.open_loop`, not the fit's residual pipeline) and
-measures its encoders as :class:`adrc_mj.signals.SensorModel` does: quantised to the
+measures its encoders as :class:`adrc_mj.simulation.signals.SensorModel` does: quantised to the
 encoder's counts, then white Gaussian noise added. The identification only ever sees the
 log; the truth stays in the :class:`HiddenRig`.
 """

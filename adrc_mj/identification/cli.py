@@ -7,7 +7,7 @@ import json
 from pathlib import Path
 from typing import Any
 
-from adrc_mj.cliformat import HelpFormatter
+from adrc_mj.io.cliformat import HelpFormatter
 
 __all__ = ["add_parsers"]
 
@@ -84,7 +84,7 @@ def _excite(args: argparse.Namespace) -> int:
 
 
 def _identify(args: argparse.Namespace) -> int:
-    from adrc_mj.atomic import check_dir_replaceable
+    from adrc_mj.core.atomic import check_dir_replaceable
     from adrc_mj.identification.fit import identify
     from adrc_mj.identification.logs import load_log
     from adrc_mj.identification.report import write_report

@@ -36,7 +36,7 @@ from adrc_mj.identification.intervals import (Combination, autocorrelation_infla
 from adrc_mj.identification.logs import MeasuredLog
 from adrc_mj.identification.params import (MAX_DELAY, PARAMETERS, RigNames, apply_values,
                                            nominal_values, parameter_names, rig_names)
-from adrc_mj.validation import integer, real
+from adrc_mj.core.validation import integer, real
 
 __all__ = ["ParameterEstimate", "Identification", "identify", "Problem"]
 

@@ -27,7 +27,7 @@ from typing import Any
 
 import numpy as np
 
-from adrc_mj.validation import real
+from adrc_mj.core.validation import real
 
 __all__ = ["MeasuredLog", "make_log", "load_log", "save_log", "MIN_SAMPLES", "UNITS"]
 
@@ -220,7 +220,7 @@ def _from_table(frame: Any, path: Path, line_offset: int | None, rate_tol: float
 
 
 def _from_recording(path: Path, run: str | None, rate_tol: float) -> MeasuredLog:
-    from adrc_mj import recording
+    from adrc_mj.io import recording
 
     runs = recording.load(path)
     labels = [r.label for r in runs]
@@ -291,7 +291,7 @@ def save_log(log: MeasuredLog, path: str | os.PathLike[str]) -> Path:
     """
     import pandas as pd
 
-    from adrc_mj.atomic import atomic_file
+    from adrc_mj.core.atomic import atomic_file
 
     columns = {"t [s]": log.t, "u [V]": log.u,
                **{f"{name} [rad]": values for name, values in log.outputs.items()}}

@@ -20,8 +20,8 @@ from typing import Any
 
 import numpy as np
 
-from adrc_mj.protocols import LinearPlant
-from adrc_mj.validation import real
+from adrc_mj.core.protocols import LinearPlant
+from adrc_mj.core.validation import real
 
 __all__ = ["Plan", "excitation", "characteristic_frequency"]
 

@@ -31,7 +31,7 @@ def write_plan(model: str | os.PathLike[str], out: str | os.PathLike[str], *, se
     """
     import pandas as pd
 
-    from adrc_mj.atomic import atomic_file, check_writable
+    from adrc_mj.core.atomic import atomic_file, check_writable
     from adrc_mj.identification.bench import bench_log, hidden_rig
     from adrc_mj.identification.logs import save_log
     from adrc_mj.identification.plan import excitation

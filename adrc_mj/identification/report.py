@@ -1,7 +1,7 @@
 """The identification's output folder: calibrated twin, numbers, figure, recording.
 
 :func:`write_report` writes, into one folder that appears whole or not at all
-(:func:`adrc_mj.atomic.atomic_dir`):
+(:func:`adrc_mj.core.atomic.atomic_dir`):
 
 - ``calibrated.xml``: the model with the identified values (:mod:`.calibrate`);
 - ``result.json``: estimates, intervals, correlation matrix, fit quality, b0 and the linear
@@ -230,7 +230,7 @@ def write_report(result: Identification, out: str | os.PathLike[str], *,
     dict
         The ``calibrated`` entry of result.json: output, b0, delay, num, den.
     """
-    from adrc_mj.atomic import atomic_dir
+    from adrc_mj.core.atomic import atomic_dir
     from adrc_mj.identification.calibrate import calibrated_xml
 
     output = output or _default_output(result)

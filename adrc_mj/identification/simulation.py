@@ -12,7 +12,7 @@ from typing import Any
 
 import numpy as np
 
-from adrc_mj.validation import real, whole_periods
+from adrc_mj.core.validation import real, whole_periods
 
 __all__ = ["open_loop", "substeps"]
 

@@ -20,9 +20,9 @@ import control
 import numpy as np
 from scipy import signal
 
-from adrc_mj.discretize import zoh
-from adrc_mj.errors import DivergenceError
-from adrc_mj.validation import FAST_REALS, limit, real, whole_periods
+from adrc_mj.kernel.discretize import zoh
+from adrc_mj.core.errors import DivergenceError
+from adrc_mj.core.validation import FAST_REALS, limit, real, whole_periods
 
 __all__ = ["LTIPlant", "PAPER_PLANTS", "paper_plant", "MAX_DELAY_SAMPLES"]
 

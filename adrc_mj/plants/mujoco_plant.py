@@ -33,7 +33,7 @@ import control
 import mujoco
 import numpy as np
 
-from adrc_mj.errors import DivergenceError
+from adrc_mj.core.errors import DivergenceError
 from adrc_mj.plants import parameters
 from adrc_mj.plants import rig
 from adrc_mj.plants.delays import delay_free, loop_delay
@@ -41,7 +41,7 @@ from adrc_mj.plants.layout import BUNDLED_MODELS, Indices, Layout, check_element
 from adrc_mj.plants.linearize import FDModel, linearize
 from adrc_mj.plants.mjcf_check import check_mjcf_file, check_timestep
 from adrc_mj.plants.rig import Rig
-from adrc_mj.validation import flag, real, whole_periods
+from adrc_mj.core.validation import flag, real, whole_periods
 
 __all__ = ["MujocoPlant", "BUNDLED_MODELS"]
 
@@ -202,7 +202,7 @@ class MujocoPlant:
     handler (:data:`LOG`, see the module docstring) and, for bad values, resetting the data
     to qpos0 at t = 0. :meth:`step` checks the counters after every control period: on any
     warning it puts the state from before that period back (time included) and raises
-    :class:`adrc_mj.errors.DivergenceError` (``cause``: the warning names, ``t``: the start
+    :class:`adrc_mj.core.errors.DivergenceError` (``cause``: the warning names, ``t``: the start
     of the period), so a run never goes on silently from a reset state. ``reset`` clears
     the counters.
     """
@@ -399,7 +399,7 @@ class MujocoPlant:
         ------
         ValueError
             ``u`` or ``d`` is not a finite real number (nothing is applied).
-        adrc_mj.errors.DivergenceError
+        adrc_mj.core.errors.DivergenceError
             MuJoCo warned during the period (see the class Notes); the plant keeps the state
             it had before this call.
         """

@@ -1,4 +1,4 @@
-"""Plant parameters changed during a run (:class:`adrc_mj.disturbances.PlantChange`).
+"""Plant parameters changed during a run (:class:`adrc_mj.simulation.disturbances.PlantChange`).
 
 :func:`set_parameter` writes the compiled ``MjModel`` of a
 :class:`~adrc_mj.plants.mujoco_plant.MujocoPlant` in place; :func:`restore` (called by the
@@ -13,7 +13,7 @@ import mujoco
 import numpy as np
 
 from adrc_mj.plants.layout import Indices, Layout
-from adrc_mj.validation import real
+from adrc_mj.core.validation import real
 
 __all__ = ["RUN_PARAMETERS", "ChangeablePlant", "axis_inertia", "nominal", "change_model", "set_parameter",
            "restore"]

@@ -15,25 +15,24 @@ import importlib
 from typing import TYPE_CHECKING, Any
 
 import adrc_mj.envs  # noqa: F401  (registration only; imports gymnasium, not mujoco)
-# the function simulate shares its name with its module: bound here, once the module is
-# imported, so that importing adrc_mj.simulation.simulate later cannot rebind it (numpy only)
+# the function simulate, bound here once (numpy only); its module is adrc_mj.simulation.simulate
 from adrc_mj.simulation.simulate import Trajectory, simulate
 
 if TYPE_CHECKING:  # what __getattr__ returns, for type checkers
     __version__: str
-    from adrc_mj.linear import analysis, assistant, transfer
-    from adrc_mj.simulation import metrics, signals
     from adrc_mj.agents import policies
-    from adrc_mj.kernel import tuning
-    from adrc_mj.linear.assistant import TuningReport, tune
+    from adrc_mj.agents.policies import run_episode
     from adrc_mj.batch import BatchTrajectory, simulate_batch
-    from adrc_mj.kernel.controllers import PID, ErrorADRC, OutputADRC
-    from adrc_mj.kernel.design import ADRCDesign
     from adrc_mj.core.errors import DivergenceError
     from adrc_mj.identification.fit import identify
-    from adrc_mj.agents.policies import run_episode
+    from adrc_mj.kernel import tuning
+    from adrc_mj.kernel.controllers import PID, ErrorADRC, OutputADRC
+    from adrc_mj.kernel.design import ADRCDesign
+    from adrc_mj.linear import analysis, assistant, transfer
+    from adrc_mj.linear.assistant import TuningReport, tune
     from adrc_mj.linear.tf_controller import TransferFunctionADRC
     from adrc_mj.linear.transfer import transfer_functions
+    from adrc_mj.simulation import metrics, signals
 
 #: Public name -> module that defines it.
 _ATTRIBUTES = {
@@ -45,8 +44,13 @@ _ATTRIBUTES = {
     "tune": "adrc_mj.linear.assistant", "TuningReport": "adrc_mj.linear.assistant",
     "identify": "adrc_mj.identification.fit",
 }
-#: Submodules reachable as attributes of the package.
-_SUBMODULES = ("analysis", "assistant", "metrics", "policies", "signals", "transfer", "tuning")
+#: Submodules reachable as attributes of the package -> their module.
+_SUBMODULES = {
+    "analysis": "adrc_mj.linear.analysis", "assistant": "adrc_mj.linear.assistant",
+    "metrics": "adrc_mj.simulation.metrics", "policies": "adrc_mj.agents.policies",
+    "signals": "adrc_mj.simulation.signals", "transfer": "adrc_mj.linear.transfer",
+    "tuning": "adrc_mj.kernel.tuning",
+}
 
 __all__ = ["Trajectory", "simulate", "__version__", *_ATTRIBUTES, *_SUBMODULES]
 
@@ -61,7 +65,7 @@ def __getattr__(name: str) -> Any:
     elif name in _ATTRIBUTES:
         value = getattr(importlib.import_module(_ATTRIBUTES[name]), name)
     elif name in _SUBMODULES:
-        value = importlib.import_module(f"adrc_mj.{name}")
+        value = importlib.import_module(_SUBMODULES[name])
     else:
         raise AttributeError(f"module {__name__!r} has no attribute {name!r}")
     globals()[name] = value

@@ -40,7 +40,8 @@
     ctrlrange          = -10 10 V                    [AMP]; the motor's nominal voltage is 6 V
     encoder            2 pi / 4096 rad per count     [SRV02] 1024 lines in quadrature. MuJoCo
                                                      sensors are ideal: quantize in the
-                                                     sensor model (adrc_mj.simulation.signals.SensorModel)
+                                                     sensor model
+                                                     (adrc_mj.simulation.sensors.SensorModel)
   Not modelled: motor and gearbox efficiencies (eta_m 0.69, eta_g 0.90 [SRV02]): the native
   dcmotor has one motor constant, and the test-bed's analytic model uses Kt = Ke.
 

@@ -2,9 +2,10 @@
 targets, against the search it replaced (commit f357aec: a 40-point omega_cl grid per k_eso,
 local refinement), run side by side in this process, interleaved.
 
-The baseline's sources are read with ``git show f357aec:adrc_mj/linear/assistant.py`` (and its
-``loopscreen.py``) and imported as a private package that uses the installed adrc_mj for
-everything else. Writes ``scripts/benchmark_tune_results.json`` and prints the times (best
+The baseline's ``assistant.py`` and ``loopscreen.py`` (top-level modules of adrc_mj then) are
+read with ``git show`` and imported as a private package that uses the installed adrc_mj for
+everything else (their flat imports pointed at today's packages). Writes
+``scripts/benchmark_tune_results.json`` and prints the times (best
 and median of the repeats, wall and process CPU time, s; both searches use one BLAS thread, so
 the CPU time is what a quiet machine's wall time would be) and the ratio; also the tuning each
 returns.
@@ -19,6 +20,7 @@ import importlib.util
 import json
 import os
 import platform
+import re
 import statistics
 import subprocess
 import sys
@@ -28,8 +30,19 @@ from pathlib import Path
 from typing import Any
 
 BASELINE = "f357aec"
+#: The packages that hold the baseline's flat modules today (issue 21's layout).
+PACKAGES = ("core", "kernel", "linear", "simulation", "agents", "studies", "io")
 ROOT = Path(__file__).resolve().parents[1]
 RESULTS = Path(__file__).with_name("benchmark_tune_results.json")
+
+
+def _today(match: re.Match[str]) -> str:
+    """``adrc_mj.X`` (or ``from adrc_mj import X``) as the path of module X today."""
+    name = match.group(2)
+    for package in PACKAGES:
+        if importlib.util.find_spec(f"adrc_mj.{package}.{name}") is not None:
+            return f"adrc_mj.{package}{match.group(1)}{name}"
+    return match.group(0)
 
 
 def baseline_tune() -> Any:
@@ -42,7 +55,8 @@ def baseline_tune() -> Any:
         source = subprocess.run(["git", "-C", str(ROOT), "show",
                                  f"{BASELINE}:adrc_mj/{name}.py"],
                                 capture_output=True, text=True, check=True).stdout
-        source = source.replace("from adrc_mj.linear.loopscreen", "from adrc_mj_baseline.loopscreen")
+        source = re.sub(r"\badrc_mj(\.| import )(\w+)", _today, source)
+        source = source.replace("adrc_mj.linear.loopscreen", "adrc_mj_baseline.loopscreen")
         (package / f"{name}.py").write_text(source)
     sys.path.insert(0, str(folder))
     spec = importlib.util.find_spec("adrc_mj_baseline.assistant")

@@ -114,6 +114,14 @@ def _add_compare(sub: argparse._SubParsersAction[argparse.ArgumentParser]) -> No
                    "N theta + P_i) with theta the angle output NAME (rad; the motor angle if "
                    "not given). Random forms draw from the run's seed. Example: --loads "
                    "5:0.05,15:-0.05 --loads ou:std=0.02,tau=0.2")
+    p.add_argument("--scenario", default=None, metavar="FILE.toml",
+                   help="the scenario from a TOML file (every part optional, each replacing "
+                   "the plant's default; the options above and below override it): duration "
+                   "(s); [reference] steps = [[t, level], ..] (s, output unit), tau (s); "
+                   "[loads] steps = [[t, increment], ..] (s, d) and a table per load model "
+                   "([loads.ou] std = .., tau = .., with the keys of --loads); [sensor] "
+                   "noise_std, noise_start, resolution, [sensor.outliers], [sensor.dropouts] "
+                   "(keys of --sensor); [[plant_change]] parameter, value, time, relative")
     p.add_argument("--sensor", action="append", default=[], metavar="FAULT",
                    help="sensor faults, repeatable: outliers:rate=R,std=S single-sample spikes "
                    "N(0, S^2) (output unit) at Poisson rate R (1/s); dropouts:rate=R,length=L "
@@ -186,25 +194,28 @@ def _pairs(text: str | None, name: str) -> tuple[tuple[float, ...] | None,
     return tuple(times), tuple(values)
 
 
-def _loads(args: argparse.Namespace) -> tuple[Any, Any, Any]:
-    """``(load_times, loads, models)`` of the ``--loads`` values (None each: the model's)."""
-    if args.loads is None:
-        return None, None, None
+def _scenario_options(args: argparse.Namespace) -> dict[str, Any]:
+    """compare's scenario fields of :class:`adrc_mj.studies.compare.CompareConfig`: those of
+    ``--scenario FILE``, overridden by every scenario option given (None: the model's)."""
     from adrc_mj.studies.registry import MODELS
 
     outputs = getattr(MODELS.get(args.plant), "outputs", ())
     angle = next((o for o in ("motor_angle", "angle") if o in outputs), "angle")
-    times: list[float] = []
-    levels: list[float] = []
-    models = []
-    for text in args.loads:
-        term = scenario_text.load_term(text, "--loads", angle_output=angle)
-        if isinstance(term, tuple):
-            times += term[0]
-            levels += term[1]
-        else:
-            models.append(term)
-    return tuple(times), tuple(levels), tuple(models)
+    values = ({} if args.scenario is None else
+              scenario_text.scenario_file(args.scenario, angle_output=angle))
+    step_times, step_levels = _pairs(args.steps, "--steps")
+    load_times, loads, models = (None, None, None) if args.loads is None else \
+        scenario_text.loads_of(args.loads, "--loads", angle_output=angle)
+    resolution = args.resolution
+    if args.encoder_counts is not None:
+        resolution = 2 * math.pi / integer("--encoder-counts", args.encoder_counts, 1)
+    given = dict(duration=args.duration, step_times=step_times, step_levels=step_levels,
+                 step_tau=args.step_tau, load_times=load_times, loads=loads,
+                 disturbances=models, noise_std=args.noise_std, noise_start=args.noise_start,
+                 resolution=resolution, **scenario_text.sensor_faults(args.sensor),
+                 changes=tuple(scenario_text.plant_change(text) for text in args.plant_change)
+                 or None)
+    return values | {key: value for key, value in given.items() if value is not None}
 
 
 def _as_typed(err: ValueError, args: argparse.Namespace) -> ValueError:
@@ -234,20 +245,10 @@ def _resolve_compare(args: argparse.Namespace) -> ResolvedCompare:
     from adrc_mj.studies.compare import CompareConfig, resolve
     from adrc_mj.kernel.design import case_label
 
-    step_times, step_levels = _pairs(args.steps, "--steps")
-    load_times, loads, models = _loads(args)
-    faults = scenario_text.sensor_faults(args.sensor)
-    changes = tuple(scenario_text.plant_change(text) for text in args.plant_change)
-    resolution = args.resolution
-    if args.encoder_counts is not None:
-        resolution = 2 * math.pi / integer("--encoder-counts", args.encoder_counts, 1)
     config = CompareConfig(
         plant=args.plant, output=args.output, structures=tuple(args.structures),
         order=args.order, omega_cl=args.omega_cl, k_eso=args.k_eso, b0=args.b0, ts=args.ts,
-        duration=args.duration, step_times=step_times, step_levels=step_levels,
-        step_tau=args.step_tau, load_times=load_times, loads=loads, disturbances=models,
-        changes=changes or None, **faults, noise_std=args.noise_std,
-        noise_start=args.noise_start, resolution=resolution, seed=args.seed,
+        **_scenario_options(args), seed=args.seed,
         seeds=args.seeds, rate_limit=args.rate_limit, form=args.form,
         c_controllers=tuple(map(str, args.c_controller)), c_delay=args.c_delay,
         controllers=tuple(args.controller),

@@ -3,8 +3,10 @@
 naming the option as typed, the value and the allowed forms, and a refused run creates
 nothing; a short compare run carries every model into its JSON and its recording."""
 
+import argparse
 import json
 import math
+from pathlib import Path
 
 import numpy as np
 import pytest
@@ -55,6 +57,8 @@ def test_steps_keep_their_old_form_and_plant_changes_parse():
     (["--plant-change", "load_inertia=2"], ["--plant-change 'load_inertia=2'",
                                             "NAME=xFACTOR@T"]),
     (["--plant-change", "mass=2@1"], ["parameter must be one of", "'mass'"]),
+    (["--plant-change", "friction=0.1@30"],
+     ["--plant-change must happen in [0, --duration = 20.0 s), got times [30.0] s"]),
     (["--plant", "GP2", "--plant-change", "friction=0.1@1"],
      ["--plant-change needs a MuJoCo plant"]),
 ])
@@ -122,3 +126,45 @@ def test_compare_runs_the_new_models_into_json_and_recording(tmp_path, capsys):
     k = np.rint(np.array(drawn["sim_time"]) * 1e-9 / 1e-3).astype(int)
     np.testing.assert_array_equal(np.array(drawn["Scalars:scalars"], dtype=float)[:, 0],
                                   run.d[k])
+
+
+EXAMPLE = Path(__file__).resolve().parents[1] / "scripts" / "scenarios" / "ou_inertia.toml"
+
+
+def scenario_options(argv):
+    from adrc_mj import cli
+
+    (sub,) = [a for a in cli.build_parser()._actions if isinstance(a, argparse._SubParsersAction)]
+    return cli._scenario_options(sub.choices["compare"].parse_args(argv))
+
+
+def test_the_scenario_file_says_what_the_options_say():
+    options = ["--duration", "20", "--steps", "0:1,10:0", "--step-tau", "0.3",
+               "--loads", "5:0.05,15:-0.05", "--loads", "ou:std=0.02,tau=0.2",
+               "--noise-std", "2e-4", "--encoder-counts", "4096",
+               "--sensor", "outliers:rate=1,std=0.01", "--plant-change", "load_inertia=x2@12"]
+    from_file = scenario_options(["--scenario", str(EXAMPLE)])
+    assert from_file == scenario_options(options)
+    # an option overrides the file's part; the rest stays the file's
+    mixed = scenario_options(["--scenario", str(EXAMPLE), "--loads", "", "--duration", "15"])
+    assert mixed == {**from_file, "load_times": (), "loads": (), "disturbances": (),
+                     "duration": 15.0}
+
+
+@pytest.mark.parametrize("text, shown", [
+    ("speed = 1\n", "has unknown key(s) ['speed']; allowed: duration, reference"),
+    ("[loads.ou]\nstd = 0.1\n", "[loads.ou]: ou needs tau"),
+    ("[reference]\nsteps = [[0, 'a']]\n", "[reference] steps must be a list of [time, value]"),
+    ("[[plant_change]]\nparameter = 'mass'\nvalue = 1\ntime = 1\n", "parameter must be one of"),
+    ("[sensor]\nnoise_std = -1\n", "[sensor] noise_std must be a finite number >= 0"),
+    ("duration = [\n", "cannot read it"),
+])
+def test_a_bad_scenario_file_is_refused_naming_it_and_creates_nothing(tmp_path, capsys, text,
+                                                                       shown):
+    path = tmp_path / "bad.toml"
+    path.write_text(text)
+    out = tmp_path / "out"
+    assert main(["compare", "--scenario", str(path), "--out", str(out), "--quiet"]) == 2
+    err = capsys.readouterr().err
+    assert f"--scenario '{path}'" in err and shown in err, err
+    assert not out.exists()

@@ -16,7 +16,7 @@ __all__ = ["HelpFormatter", "VersionAction", "add_quiet", "as_typed", "package_v
 ALIASES = {"label": ("structures", "structure"), "structure": ("structures",),
            "tau": ("step_tau",), "step_times": ("steps",), "load_times": ("loads",),
            "phase_margin_deg": ("pm",), "gain_margin_db": ("gm_db",),
-           "u_noise_std": ("u_noise",), "control_dt": ("ts",)}
+           "u_noise_std": ("u_noise",), "control_dt": ("ts",), "changes": ("plant_change",)}
 SUFFIX = {"step_times": " times", "load_times": " times", "label": " label"}
 
 

@@ -73,6 +73,10 @@ class ScenarioSpec:
             raise ValueError("step_times must hold at least one reference step, got none")
         object.__setattr__(self, "disturbances", tuple(self.disturbances))
         object.__setattr__(self, "changes", check_changes(self.changes))
+        late = [c.time for c in self.changes if not c.time < self.duration]
+        if late:
+            raise ValueError(f"changes must happen in [0, duration = {self.duration} s), got "
+                             f"times {late} s")
 
     def disturbance(self) -> Disturbance:
         """The load: the steps, plus the models of ``disturbances`` (a Sum: part 0 the

@@ -18,12 +18,13 @@ import dataclasses
 from collections.abc import Callable, Mapping
 from typing import Any
 
+from adrc_mj.core.validation import real
 from adrc_mj.simulation.disturbances import (AngleHarmonics, Disturbance, OrnsteinUhlenbeck, Periodic,
                                   PlantChange, RandomSteps, Ramp)
 
-__all__ = ["LOAD_FORMS", "SENSOR_FORMS", "load_model", "load_term", "sensor_faults",
+__all__ = ["LOAD_FORMS", "SENSOR_FORMS", "load_model", "load_term", "loads_of", "sensor_faults",
            "plant_change", "change_from_table", "load_text", "loads_usage", "CHANGE_FORM",
-           "parameter_names", "table_values", "models_of"]
+           "parameter_names", "table_values", "models_of", "scenario_file"]
 
 
 @dataclasses.dataclass(frozen=True)
@@ -223,6 +224,23 @@ def load_term(text: str, option: str = "--loads", **context: Any
                       **context)
 
 
+def loads_of(texts: list[str], option: str = "--loads", **context: Any
+             ) -> tuple[tuple[float, ...], tuple[float, ...], tuple[Disturbance, ...]]:
+    """``(load_times, loads, models)`` of several ``--loads`` values (:func:`load_term`):
+    the steps of all of them together and the models in their order."""
+    times: list[float] = []
+    levels: list[float] = []
+    models = []
+    for text in texts:
+        term = load_term(text, option, **context)
+        if isinstance(term, tuple):
+            times += term[0]
+            levels += term[1]
+        else:
+            models.append(term)
+    return tuple(times), tuple(levels), tuple(models)
+
+
 def load_model(kind: str, raw: Mapping[str, Any], where: str, **context: Any) -> Disturbance:
     """The load model ``kind`` of :data:`LOAD_FORMS` with parameters ``raw`` (TOML values or
     strings); a refusal names ``where``."""
@@ -365,3 +383,90 @@ def models_of(values: Mapping[str, Any], angle_output: str = "angle",
             raise ValueError(f"{where}: unknown kind {kind!r}; allowed: "
                              f"{', '.join([*LOAD_FORMS, *SENSOR_FORMS, 'plant_change'])}")
     return tuple(loads), faults, tuple(changes)
+
+
+# --- compare's scenario file ------------------------------------------------------------------
+
+#: The tables and keys of a scenario file (:func:`scenario_file`).
+FILE_KEYS = {"": ("duration", "reference", "loads", "sensor", "plant_change"),
+             "reference": ("steps", "tau"), "loads": ("steps", *LOAD_FORMS),
+             "sensor": ("noise_std", "noise_start", "resolution", *SENSOR_FORMS)}
+
+
+def _pairs_of(raw: Any, where: str) -> tuple[tuple[float, ...], tuple[float, ...]]:
+    """``[[t, x], ...]`` as (times, values)."""
+    if not isinstance(raw, list) or not all(
+            isinstance(p, list) and len(p) == 2 and all(
+                isinstance(v, (int, float)) and not isinstance(v, bool) for v in p) for p in raw):
+        raise ValueError(f"{where} must be a list of [time, value] pairs of numbers, got {raw!r}")
+    return tuple(float(p[0]) for p in raw), tuple(float(p[1]) for p in raw)
+
+
+def _table(doc: Any, name: str, where: str) -> dict[str, Any]:
+    """``doc`` checked as the table ``name`` of a scenario file (known keys only)."""
+    if not isinstance(doc, Mapping):
+        raise ValueError(f"{where} must be a table, got {doc!r}")
+    unknown = sorted(set(doc) - set(FILE_KEYS[name]))
+    if unknown:
+        raise ValueError(f"{where} has unknown key(s) {unknown}; allowed: "
+                         f"{', '.join(FILE_KEYS[name])}")
+    return dict(doc)
+
+
+def scenario_file(path: str, option: str = "--scenario", **context: Any) -> dict[str, Any]:
+    """The :class:`adrc_mj.studies.compare.CompareConfig` scenario fields a TOML scenario file
+    gives: ``duration`` (s); ``[reference]`` ``steps = [[t, level], ...]`` (s, output unit),
+    ``tau`` (s); ``[loads]`` ``steps = [[t, increment], ...]`` (s, d) and one table per load
+    model (``[loads.ou]``, ``[loads.sine]``, ... with the keys of ``--loads``);
+    ``[sensor]`` ``noise_std``, ``noise_start``, ``resolution`` and ``[sensor.outliers]``,
+    ``[sensor.dropouts]``; ``[[plant_change]]`` tables ``{parameter, value, time[,
+    relative]}``. A table given replaces the plant's default of it (``[loads]``: the load
+    steps and models together); a refusal names the option, the file and the table."""
+    import tomllib
+
+    where = f"{option} {path!r}"
+    try:
+        with open(path, "rb") as f:
+            doc = _table(tomllib.load(f), "", where)
+    except (OSError, tomllib.TOMLDecodeError) as err:
+        raise ValueError(f"{where}: cannot read it: {err}") from None
+    out: dict[str, Any] = {}
+    if "duration" in doc:
+        out["duration"] = real(f"{where}: duration (s)", doc["duration"], positive=True)
+    if "reference" in doc:
+        ref = _table(doc["reference"], "reference", f"{where} [reference]")
+        if "steps" in ref:
+            out["step_times"], out["step_levels"] = _pairs_of(ref["steps"],
+                                                              f"{where} [reference] steps")
+        if "tau" in ref:
+            out["step_tau"] = real(f"{where} [reference] tau (s)", ref["tau"], positive=True)
+    if "loads" in doc:
+        loads = _table(doc["loads"], "loads", f"{where} [loads]")
+        out["load_times"], out["loads"] = _pairs_of(loads.pop("steps", []),
+                                                    f"{where} [loads] steps")
+        out["disturbances"] = tuple(load_model(kind, _table_of(raw, f"{where} [loads.{kind}]"),
+                                               f"{where} [loads.{kind}]", **context)
+                                    for kind, raw in loads.items())
+    if "sensor" in doc:
+        sensor = _table(doc["sensor"], "sensor", f"{where} [sensor]")
+        for kind in SENSOR_FORMS:
+            if kind in sensor:
+                raw = _table_of(sensor.pop(kind), f"{where} [sensor.{kind}]")
+                out.update(_build(SENSOR_FORMS, kind, raw, f"{where} [sensor.{kind}]", {}))
+        out.update({key: real(f"{where} [sensor] {key}", value, nonnegative=key != "noise_start")
+                    for key, value in sensor.items()})
+    changes = doc.get("plant_change", [])
+    if not isinstance(changes, list):
+        raise ValueError(f"{where}: plant_change must be [[plant_change]] tables, got "
+                         f"{changes!r}")
+    if changes:
+        out["changes"] = tuple(change_from_table(_table_of(c, f"{where} [[plant_change]]"),
+                                                 f"{where} [[plant_change]] {i}")
+                               for i, c in enumerate(changes))
+    return out
+
+
+def _table_of(raw: Any, where: str) -> Mapping[str, Any]:
+    if not isinstance(raw, Mapping):
+        raise ValueError(f"{where} must be a table of KEY = VALUE, got {raw!r}")
+    return raw

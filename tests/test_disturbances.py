@@ -307,3 +307,39 @@ def test_plant_changes_in_simulate_batch_equal_simulate_bitwise():
     again = simulate_batch(BatchPID([20.0] * 4, [5.0] * 4, [1.0] * 4, **pid), lanes,
                            scenarios[3])  # reset put every lane back on its compiled model
     assert all(np.array_equal(again.lane(i).y, y[3]) for i in range(4))
+
+
+KINDS = {  # each model alone, as compare runs it (two lanes of two seeds, MuJoCo batch)
+    "ou": dict(disturbance=D.OrnsteinUhlenbeck(0.0, 0.02, 0.1)),
+    "sine": dict(disturbance=D.Periodic(3.0, (0.02, 0.01), (1, 3), (0.0, 0.4), 0.01)),
+    "ramp": dict(disturbance=D.Ramp(0.05, 0.1, 0.4)),
+    "random-steps": dict(disturbance=D.RandomSteps(8.0, (-0.05, 0.05), 0.05)),
+    "cogging": dict(disturbance=D.AngleHarmonics("motor_angle", 12, (0.01,), (1,))),
+    "outliers+dropouts": dict(sensor=S.SensorModel(noise_std=2e-4, outlier_rate=20.0,
+                                                   outlier_std=0.01, dropout_rate=5.0,
+                                                   dropout_length=0.01)),
+    "plant change": dict(changes=(D.PlantChange(0.25, "load_inertia", 1.5, relative=True),)),
+}
+
+
+@pytest.mark.parametrize("kind", sorted(KINDS))
+def test_each_model_in_the_mujoco_batch_equals_simulate_bitwise(kind):
+    """eADRC on the two-mass rig (the compare default's order 1 tuning rounded): every lane of
+    simulate_batch on BatchMujocoPlant equals simulate on MujocoPlant, sample for sample."""
+    from adrc_mj.batch.mujoco import BatchMujocoPlant
+    from adrc_mj.kernel.design import ADRCDesign
+    from adrc_mj.plants.mujoco_plant import MujocoPlant
+
+    design = ADRCDesign.from_label("eADRC", 1, 4.5, 6.0, 6.5, 1e-3, u_min=-10.0, u_max=10.0)
+    scenarios = [S.Scenario(S.FilteredSteps((0.0,), (1.0,), tau=0.1, filter_order=1), 0.5,
+                            seed=seed, **KINDS[kind]) for seed in (1, 2)]
+    batch = simulate_batch(design.batch(2), BatchMujocoPlant("two_mass", output="load_angle",
+                                                             n_lanes=2), scenarios)
+    plant = MujocoPlant("two_mass", output="load_angle")
+    for i, s in enumerate(scenarios):
+        ref = simulate(design.controller(), plant, s)
+        lane = batch.lane(i)
+        for name in ("y", "y_meas", "u", "d"):
+            assert np.array_equal(getattr(lane, name), getattr(ref, name)), (kind, i, name)
+    if kind in ("ou", "random-steps", "outliers+dropouts"):  # drawn from the seed
+        assert not np.array_equal(batch.lane(0).y_meas, batch.lane(1).y_meas)

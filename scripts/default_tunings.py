@@ -1,7 +1,7 @@
 """Metrics that the default tunings reach, as quoted in the README.
 
 1. Each gymnasium env on its default task, driven by ADRC (oADRC-A, oADRC-B, eADRC) and PID
-   policies at ``adrc_mj.agents.policies.default_tuning`` (the tuning assistant's design for
+   policies at ``adrc_mj.studies.registry.default_tuning`` (the tuning assistant's design for
    ``adrc_mj.studies.registry.DESIGN_TARGETS``), averaged over seeds 0-4.
 2. The MuJoCo plants in closed loop through ``simulate`` (the configurations of the
    closed-loop tests of tests/test_mujoco_plant.py: DC-motor speed with order 1, angle and
@@ -27,7 +27,8 @@ from adrc_mj.simulation import metrics
 from adrc_mj.envs import ENV_MODELS
 from adrc_mj.envs.tasks import TASKS
 from adrc_mj.plants import MujocoPlant
-from adrc_mj.agents.policies import ADRCPolicy, PIDPolicy, default_tuning, run_episode
+from adrc_mj.agents.policies import ADRCPolicy, PIDPolicy, run_episode
+from adrc_mj.studies.registry import default_tuning
 from adrc_mj.simulation.signals import FilteredStep, Scenario, StepDisturbance
 
 OUT = Path(__file__).with_name("default_tunings.json")

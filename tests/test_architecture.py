@@ -1,7 +1,9 @@
-"""The project's import graph has no cycle (an import at any nesting level counts)."""
+"""The project's import graph has no cycle (an import at any nesting level counts), nor has
+the graph of its concept packages, whose floors are those README.md states."""
 
 import ast
 import pathlib
+import re
 
 import pytest
 
@@ -9,6 +11,8 @@ ROOT = pathlib.Path(__file__).resolve().parents[1]
 #: folder -> dotted package name, as pyproject's package-dir installs them
 PACKAGES = {ROOT / "adrc_mj": "adrc_mj", ROOT / "models": "adrc_mj.models",
             ROOT / "envs": "adrc_mj.envs"}
+#: Top-level modules that belong to the ``cli`` floor.
+CLI_MODULES = ("cli", "export_cli")
 
 
 def module_files(packages):
@@ -83,6 +87,43 @@ def find_cycle(graph):
     return None
 
 
+def concept_package(module, root="adrc_mj"):
+    """The concept package of a module: ``adrc_mj.kernel.design`` -> ``kernel``, the top-level
+    ``cli`` modules -> ``cli``, the package ``adrc_mj`` itself (its public names) -> ``adrc_mj``."""
+    parts = module.split(".")
+    if parts == [root]:
+        return root
+    return "cli" if parts[1] in CLI_MODULES else parts[1]
+
+
+def package_graph(graph, root="adrc_mj"):
+    """``{package: {package it imports: [(module, imported module), ...]}}`` from the module
+    graph, without the imports inside a package."""
+    packages = {}
+    for module, imported in graph.items():
+        a = concept_package(module, root)
+        edges = packages.setdefault(a, {})
+        for other in sorted(imported):
+            b = concept_package(other, root)
+            if b != a:
+                edges.setdefault(b, []).append((module, other))
+    return packages
+
+
+def floors_upward(packages, floors):
+    """The imports that do not go to a lower floor: ``(package, package, its module imports)``."""
+    return [(a, b, why) for a, edges in sorted(packages.items()) for b, why in sorted(edges.items())
+            if floors.index(b) >= floors.index(a)]
+
+
+def readme_floors():
+    """The floor order of README.md's Layout section, bottom to top."""
+    found = re.search(r"^Floors, bottom to top: (.*?)\.$", (ROOT / "README.md").read_text(),
+                      re.M | re.S)
+    assert found, "README.md states no floors"
+    return re.findall(r"`(\w+)`", found.group(1))
+
+
 def test_the_checker_finds_a_nested_relative_cycle(tmp_path):
     pkg = tmp_path / "pkg"
     (pkg / "sub").mkdir(parents=True)
@@ -103,6 +144,40 @@ def test_the_project_has_no_import_cycle():
     assert len(graph) > 20  # the walk saw the project
     cycle = find_cycle(graph)
     assert cycle is None, "import cycle: " + " -> ".join(cycle)
+
+
+def test_the_package_checker_finds_a_cycle_and_an_import_up(tmp_path):
+    pkg = tmp_path / "pkg"
+    for sub in ("low", "high"):
+        (pkg / sub).mkdir(parents=True)
+        (pkg / sub / "__init__.py").write_text("")
+    (pkg / "__init__.py").write_text("")
+    (pkg / "high" / "b.py").write_text("from pkg.low import a\n")
+    (pkg / "low" / "a.py").write_text("def f():\n    from ..high import b\n")  # lazy, relative
+    (pkg / "low" / "c.py").write_text("from pkg.low import a\n")  # inside a package: no edge
+    packages = package_graph(import_graph({pkg: "pkg"}), root="pkg")
+    assert packages["low"] == {"high": [("pkg.low.a", "pkg.high.b")]}
+    assert set(find_cycle({a: set(e) for a, e in packages.items()})) == {"low", "high"}
+    assert floors_upward(packages, ["low", "high", "pkg"]) == [
+        ("low", "high", [("pkg.low.a", "pkg.high.b")])]
+    (pkg / "low" / "a.py").write_text("def f():\n    pass\n")
+    packages = package_graph(import_graph({pkg: "pkg"}), root="pkg")
+    assert find_cycle({a: set(e) for a, e in packages.items()}) is None
+    assert floors_upward(packages, ["low", "high", "pkg"]) == []
+    assert floors_upward(packages, ["high", "low", "pkg"]) == [
+        ("high", "low", [("pkg.high.b", "pkg.low.a")])]
+
+
+def test_the_concept_packages_keep_the_floors_of_the_readme():
+    """Every package imports only packages of lower floors (so there is no package cycle);
+    the package ``adrc_mj`` itself, which re-exports the public names, is above them all."""
+    floors = readme_floors()
+    packages = package_graph(import_graph(PACKAGES))
+    assert set(packages) == {*floors, "models", "adrc_mj"}, "a package without a floor"
+    assert find_cycle({a: set(e) for a, e in packages.items()}) is None
+    up = floors_upward(packages, ["models", *floors, "adrc_mj"])
+    assert up == [], "imports that go up a floor: " + "; ".join(
+        f"{a} -> {b} ({', '.join(f'{m} imports {o}' for m, o in why)})" for a, b, why in up)
 
 
 @pytest.mark.parametrize("path", sorted(module_files(PACKAGES).values()), ids=str)

@@ -21,7 +21,8 @@ import adrc_mj.envs
 from adrc_mj.envs.tracking import RandomLoadSteps, TrackingEnv
 from adrc_mj.core.errors import DivergenceError
 from adrc_mj.plants.mujoco_plant import MujocoPlant
-from adrc_mj.agents.policies import ADRCPolicy, default_tuning, run_episode
+from adrc_mj.agents.policies import ADRCPolicy, run_episode
+from adrc_mj.studies.registry import default_tuning
 from adrc_mj.simulation.signals import (CallableReference, FilteredSteps, MotionProfile, Sine,
                              StepDisturbance)
 from adrc_mj.simulation.simulate import simulate

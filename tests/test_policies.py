@@ -40,7 +40,8 @@ from adrc_mj.simulation import metrics
 from adrc_mj.studies import registry
 from adrc_mj.kernel.controllers import PID, ErrorADRC, OutputADRC
 from adrc_mj.core.errors import DivergenceError
-from adrc_mj.agents.policies import ADRCPolicy, PIDPolicy, default_tuning, run_episode
+from adrc_mj.agents.policies import ADRCPolicy, PIDPolicy, run_episode
+from adrc_mj.studies.registry import default_tuning
 from adrc_mj.simulation.signals import StepDisturbance
 from adrc_mj.simulation.simulate import Trajectory
 

@@ -6,7 +6,6 @@ import gymnasium as gym
 import pytest
 
 import adrc_mj.envs  # noqa: F401  (registers the env ids)
-from adrc_mj.agents import policies
 from adrc_mj.studies import registry
 from adrc_mj.plants import LTIPlant, MujocoPlant, paper_plant
 from adrc_mj.plants.mujoco_plant import BUNDLED_MODELS
@@ -92,11 +91,6 @@ def test_nominal_tunings_are_the_assistants_design_for_the_stated_targets():
             report.order, report.omega_cl, report.k_eso, report.b0)
         old = registry.BandwidthRule()(plant)
         assert (tuning.kp, tuning.ki, tuning.kd) == (old.kp, old.ki, old.kd)
-
-
-def test_policies_keeps_default_tuning_importable():
-    assert policies.default_tuning is registry.default_tuning
-    assert policies.DefaultTuning is registry.DefaultTuning
 
 
 def test_bad_names_outputs_and_orders_are_refused():

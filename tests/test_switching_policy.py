@@ -5,7 +5,8 @@ import numpy as np
 import pytest
 
 import adrc_mj  # noqa: F401  (registers the envs)
-from adrc_mj.agents.policies import ADRCPolicy, PIDPolicy, SwitchingPolicy, default_tuning, run_episode
+from adrc_mj.agents.policies import ADRCPolicy, PIDPolicy, SwitchingPolicy, run_episode
+from adrc_mj.studies.registry import default_tuning
 
 
 @pytest.fixture(scope="module")

@@ -185,7 +185,7 @@ def test_discrete_tfs_are_impulse_responses_of_output_adrc(n, observer):
     ts = 1e-2
     for m in range(n + 1):
         ctrl = OutputADRC(n, 1.5, 3.0, 8.0, ts, ref_derivatives=m, observer=observer)
-        t = ctrl.transfer_functions()
+        t = transfer.transfer_functions_of(ctrl.design)
         _assert_impulse(ctrl, "y", -_impulse(N_IMPULSE, t.fb))
         for j in range(m + 1):  # channel of r^(j)
             if observer == "current":  # G_FB times column j of G_PF
@@ -213,7 +213,7 @@ def test_discrete_split_equals_prefilter_form(n):
 @pytest.mark.parametrize("n", [1, 2, 3])
 def test_discrete_tfs_are_impulse_responses_of_error_adrc(n, observer):
     ctrl = ErrorADRC(n, 1.5, 3.0, 8.0, 1e-2, observer=observer)
-    h = _impulse(N_IMPULSE, ctrl.transfer_functions().fb)
+    h = _impulse(N_IMPULSE, transfer.transfer_functions_of(ctrl.design).fb)
     _assert_impulse(ctrl, "r", h)
     _assert_impulse(ctrl, "y", -h)
 
@@ -257,9 +257,9 @@ def test_delta_to_z():
     np.testing.assert_allclose(den, [1.0, a * ts - 1.0])
 
 
-def test_controller_method_matches_function():
+def test_a_controllers_design_gives_the_functions_transfer_functions():
     ctrl = OutputADRC(2, 1.0, 3.0, 8.0, 1e-3, ref_derivatives=1, observer="predictive")
-    a, b = ctrl.transfer_functions(), transfer.transfer_functions(
+    a, b = transfer.transfer_functions_of(ctrl.design), transfer.transfer_functions(
         2, 1.0, 3.0, 8.0, ref_derivatives=1, ts=1e-3, observer="predictive")
     z = np.exp(S_TEST * 1e-3)
     for field in ("fb", "pf_tilde", "ff", "pf_bar"):

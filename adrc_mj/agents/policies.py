@@ -8,9 +8,8 @@ value: its anti-windup). :func:`run_episode` drives an env with a policy and ret
 foundation's :class:`adrc_mj.simulation.simulate.Trajectory`, produced by the env's own
 :class:`adrc_mj.simulation.simulate.ClosedLoop`, so metrics and recordings work unchanged.
 
-:func:`default_tuning` (from :mod:`adrc_mj.studies.registry`, re-exported here) derives a starting
-tuning for each env from the plant's linear model (its bandwidth or resonance, and its gain
-there) and ``plant.nominal_b0``.
+:func:`adrc_mj.studies.registry.default_tuning` derives a starting tuning for each env from the
+plant's linear model (its bandwidth or resonance, and its gain there) and ``plant.nominal_b0``.
 """
 
 from __future__ import annotations
@@ -25,12 +24,10 @@ import numpy as np
 
 from adrc_mj.kernel.controllers import PID, ErrorADRC, OutputADRC
 from adrc_mj.core.errors import DivergenceError
-from adrc_mj.studies.registry import DefaultTuning, default_tuning
 from adrc_mj.simulation.simulate import Trajectory, estimate_f
 from adrc_mj.core.validation import real
 
-__all__ = ["ControllerPolicy", "ADRCPolicy", "PIDPolicy", "SwitchingPolicy", "run_episode",
-           "DefaultTuning", "default_tuning"]  # the last two from adrc_mj.studies.registry
+__all__ = ["ControllerPolicy", "ADRCPolicy", "PIDPolicy", "SwitchingPolicy", "run_episode"]
 
 
 class ControllerPolicy:

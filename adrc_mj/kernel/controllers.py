@@ -203,13 +203,6 @@ class _DiscreteADRC:
         """A fresh copy of this controller with saturation limits ``[u_min, u_max]``."""
         return from_design(self.design.replace(u_min=u_min, u_max=u_max))
 
-    def transfer_functions(self) -> Any:
-        """Discrete transfer functions of this controller (see
-        :func:`adrc_mj.linear.transfer.transfer_functions`)."""
-        from adrc_mj.linear.transfer import transfer_functions_of  # transfer does not import this
-
-        return transfer_functions_of(self.design)
-
     @property
     def label(self) -> str:
         """Case name as in the paper: ``oADRC-A``, ``oADRC-A1`` ..., ``oADRC-B``, ``eADRC``."""

@@ -285,12 +285,3 @@ class Float32Twin:
     def state(self) -> np.ndarray:
         """The ESO state (float32, output-form coordinates)."""
         return np.array(self._get_state(), dtype=np.float32)
-
-
-def __getattr__(name: str) -> Any:
-    """``load_c`` (software in the loop) lives in :mod:`adrc_mj.agents.sil`; re-exported here."""
-    if name == "load_c":
-        from adrc_mj.agents.sil import load_c
-
-        return load_c
-    raise AttributeError(f"module {__name__!r} has no attribute {name!r}")

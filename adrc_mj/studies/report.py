@@ -20,10 +20,10 @@ from adrc_mj.core import atomic
 from adrc_mj.simulation.metrics import U_NOISE_DEFINITION
 from adrc_mj.studies.scenario_text import load_text
 from adrc_mj.core.serialize import to_plain
+from adrc_mj.io.recording.style import LOAD_COLOR, PALETTE, REFERENCE_COLOR, u_limits_near
 
-__all__ = ["seed_statistics", "METRIC_COLUMNS", "METRIC_DEFINITIONS", "STATISTICS_DEFINITIONS", "PALETTE",
-           "REFERENCE_COLOR", "format_table", "write_outputs", "plot", "figure", "units",
-           "summary_markdown", "u_limits_near"]
+__all__ = ["seed_statistics", "METRIC_COLUMNS", "METRIC_DEFINITIONS", "STATISTICS_DEFINITIONS",
+           "format_table", "write_outputs", "plot", "figure", "units", "summary_markdown"]
 
 #: Metric keys of the comparison table with their headers.
 METRIC_COLUMNS = {
@@ -58,19 +58,6 @@ STATISTICS_DEFINITIONS = {
     "values": "the value of each seed, in seed order",
 }
 
-#: Run colours (RGB 0-255), shared by the figure and the recording: matplotlib's tab10.
-PALETTE: list[tuple[int, int, int]] = [
-    (31, 119, 180), (255, 127, 14), (44, 160, 44), (214, 39, 40), (148, 103, 189),
-    (140, 86, 75), (227, 119, 194), (127, 127, 127), (188, 189, 34), (23, 190, 207)]
-#: The reference: a mid grey, visible on a light and on a dark background (contrast about
-#: 4:1 against white and 5:1 against black) and unlike every run colour.
-REFERENCE_COLOR = (128, 128, 128)
-#: The load's contribution to f.
-LOAD_COLOR = (188, 189, 34)
-#: Actuator limits are drawn when the data comes within this fraction of them.
-NEAR_LIMIT = 0.5
-
-
 def _hex(color: tuple[int, int, int]) -> str:
     return "#{:02x}{:02x}{:02x}".format(*color)
 
@@ -85,18 +72,6 @@ def units(config: Any) -> dict[str, str]:
     f = f"rad/{per}" if y != "-" else f"1/{per}"
     rig = getattr(getattr(config, "model", None), "layout", None) == "rig"  # a user's MJCF
     return {"y": y, "u": "V" if config.is_mujoco and not rig else "-", "f": f, "t": "s"}
-
-
-def u_limits_near(u: np.ndarray, limits: tuple[float, float]) -> list[float]:
-    """The finite actuator limits that ``u`` comes near (within :data:`NEAR_LIMIT` of the
-    limit's magnitude): those worth drawing beside the data."""
-    near = []
-    for limit in limits:
-        if math.isfinite(limit) and limit != 0:
-            reach = np.max(u) / limit if limit > 0 else np.min(u) / limit
-            if reach >= NEAR_LIMIT:
-                near.append(limit)
-    return near
 
 
 def _cell(value: Any) -> str:

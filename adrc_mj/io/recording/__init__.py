@@ -37,7 +37,8 @@ end marker and the manifest itself: it does not rely on rerun noticing a truncat
 (rerun 0.46 reads one with a warning only).
 
 Modules: :mod:`~adrc_mj.io.recording.layout` (formats, entity names, packed table, JSON),
-:mod:`~adrc_mj.io.recording.blueprint` (viewer layout), :mod:`~adrc_mj.io.recording.writer`
+:mod:`~adrc_mj.io.recording.blueprint` (viewer layout), :mod:`~adrc_mj.io.recording.style`
+(colours, shared with compare's figure), :mod:`~adrc_mj.io.recording.writer`
 (:class:`Recorder`, :func:`record`) and :mod:`~adrc_mj.io.recording.reader` (:func:`load`);
 this package's namespace is the public API.
 """

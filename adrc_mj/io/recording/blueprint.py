@@ -1,4 +1,4 @@
-"""The comparison layout a recording opens on in the rerun viewer, and its colours.
+"""The comparison layout a recording opens on in the rerun viewer (its colours: :mod:`.style`).
 
 Time series on the left (reference and outputs, tracking errors, control signals, total
 disturbance, then any extra outputs), each named with its unit, its legend in the corner
@@ -16,10 +16,8 @@ import numpy as np
 import rerun.blueprint as rrb
 
 from adrc_mj.io.recording.layout import TIMELINE
-from adrc_mj.studies.report import LOAD_COLOR, PALETTE, REFERENCE_COLOR
 
-__all__ = ["Run", "make_blueprint", "legend_corner", "PALETTE", "REFERENCE_COLOR",
-           "LOAD_COLOR", "SUMMARY"]
+__all__ = ["Run", "make_blueprint", "legend_corner", "SUMMARY"]
 
 Color = tuple[int, int, int]
 #: Entity of the comparison's settings (Markdown).

@@ -20,12 +20,11 @@ from numpy.typing import ArrayLike
 from adrc_mj.core import atomic
 from adrc_mj.io.recording import scene
 from adrc_mj.io.recording.paths import check_writable, partial_path
-from adrc_mj.io.recording.blueprint import (LOAD_COLOR, PALETTE, REFERENCE_COLOR, SUMMARY, Color,
-                                         Run, make_blueprint)
+from adrc_mj.io.recording.blueprint import SUMMARY, Color, Run, make_blueprint
+from adrc_mj.io.recording.style import LOAD_COLOR, PALETTE, REFERENCE_COLOR, u_limits_near
 from adrc_mj.io.recording.layout import (FORMAT, MANIFEST, MANIFEST_FORMAT, TABLE, TIMELINE,
                                       Stored, change_text, columns, encode, encode_table,
                                       pack, settings_markdown)
-from adrc_mj.studies.report import u_limits_near
 from adrc_mj.simulation.simulate import Trajectory
 from adrc_mj.core.validation import real
 
@@ -395,7 +394,7 @@ class Recorder:
 
     def _send_limits(self, trajectory: Trajectory, root: str, color: Color) -> bool:
         """The run controller's finite u_min / u_max, as lines over the run, where u comes
-        near them (:func:`adrc_mj.studies.report.u_limits_near`)."""
+        near them (:func:`adrc_mj.io.recording.style.u_limits_near`)."""
         ctrl = trajectory.config.get("controller") or {}
         get = ctrl.get if isinstance(ctrl, dict) else {}.get
         bounds = (float(get("u_min", -math.inf)), float(get("u_max", math.inf)))

@@ -49,7 +49,7 @@ def results_metadata(spec: SweepSpec, table: pd.DataFrame
     model's default tuning at each ``controller.order`` of the table (``"rule"``: the
     rule's own order) and the units (y from the output, u in V on the bundled MuJoCo
     rigs)."""
-    from adrc_mj import __version__
+    from adrc_mj.io.cliformat import package_version
     from adrc_mj.studies.sweep.build import study_model
 
     model = study_model(spec.plant, spec.output, spec.ts, spec.rig)
@@ -60,5 +60,5 @@ def results_metadata(spec: SweepSpec, table: pd.DataFrame
     y = _OUTPUT_UNITS.get(model.output, _OUTPUT_UNITS.get(model.output.rpartition(":")[2], "-"))
     u = "V" if model.spec.is_mujoco and spec.rig is None else "-"
     units = {k: v for k, v in column_units(y, u).items() if k in table}
-    return ({VERSION_METADATA_KEY: __version__.encode(),
+    return ({VERSION_METADATA_KEY: package_version().encode(),
              TUNING_METADATA_KEY: json.dumps(tunings).encode()}, units)

@@ -197,3 +197,24 @@ def test_the_command_line_and_the_package_import_no_heavy_library():
     out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True,
                          check=True)
     assert out.stdout.strip() == "[]", out.stdout
+
+
+def readme_package_tables():
+    """``{package: modules named in its table}`` of README.md's Layout section."""
+    text = (ROOT / "README.md").read_text()
+    start = text.index("The library is grouped into packages by concept.")
+    section = text[start:text.index("\n## ", start)]
+    parts = re.split(r"\n`adrc_mj\.(\w+)`[^\n]*\n", section)
+    return {package: {name for row in re.findall(r"^\| (.*?) \|", body, re.M)
+                      for name in re.findall(r"`(\w+)`", row)}
+            for package, body in zip(parts[1::2], parts[2::2])}
+
+
+def test_the_readme_has_a_table_for_each_package_naming_each_of_its_modules():
+    tables = readme_package_tables()
+    assert set(tables) == set(readme_floors()) - {"cli"}
+    for package, named in tables.items():
+        folder = ROOT / "envs" if package == "envs" else ROOT / "adrc_mj" / package
+        modules = {p.stem for p in folder.glob("*.py") if p.stem != "__init__"} | {
+            p.name for p in folder.iterdir() if (p / "__init__.py").is_file()}
+        assert named == modules, package

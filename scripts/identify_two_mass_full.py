@@ -7,9 +7,10 @@ calibration); 4096-count encoders on both shafts, 2e-4 rad noise; `adrc-mj excit
 default 20 s plan.
 
 - the six mechanical parameters and the delay: each estimate against the truth and its
-  interval; then the ADRC tuned on the calibrated twin (its identified values;
-  adrc_mj.tune with the registry's DESIGN_TARGETS) is checked on the hidden rig with
-  adrc_mj.linear.analysis.loop_analysis;
+  interval, the identifiable combination of the strongly correlated pair (load inertia and
+  stiffness: sqrt(stiffness / inertia)) against the hidden rig's; then the ADRC tuned on the
+  calibrated twin (calibrated.xml's values; adrc_mj.tune with the registry's DESIGN_TARGETS)
+  is checked on the hidden rig with adrc_mj.linear.analysis.loop_analysis;
 - all nine: the log cannot separate them. Scaling every inertia, the shaft's stiffness
   and damping, the friction and the amplifier gain by c, the viscous damping to
   c B + (c - 1) N^2 K^2 / R (or the resistance by 1/c instead of the gain) leaves the
@@ -81,7 +82,17 @@ def main() -> None:
                                                   "identifiable"])
         print(f"{label}: {time.perf_counter() - t:.0f} s, {result.evaluations} rollouts, "
               f"held-out NRMSE {result.nrmse_holdout}", flush=True)
-        case = {"estimates": estimates(result, rig), "seconds": result.seconds,
+        combos = [{"name": c.name, "kept": c.kept, "derived": c.derived, "value": c.value,
+                   "half_width": c.half_width, "pair_correlation": c.pair_correlation,
+                   "kept_correlation": c.kept_correlation, "identified": c.identified,
+                   "truth": rig.truth[c.kept] ** c.powers[0] * rig.truth[c.derived]
+                   ** c.powers[1]} for c in result.combinations]
+        for c in combos:
+            print(f"  combination {c['name']}: {c['value']:.6g} +- {c['half_width']:.3g} "
+                  f"(truth {c['truth']:.6g}), r(pair) {c['pair_correlation']:+.3f}, "
+                  f"r(kept, c) {c['kept_correlation']:+.3f}, identified {c['identified']}")
+        case = {"estimates": estimates(result, rig), "combinations": combos,
+                "seconds": result.seconds,
                 "iterations": result.iterations, "rollouts": result.evaluations,
                 "nrmse_holdout": result.nrmse_holdout}
         if "resistance" not in free:  # the twin holds the identified values only

@@ -619,3 +619,112 @@ def test_grouped_runs_get_one_tab_each_in_their_units(tmp_path):
     assert "GP2: f: total disturbance, ESO estimates and load contribution (1/s^2)" in panels
     assert not any(name.startswith("y:") for name in panels)  # no ungrouped panels
     assert [t.label for t in recording.load(path)] == [r.label for r in runs]
+
+
+def failing_run(label="diverging", k_out=250, blow=1e125, seed=5):
+    """A run whose y stays at 0.05 until sample ``k_out`` and is ``blow`` from there on."""
+    run = make_run(label, "OutputADRC", seed=seed, u_min=-math.inf, u_max=math.inf)
+    y = np.where(np.arange(N) < k_out, 0.05, blow)
+    return dataclasses.replace(run, y=y)
+
+
+def test_a_failing_run_is_drawn_until_y_leaves_the_reference_band(tmp_path):
+    """The band is r's span widened twice its width on each side (r = sin t here); every
+    drawn signal stops before the first sample outside it, a cross marks the exit at the
+    band's edge, and the stored run keeps every sample (1e125 included)."""
+    from adrc_mj.io.recording.key import reference_band
+
+    run = failing_run()
+    r = np.sin(run.t)
+    w = r.max() - r.min()
+    band = reference_band(run.r)
+    assert band == pytest.approx((r.min() - 2 * w, r.max() + 2 * w), rel=1e-12)
+    exit_k = next(k for k, v in enumerate(run.y) if not band[0] <= v <= band[1])
+    assert exit_k == 250
+    path = tmp_path / "band.rrd"
+    with recording.Recorder(path) as rec:
+        rec.add(run, band=band, name="short name")
+    static, temporal = read_rrd(path)
+    r0 = root(0, run.label)
+    for name in ("y", "u", "e", "f_hat"):
+        k = np.rint(temporal[f"{r0}/{name}"]["sim_time"] * 1e-9 / TS).astype(int)
+        assert k.max() == exit_k - 1, name  # drawn up to the last sample inside
+    np.testing.assert_allclose(temporal[f"{r0}/y_left"]["sim_time"] * 1e-9, [run.t[exit_k]],
+                               atol=1e-9)
+    assert scalars(temporal, f"{r0}/y_left")[:, 0].tolist() == [band[1]]
+    assert static[f"{r0}/y"]["SeriesLines:names"] == [["short name"]]
+    [back] = recording.load(path)
+    np.testing.assert_array_equal(back.y, run.y)
+    [[key]] = static["/key"]["TextDocument:text"]
+    assert f"until y left the band at t = {run.t[exit_k]:.3g} s" in key
+    assert "| blue | diverging |" in key
+
+
+def test_band_exit_counts_nan_as_outside_and_refuses_bad_bands():
+    from adrc_mj.io.recording.key import band_exit, reference_band
+
+    assert band_exit([0.0, 0.5, float("nan"), 0.2], (-1.0, 1.0)) == 2
+    assert band_exit([0.0, 1.0, -1.0], (-1.0, 1.0)) is None  # the edges are inside
+    assert reference_band(np.full(5, 2.0)) == (0.0, 4.0)  # constant r: a width of 1
+    with pytest.raises(ValueError, match="band"):
+        band_exit([0.0], (1.0, 1.0))
+    with pytest.raises(ValueError, match="widen"):
+        reference_band([0.0, 1.0], widen=0.0)
+
+
+def test_groups_get_their_own_rigs_colours_key_and_panels(tmp_path):
+    """Each group's tab: its panels, a 3-D view over its runs' rigs (its group's model),
+    the colours counted from blue again, a key naming them; the shared panels collapsed."""
+    import mujoco
+
+    from adrc_mj.studies.registry import MODELS
+
+    models = {g: mujoco.MjModel.from_xml_path(str(MODELS[g].path())) for g in
+              ("two_mass", "dc_motor")}
+    runs = comparison()[:4]
+    groups = ["two_mass", "two_mass", "dc_motor", "dc_motor"]
+    tp = np.linspace(0.0, (N - 1) * TS, 20)
+    path = tmp_path / "groups.rrd"
+    with recording.Recorder(path, group_models=models) as rec:
+        for run, g in zip(runs, groups):
+            bodies = {models[g].body(b).name: (np.zeros((20, 3)), np.tile([0, 0, 0, 1.0],
+                                                                          (20, 1)))
+                      for b in range(1, models[g].nbody)}
+            rec.add(run, group=g, poses=recording.BodyPoses(tp, bodies))
+    views = blueprint_views(path)
+    roots = [root(i, r.label) for i, r in enumerate(runs)]
+    rigs = [v for name, v in views.items() if name.endswith(": rigs (each run in its colour)")]
+    assert sorted(sorted(v["ViewContents:query"]) for v in rigs) == sorted(
+        [sorted(f"{r}/bodies/**" for r in roots[:2]), sorted(f"{r}/bodies/**" for r in roots[2:])])
+    static, _ = read_rrd(path)
+    def geoms(r, body):  # the static geoms drawn below a run's body
+        return [e for e in static if e.startswith(f"{r}/bodies/{body}/") and any(
+            k.endswith(("half_sizes", "radii")) for k in static[e])]
+
+    assert geoms(roots[2], "disc") and not geoms(roots[2], "load")  # dc_motor's own rig
+    assert geoms(roots[0], "load") and not geoms(roots[0], "disc")
+    color = lambda r: static[f"{r}/y"]["SeriesLines:colors"][0][0]  # noqa: E731
+    assert color(roots[0]) == color(roots[2]) != color(roots[1])  # blue again in dc_motor
+    assert static[f"{roots[3]}/bodies/name"]["Points3D:labels"] == [["PID"]]
+    for g in ("two_mass", "dc_motor"):
+        [[key]] = static[f"/key/{g}"]["TextDocument:text"]
+        assert key.startswith(f"# {g}") and "| blue |" in key and "| orange |" in key
+    assert "band" not in static["/key/two_mass"]["TextDocument:text"][0][0].split("\n\n")[1]
+
+
+def test_a_shown_legend_gets_room_beside_the_data(tmp_path):
+    """Three runs: the e panel's legend is shown, and the y axis leaves its height free
+    on the legend's side (about 20 px an entry), so that it covers no data."""
+    from adrc_mj.io.recording.blueprint import LEGEND_ROOM
+    from rerun.blueprint.components import Corner2D
+
+    runs = comparison()[:3]
+    path = tmp_path / "three.rrd"
+    recording.record(runs, path)
+    view = blueprint_views(path)["e = r - y: tracking error (-)"]
+    [[lo, hi]] = view["ScalarAxis:range"]
+    e = np.concatenate([r.r - r.y for r in runs])
+    room = LEGEND_ROOM[0] + 3 * LEGEND_ROOM[1]
+    top = view["PlotLegend:corner"][0] in (Corner2D.LeftTop.value, Corner2D.RightTop.value)
+    free = (hi - e.max()) if top else (e.min() - lo)
+    assert free / (hi - lo) >= room and lo <= e.min() and e.max() <= hi

@@ -18,10 +18,13 @@ import rerun as rr
 from numpy.typing import ArrayLike
 
 from adrc_mj.core import atomic
-from adrc_mj.io.recording import scene
+from adrc_mj.io.recording import key as keys
+from adrc_mj.io.recording import rigs, scene
 from adrc_mj.io.recording.paths import check_writable, partial_path
 from adrc_mj.io.recording.blueprint import SUMMARY, Color, Run, make_blueprint
 from adrc_mj.io.recording.style import LOAD_COLOR, PALETTE, REFERENCE_COLOR, u_limits_near
+from adrc_mj.io.recording.key import KEY
+from adrc_mj.io.recording.thin import decimate, preview as _preview, steps as _steps
 from adrc_mj.io.recording.layout import (FORMAT, MANIFEST, MANIFEST_FORMAT, TABLE, TIMELINE,
                                       Stored, change_text, columns, encode, encode_table,
                                       pack, settings_markdown)
@@ -31,9 +34,7 @@ from adrc_mj.core.validation import real
 __all__ = ["BodyPoses", "Recorder", "record", "check_writable", "partial_path",
            "measure_logging_cost"]
 
-GEOMETRY_KINDS = ("box", "ellipsoid", "capsule")
 ENVELOPE = ("y", "e", "u")
-_SHAFT_RADIUS = 0.003  # m
 DEFAULT_GEOMETRY = ("box", (0.05, 0.015, 0.005))  # half sizes (m): every rotation shows
 #: Per body: position (N_p, 3) and quaternion xyzw (N_p, 4).
 Poses = dict[str, tuple[np.ndarray, np.ndarray]]
@@ -68,21 +69,6 @@ class BodyPoses:
             bodies[name] = (pos, quat)
         object.__setattr__(self, "t", t)
         object.__setattr__(self, "bodies", bodies)
-
-
-def _geometry(kind: str, size: ArrayLike) -> Any:
-    """Static rerun archetype drawing a body: ``box``/``ellipsoid`` half sizes (3,) in m,
-    ``capsule`` (length, radius) in m along the body's z axis, centred on its origin."""
-    size = np.atleast_1d(np.asarray(size, dtype=float))
-    if kind in ("box", "ellipsoid") and size.shape == (3,):
-        cls = rr.Boxes3D if kind == "box" else rr.Ellipsoids3D
-        return cls(half_sizes=[size], fill_mode="solid")
-    if kind == "capsule" and size.shape == (2,):
-        return rr.Capsules3D(lengths=[size[0]], radii=[size[1]],
-                             translations=[(0.0, 0.0, -size[0] / 2)])
-    raise ValueError(f"geometry must be one of {GEOMETRY_KINDS} with size (3,) half sizes "
-                     f"(box, ellipsoid) or (length, radius) (capsule), got {kind!r}, "
-                     f"{size.tolist()}")
 
 
 class Recorder:
@@ -141,6 +127,9 @@ class Recorder:
         ``/disturbance/d`` and its plant changes (``config["scenario"]["changes"]``) logged
         as ``rr.TextLog`` events at their times on ``/disturbance/events``, each with a
         panel. None: neither.
+    group_models : dict of str to mujoco.MjModel, optional
+        The compiled model of each group's runs (e.g. per plant) where it differs from
+        ``model``: the group's tab gets its own 3-D view of its runs' rigs.
 
     Attributes
     ----------
@@ -155,7 +144,8 @@ class Recorder:
                  model: Any = None, units: dict[str, str] | None = None,
                  summary: str | None = None,
                  group_units: dict[str, dict[str, str]] | None = None,
-                 load_unit: str | None = None) -> None:
+                 load_unit: str | None = None,
+                 group_models: dict[str, Any] | None = None) -> None:
         self.path = check_writable(path)
         self.load_unit = load_unit
         self._events = False
@@ -166,8 +156,10 @@ class Recorder:
         self.extra_series = tuple(extra_series or ())
         self.geometry = {name: (kind, size) for name, (kind, size) in (geometry or {}).items()}
         for kind, size in self.geometry.values():
-            _geometry(kind, size)  # validate now, not after the first simulation
+            rigs.geometry(kind, size)  # validate now, not after the first simulation
         self.rig = None if model is None else scene.rig_geometry(model)
+        self.group_rigs = {group: scene.rig_geometry(m) for group, m in
+                           (group_models or {}).items()}
         self.units = {"y": "-", "u": "-", "f": "-", **(units or {})}
         self.summary = summary
         self.group_units = dict(group_units or {})
@@ -212,10 +204,10 @@ class Recorder:
             return False  # nothing was written
         rec = self._stream()
         if self.blueprint and self._runs:
+            self._send_keys()
             rec.send_blueprint(make_blueprint(
                 self._runs, self.extra_series, self.disturbance_gain is not None, self.units,
-                scene.camera(len(self._runs), self.rig) if self.rig is not None else None,
-                self.summary is not None, self.group_units,
+                self._cameras(), self.summary is not None, self.group_units,
                 (self.load_unit, self._events) if self.load_unit is not None else None))
         if exc_type is None:
             rec.flush()  # every run is on disk before the end marker
@@ -228,11 +220,39 @@ class Recorder:
         self._rec = None
         return False
 
+    def _rig(self, group: str | None) -> scene.RigGeometry | None:
+        """The rig drawn for a run of ``group``: the group's model's, else ``model``'s."""
+        return self.group_rigs.get(group, self.rig) if group is not None else self.rig
+
+    def _members(self, group: str | None) -> list[Run]:
+        return [r for r in self._runs if r.group == group]
+
+    def _cameras(self) -> dict[str | None, tuple[tuple[float, ...], tuple[float, ...]]]:
+        """Per group (None: the ungrouped runs) with a rig: the 3-D view's camera."""
+        out = {}
+        for group in dict.fromkeys(r.group for r in self._runs):
+            rig = self._rig(group)
+            if rig is not None:
+                out[group] = scene.camera(len(self._members(group)), rig)
+        return out
+
+    def _send_keys(self) -> None:
+        """The colour key of each group (:func:`adrc_mj.io.recording.key.key_markdown`)."""
+        for group in dict.fromkeys(r.group for r in self._runs):
+            runs = self._members(group)
+            rows = [(PALETTE.index(r.color), r.label, None if r.left_at is None else
+                     f"until y left the band at t = {r.left_at:.3g} s") for r in runs]
+            entity = KEY if group is None else f"{KEY}/{_part(group)}"
+            text = keys.key_markdown(group or "runs", rows, any(r.band for r in runs))
+            self._stream().log(entity, rr.TextDocument(text, media_type=rr.MediaType.MARKDOWN),
+                               static=True)
+
     # --- one run ----------------------------------------------------------------------------
 
     def add(self, trajectory: Trajectory, poses: BodyPoses | None = None,
             envelope: dict[str, tuple[ArrayLike, ArrayLike]] | None = None,
-            group: str | None = None) -> None:
+            group: str | None = None, band: tuple[float, float] | None = None,
+            name: str | None = None) -> None:
         """Send one completed run and flush it to the ``.partial.rrd``.
 
         Parameters
@@ -248,14 +268,24 @@ class Recorder:
             in the run's colour (from the block extremes at 50 Hz).
         group : str, optional
             The run's group (e.g. its plant): the viewer shows one tab per group, its plots
-            over its runs only, in the group's units (``group_units``).
+            over its runs only, in the group's units (``group_units``), beside its own 3-D
+            view (``group_models``).
+        band : (float, float), optional
+            For a run that is not ok: its drawn signals (and poses) stop at the first sample
+            where y leaves ``[low, high]`` (units of y; :func:`adrc_mj.io.recording.key.
+            reference_band`), the exit marked on the y panel; the stored run stays whole.
+        name : str, optional
+            The run's name in the plots (hover, legend) and the 3-D view (default: its label).
         """
         if self._stack is None:
             raise RuntimeError("Recorder.add must be called inside `with Recorder(...)`")
         self._check_run(trajectory, poses, envelope)
         label, N, position = trajectory.label, len(trajectory.t), len(self._runs)
         root = f"/runs/{rr.escape_entity_path_part(f'{position:02d}_{label}')}"
-        color = PALETTE[position % len(PALETTE)]
+        color = PALETTE[len(self._members(group)) % len(PALETTE)]  # by place in its group
+        name = label if name is None else str(name)
+        stop = None if band is None else keys.band_exit(trajectory.y, band)
+        drawn = N if stop is None else stop  # samples drawn
         rec = self._stream()
         if not self._runs:
             self._send_shared(trajectory)
@@ -267,12 +297,16 @@ class Recorder:
             rec.send_columns(f"{root}/table", indexes=[rr.TimeColumn(
                 TIMELINE, duration=[float(trajectory.t[-1])])], columns=rr.AnyValues.columns(
                 **{TABLE: pa.array([blob], type=pa.list_(pa.uint8()))}))
-        preview = self._send_drawn(trajectory, root, color)
+        preview = self._send_drawn(trajectory, root, color, name, drawn)
+        if stop is not None:
+            self._send_exit(trajectory, stop, band, root, color, name)
         if envelope:
             preview.update(self._send_envelope(trajectory, envelope, root, color))
-        limits = self._send_limits(trajectory, root, color)
+        limits = drawn > 0 and self._send_limits(trajectory, root, color, drawn)
         if poses is not None:
-            self._send_poses(poses, f"{root}/bodies", position, color)
+            t_last = trajectory.t[drawn - 1] if drawn else -math.inf
+            self._send_poses(poses, f"{root}/bodies", len(self._members(group)), color,
+                             group, name, t_last)
         rec.log(f"{root}/settings", rr.TextDocument(settings_markdown(trajectory),
                                                     media_type=rr.MediaType.MARKDOWN),
                 static=True)
@@ -285,7 +319,8 @@ class Recorder:
                               poses is not None, {key: f"{root}/outputs/{_part(key)}"
                                                   for key in self.extra_series
                                                   if key in trajectory.outputs},
-                              bool(envelope), preview, group))
+                              bool(envelope), preview, group, band is not None,
+                              None if stop is None else float(trajectory.t[stop])))
         rec.flush()  # on disk now: survives a crash in the next run
 
     def _check_run(self, trajectory: Trajectory, poses: BodyPoses | None,
@@ -307,30 +342,52 @@ class Recorder:
                 raise ValueError(f"envelope must map signals of {ENVELOPE} to (min, max) of "
                                  f"shape {t.shape}, got {name!r}")
 
-    def _send_drawn(self, trajectory: Trajectory, root: str, color: Color
-                    ) -> dict[str, tuple[np.ndarray, np.ndarray]]:
-        """The run's drawn signals (y, u, e, f_hat and the extra outputs), each min-max
-        decimated (:func:`decimate`), and their previews for the blueprint."""
-        label, N, t = trajectory.label, len(trajectory.t), trajectory.t
-        drawn = {"y": (trajectory.y, label), "u": (trajectory.u, label),
-                 "e": (trajectory.e, label)}
+    def _send_drawn(self, trajectory: Trajectory, root: str, color: Color, name: str,
+                    n: int) -> dict[str, tuple[np.ndarray, np.ndarray]]:
+        """The run's drawn signals (y, u, e, f_hat and the extra outputs) over its first
+        ``n`` samples, each min-max decimated (:func:`decimate`), and their previews for the
+        blueprint."""
+        label, N, t = trajectory.label, len(trajectory.t), trajectory.t[:n]
+        drawn = {"y": (trajectory.y, name), "u": (trajectory.u, name),
+                 "e": (trajectory.e, name)}
         if trajectory.f_hat is not None:
-            drawn["f_hat"] = (trajectory.f_hat, f"f̂ {label}")
-        drawn.update({f"outputs/{_part(key)}": (trajectory.outputs[key], label)
+            drawn["f_hat"] = (trajectory.f_hat, f"f̂ {name}")
+        drawn.update({f"outputs/{_part(key)}": (trajectory.outputs[key], name)
                       for key in self.extra_series if key in trajectory.outputs})
         preview = {}
-        for sub, (values, name) in drawn.items():
-            k = decimate(columns(values, N, f"{label} {sub}"))
+        for sub, (values, series) in drawn.items():
+            values = columns(values, N, f"{label} {sub}")[:n]
+            if n == 0:
+                continue
+            k = decimate(values)
             self._scalars(f"{root}/{sub}", [rr.TimeColumn(TIMELINE, duration=t[k])],
-                          np.asarray(values, dtype=float)[k], name, color)
+                          values[k], series, color)
             preview[sub] = _preview(t, values)
         return preview
 
+    def _send_exit(self, trajectory: Trajectory, stop: int, band: Any, root: str,
+                   color: Color, name: str) -> None:
+        """A cross where y left ``band`` (at the band's edge)."""
+        y = np.asarray(trajectory.y, dtype=float)
+        y = y[:, 0] if y.ndim == 2 else y
+        value = float(np.clip(np.nan_to_num(y[stop], nan=band[1]), *band))
+        self._stream().send_columns(
+            f"{root}/y_left", indexes=[rr.TimeColumn(TIMELINE, duration=[trajectory.t[stop]])],
+            columns=rr.Scalars.columns(scalars=[value]))
+        self._stream().log(f"{root}/y_left", rr.SeriesPoints(
+            colors=color, names=f"{name}: left the band", markers="cross", marker_sizes=8.0),
+            static=True)
+
     def _scalars(self, entity: str, index: list[rr.TimeColumn], values: np.ndarray,
-                 name: str | list[str], color: Color | list[Color], width: float = 1.5) -> None:
+                 name: str | list[str], color: Color | list[Color], width: float = 1.5,
+                 aggregation: Any = "MinMax") -> None:
+        """One drawn series; ``aggregation``: how the viewer joins the samples that share a
+        pixel (its default, the average, drew a sparse step as a ramp and hid the noise:
+        ``MinMax`` for sampled signals, ``Off`` for the few points of a step)."""
         rec = self._stream()
         rec.send_columns(entity, indexes=index, columns=rr.Scalars.columns(scalars=values))
-        rec.log(entity, rr.SeriesLines(colors=color, names=name, widths=width), static=True)
+        rec.log(entity, rr.SeriesLines(colors=color, names=name, widths=width,
+                                       aggregation_policy=aggregation), static=True)
 
     def _send_shared(self, trajectory: Trajectory) -> None:
         """Reference (and load contribution at its steps) of the first run, drawn for the
@@ -346,7 +403,7 @@ class Recorder:
             self._scalars("/disturbance/f_load", [rr.TimeColumn(TIMELINE, duration=t[keep])],
                           f_load[keep],
                           f"load's part of f: {self.disturbance_gain:.3g} x load d",
-                          LOAD_COLOR, 2.0)
+                          LOAD_COLOR, 2.0, aggregation="Off")
 
         if self.load_unit is not None:
             self._send_load(trajectory)
@@ -355,11 +412,11 @@ class Recorder:
         """The first run's load d in its unit (exact at its steps, else min-max decimated)
         and its plant changes as events at their times."""
         t, d = trajectory.t, columns(trajectory.d, len(trajectory.t), "d")
-        keep = _steps(d)
+        keep, aggregation = _steps(d), "Off"
         if keep.size > len(t) // 10:
-            keep = decimate(d)
+            keep, aggregation = decimate(d), "MinMax"
         self._scalars("/disturbance/d", [rr.TimeColumn(TIMELINE, duration=t[keep])], d[keep],
-                      f"load d ({self.load_unit})", LOAD_COLOR, 2.0)
+                      f"load d ({self.load_unit})", LOAD_COLOR, 2.0, aggregation)
         scenario = (trajectory.config or {}).get("scenario") or {}
         changes = [c for c in scenario.get("changes") or () if isinstance(c, dict)]
         if changes:
@@ -392,119 +449,47 @@ class Recorder:
             out[f"{name}_seeds"] = (times[keep].ravel(), zigzag)
         return out
 
-    def _send_limits(self, trajectory: Trajectory, root: str, color: Color) -> bool:
-        """The run controller's finite u_min / u_max, as lines over the run, where u comes
-        near them (:func:`adrc_mj.io.recording.style.u_limits_near`)."""
+    def _send_limits(self, trajectory: Trajectory, root: str, color: Color, n: int) -> bool:
+        """The run controller's finite u_min / u_max, as lines over its first ``n`` samples,
+        where u comes near them (:func:`adrc_mj.io.recording.style.u_limits_near`)."""
         ctrl = trajectory.config.get("controller") or {}
         get = ctrl.get if isinstance(ctrl, dict) else {}.get
         bounds = (float(get("u_min", -math.inf)), float(get("u_max", math.inf)))
-        near = u_limits_near(np.asarray(trajectory.u, dtype=float), bounds)
+        near = u_limits_near(np.asarray(trajectory.u, dtype=float)[:n], bounds)
         if not near:
             return False
         names = ["u_min" if v == bounds[0] else "u_max" for v in near]
-        self._scalars(f"{root}/u_limits", [rr.TimeColumn(TIMELINE, duration=trajectory.t[[0, -1]])],
-                      np.tile(near, (2, 1)), [f"{trajectory.label} {n}" for n in names],
-                      [color] * len(near), width=0.75)
+        self._scalars(f"{root}/u_limits",
+                      [rr.TimeColumn(TIMELINE, duration=trajectory.t[[0, n - 1]])],
+                      np.tile(near, (2, 1)), [f"{trajectory.label} {m}" for m in names],
+                      [color] * len(near), width=0.75, aggregation="Off")
         return True
 
-    def _send_poses(self, poses: BodyPoses, root: str, position: int, color: Color) -> None:
-        """Each body's geometry (static: the model's geoms, or :attr:`geometry`) and its
-        poses over time (the rig placed beside the earlier runs')."""
-        rec, index = self._stream(), [rr.TimeColumn(TIMELINE, duration=poses.t)]
-        if self.rig is not None:
-            rec.log(root, rr.Transform3D(translation=scene.offset(position, self.rig)),
-                    static=True)
-            _send_rig(rec, root, self.rig, color)
+    def _send_poses(self, poses: BodyPoses, root: str, position: int, color: Color,
+                    group: str | None, name: str, t_last: float) -> None:
+        """Each body's geometry (static: the group's or the model's geoms, or
+        :attr:`geometry`) and its poses up to ``t_last`` (s; those finite), the rig placed
+        beside the earlier runs' of its group."""
+        rig = self._rig(group)
+        rec = self._stream()
+        if rig is not None:
+            rec.log(root, rr.Transform3D(translation=scene.offset(position, rig)), static=True)
+            rigs.send_rig(rec, root, rig, color, name, position % 2)
+        keep = poses.t <= t_last
+        for pos, quat in poses.bodies.values():
+            keep &= np.isfinite(pos).all(axis=1) & np.isfinite(quat).all(axis=1)
+        index = [rr.TimeColumn(TIMELINE, duration=poses.t[keep])]
         for body, (pos, quat) in poses.bodies.items():
             entity = f"{root}/{_part(body)}"
-            if self.rig is None:
-                rec.log(entity, _geometry(*self.geometry.get(body, DEFAULT_GEOMETRY)),
+            if rig is None:
+                rec.log(entity, rigs.geometry(*self.geometry.get(body, DEFAULT_GEOMETRY)),
                         static=True)
-            rec.send_columns(entity, indexes=index,
-                             columns=rr.Transform3D.columns(translation=pos, quaternion=quat))
+            rec.send_columns(entity, indexes=index, columns=rr.Transform3D.columns(
+                translation=pos[keep], quaternion=quat[keep]))
 
 
 def _part(name: str) -> str:
     return rr.escape_entity_path_part(name)
-
-
-#: Samples per block of :func:`decimate`.
-DECIMATION = 20
-
-
-def decimate(values: np.ndarray, block: int = DECIMATION) -> np.ndarray:
-    """Indices of the samples a plot of ``values`` needs at ``block`` samples per pixel or
-    more: per block of ``block`` samples its first, its smallest and its largest sample (in
-    time order), and the last sample; every extreme is kept, a 20 s run at 1 ms becomes
-    at most 3000 points instead of 20000."""
-    v = np.asarray(values, dtype=float)
-    n = len(v)
-    if n <= 3 * block:
-        return np.arange(n)
-    starts = np.arange(0, n, block)
-    pad = np.full(len(starts) * block, np.nan)
-    pad[:n] = v
-    blocks = pad.reshape(-1, block)
-    lo = starts + np.nanargmin(blocks, axis=1)
-    hi = starts + np.nanargmax(blocks, axis=1)
-    return np.unique(np.concatenate([starts, lo, hi, [n - 1]]))
-
-
-def _steps(values: np.ndarray) -> np.ndarray:
-    """Indices that draw a piecewise-constant signal exactly: the ends and the samples on
-    both sides of every change."""
-    change = np.flatnonzero(np.diff(values) != 0)
-    return np.unique(np.concatenate([[0, len(values) - 1], change, change + 1]))
-
-
-def _preview(t: np.ndarray, values: ArrayLike, points: int = 400) -> tuple[np.ndarray,
-                                                                             np.ndarray]:
-    """About ``points`` samples of a signal (block min and max), for the blueprint's choice
-    of axis ranges and legend corners."""
-    v = np.asarray(values, dtype=float)
-    stride = max(1, len(v) // points)
-    starts = np.arange(0, len(v), stride)
-    return (np.concatenate([t[starts], t[starts]]),
-            np.concatenate([np.minimum.reduceat(v, starts), np.maximum.reduceat(v, starts)]))
-
-
-def _send_rig(rec: rr.RecordingStream, root: str, rig: scene.RigGeometry, color: Color) -> None:
-    """The model's geoms below ``root`` (world geoms fixed, the others below their body),
-    the shafts, and a marker line on each moving body in the run's colour."""
-    for body, shapes in rig.bodies.items():
-        for shape in shapes:
-            entity = f"{root}/{_part(body)}/{_part(shape.name)}"
-            rec.log(entity, rr.Transform3D(translation=shape.pos,
-                                           quaternion=rr.Quaternion(xyzw=shape.quat)),
-                    static=True)
-            rec.log(entity, _shape(shape, None if body == "world" else color), static=True)
-    for i, (a, b) in enumerate(rig.shafts):
-        rec.log(f"{root}/world/shaft{i}", rr.Cylinders3D(
-            lengths=[float(np.linalg.norm(b - a))], radii=[_SHAFT_RADIUS],
-            centers=[(a + b) / 2], colors=[(150, 150, 155)], fill_mode="solid"), static=True)
-    dark = tuple(int(c * 0.45) for c in color)
-    for body, (a, b) in rig.markers.items():
-        rec.log(f"{root}/{_part(body)}/marker", rr.LineStrips3D(
-            [[a, b]], radii=[0.0025], colors=[dark]), static=True)
-
-
-def _shape(shape: scene.Shape, tint: Color | None) -> Any:
-    """The rerun archetype of one geom, in its own frame; a moving body's geoms blend their
-    colour with the run's ``tint``."""
-    rgba = np.array(shape.rgba) * 255
-    if tint is not None:
-        rgba[:3] = 0.35 * rgba[:3] + 0.65 * np.array(tint)
-    color = [tuple(int(c) for c in rgba)]
-    s = shape.size
-    if shape.kind == "box":
-        return rr.Boxes3D(half_sizes=[s[:3]], colors=color, fill_mode="solid")
-    if shape.kind == "cylinder":
-        return rr.Cylinders3D(lengths=[2 * s[1]], radii=[s[0]], colors=color, fill_mode="solid")
-    if shape.kind == "capsule":
-        return rr.Capsules3D(lengths=[2 * s[1]], radii=[s[0]], colors=color,
-                             translations=[(0.0, 0.0, -s[1])])
-    half = [s[0]] * 3 if shape.kind == "sphere" else s[:3]
-    return rr.Ellipsoids3D(half_sizes=[half], colors=color, fill_mode="solid")
 
 
 def record(trajectories: Iterable[Trajectory], path: str | Path, *, app_id: str = "adrc_mj",

@@ -133,24 +133,43 @@ def worst_runs(table: pd.DataFrame, items: Sequence[S.Study]
 def record_worst(picks: Sequence[tuple[S.Study, int, str]], path: pathlib.Path
                  ) -> list[tuple[S.Study, int, str, str]]:
     """Simulate the picked runs again with every signal and record them into ``path``
-    (labels ``PLANT STRUCTURE run N (WHAT, STATUS)``), one tab per plant and study in the
-    plant's units;
-    returns the picks with each status."""
+    (labels ``PLANT STRUCTURE run N (WHAT, STATUS)``, named ``STRUCTURE run N (STATUS)`` in
+    the plots), one tab per plant and study in the plant's units, with the rigs of a
+    MuJoCo plant in a 3-D view; a run that is not ok is drawn until its output leaves the
+    reference's band (:func:`adrc_mj.io.recording.key.reference_band`). Returns the picks
+    with each status."""
     from adrc_mj.io.recording import Recorder
+    from adrc_mj.io.recording.key import reference_band
 
-    runs: list[tuple[Trajectory, str]] = []
-    done = []
-    for study, run, what in picks:
-        traj, status = simulate_runs(study.spec, [run])[run]
-        label = f"{study.plant} {study.structure} run {run} ({what}, {status})"
-        runs.append((dataclasses.replace(traj, label=label), _group(study)))
-        done.append((study, run, what, status))
-    if runs:
-        units = {_group(s): _units(s) for s, _, _ in picks}
-        with Recorder(path, group_units=units) as recorder:
-            for traj, plant in runs:
-                recorder.add(traj, group=plant)
+    done: list[tuple[S.Study, int, str, str]] = []
+    units, models = {}, {}
+    for study, _, _ in picks:
+        units[_group(study)] = _units(study)
+        base = study.model.base
+        if study.model.spec.is_mujoco and hasattr(base, "body_poses_along"):
+            models[_group(study)] = base.model
+    if not picks:
+        return done
+    with Recorder(path, group_units=units, group_models=models) as recorder:
+        for study, run, what in picks:
+            traj, status = simulate_runs(study.spec, [run])[run]
+            label = f"{study.plant} {study.structure} run {run} ({what}, {status})"
+            group = _group(study)
+            recorder.add(dataclasses.replace(traj, label=label), group=group,
+                         poses=_poses(study, traj) if group in models else None,
+                         band=None if status == "ok" else reference_band(traj.r),
+                         name=f"{study.structure} run {run} ({status})")
+            done.append((study, run, what, status))
     return done
+
+
+def _poses(study: S.Study, traj: Trajectory, rate_hz: float = 50.0) -> Any:
+    """Body poses of a MuJoCo run at ``rate_hz`` for the 3-D view (replayed from its
+    recorded joint angles on the nominal rig)."""
+    from adrc_mj.io.recording import BodyPoses
+
+    stride = max(1, round(1.0 / (rate_hz * study.spec.ts)))
+    return BodyPoses(traj.t[::stride], study.model.base.body_poses_along(traj.outputs, stride))
 
 
 def _group(study: S.Study) -> str:

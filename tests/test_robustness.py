@@ -104,6 +104,13 @@ def test_quick_outputs_exist_and_are_complete(quick: pathlib.Path) -> None:
     b0 = table[table["study"] == "b0"]
     failing = b0[b0["status"] != "ok"].groupby(["plant", "controller.structure"]).size()
     assert sum("b0 map" in label for label in labels) == len(failing) > 0  # failures recorded
+    import rerun as rr
+
+    entities = {c.entity_path for c in rr.chunk.RrdReader(quick / "worst.rrd").stream()}
+    for i, label in enumerate(labels):  # a 3-D rig for the MuJoCo plants' runs only
+        root = f"/runs/{rr.escape_entity_path_part(f'{i:02d}_{label}')}"
+        rig = any(e.startswith(f"{root}/bodies/") for e in entities)
+        assert rig == (label.split()[0] in S.MUJOCO_PLANTS), label
     assert not list(quick.rglob("*.partial*"))
 
 

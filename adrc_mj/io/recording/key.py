@@ -81,6 +81,7 @@ def key_markdown(title: str, rows: Sequence[tuple[int, str, str | None]],
         lines += ["", f"A run that is not ok is drawn until its output y first leaves the "
                       f"band: the reference's span widened by {BAND_WIDEN:g} times its width "
                       f"on each side (a unit step: -2 to 3); a cross on the y panel marks "
-                      f"the exit. The stored run keeps every sample."]
+                      f"the exit; the u axis is scaled to the runs drawn whole (a cut run "
+                      f"may run off it). The stored run keeps every sample."]
     lines += ["", "Legends of more than three entries are hidden: hover a line for its name."]
     return "\n".join(lines) + "\n"

@@ -140,36 +140,38 @@ def record_worst(picks: Sequence[tuple[S.Study, int, str]], path: pathlib.Path
     with each status."""
     from adrc_mj.io.recording import Recorder
     from adrc_mj.io.recording.key import reference_band
+    from adrc_mj.plants.mujoco_plant import MujocoPlant
 
     done: list[tuple[S.Study, int, str, str]] = []
-    units, models = {}, {}
+    units, rigs = {}, {}
     for study, _, _ in picks:
         units[_group(study)] = _units(study)
-        base = study.model.base
-        if study.model.spec.is_mujoco and hasattr(base, "body_poses_along"):
-            models[_group(study)] = base.model
+        if isinstance(study.model.base, MujocoPlant):
+            rigs[_group(study)] = study.model.base
     if not picks:
         return done
+    models = {group: plant.model for group, plant in rigs.items()}
     with Recorder(path, group_units=units, group_models=models) as recorder:
         for study, run, what in picks:
             traj, status = simulate_runs(study.spec, [run])[run]
             label = f"{study.plant} {study.structure} run {run} ({what}, {status})"
             group = _group(study)
             recorder.add(dataclasses.replace(traj, label=label), group=group,
-                         poses=_poses(study, traj) if group in models else None,
+                         poses=_poses(rigs[group], traj, study.spec.ts) if group in rigs
+                         else None,
                          band=None if status == "ok" else reference_band(traj.r),
                          name=f"{study.structure} run {run} ({status})")
             done.append((study, run, what, status))
     return done
 
 
-def _poses(study: S.Study, traj: Trajectory, rate_hz: float = 50.0) -> Any:
-    """Body poses of a MuJoCo run at ``rate_hz`` for the 3-D view (replayed from its
-    recorded joint angles on the nominal rig)."""
+def _poses(plant: Any, traj: Trajectory, ts: float, rate_hz: float = 50.0) -> Any:
+    """Body poses of a MuJoCo run (sample period ``ts``, s) at ``rate_hz`` for the 3-D
+    view, replayed from its recorded joint angles on the nominal rig ``plant``."""
     from adrc_mj.io.recording import BodyPoses
 
-    stride = max(1, round(1.0 / (rate_hz * study.spec.ts)))
-    return BodyPoses(traj.t[::stride], study.model.base.body_poses_along(traj.outputs, stride))
+    stride = max(1, round(1.0 / (rate_hz * ts)))
+    return BodyPoses(traj.t[::stride], plant.body_poses_along(traj.outputs, stride))
 
 
 def _group(study: S.Study) -> str:

@@ -24,7 +24,7 @@ from numpy.typing import ArrayLike
 __all__ = ["COLOR_NAMES", "BAND_WIDEN", "reference_band", "band_exit", "key_markdown",
            "KEY"]
 
-#: Names of the :data:`adrc_mj.studies.report.PALETTE` colours (matplotlib's tab10), in order.
+#: Names of the :data:`adrc_mj.io.recording.style.PALETTE` colours (matplotlib's tab10), in order.
 COLOR_NAMES = ("blue", "orange", "green", "red", "purple", "brown", "pink", "grey", "olive",
                "cyan")
 #: The band of :func:`reference_band`: the reference's span widened by this many widths on

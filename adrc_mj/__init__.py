@@ -7,6 +7,11 @@ Importing the package registers the gymnasium envs ``adrc_mj/DCMotor-v0``,
 ``adrc_mj/TwoMass-v0`` and ``adrc_mj/TwoMassVertical-v0`` and nothing else: the names below
 (and the submodules) are imported on first use (PEP 562), so ``import adrc_mj`` loads neither
 python-control, scipy.signal, MuJoCo, rerun nor matplotlib.
+
+The modules are grouped into packages by concept, on floors (a package imports only lower
+ones), bottom to top: ``core``, ``kernel``, ``simulation``, ``linear``, ``plants``, ``batch``,
+``agents``, ``io``, ``identification``, ``studies``, ``envs`` and the command line ``cli``
+(README.md, Layout, has each package's modules).
 """
 
 from __future__ import annotations

@@ -218,3 +218,9 @@ def test_the_readme_has_a_table_for_each_package_naming_each_of_its_modules():
         modules = {p.stem for p in folder.glob("*.py") if p.stem != "__init__"} | {
             p.name for p in folder.iterdir() if (p / "__init__.py").is_file()}
         assert named == modules, package
+
+
+def test_the_package_docstring_names_the_floors_of_the_readme():
+    doc = ast.get_docstring(ast.parse((ROOT / "adrc_mj" / "__init__.py").read_text()))
+    found = re.search(r"bottom to top: (.*?)\n\(", doc, re.S)
+    assert found and re.findall(r"``(\w+)``", found.group(1)) == readme_floors()

@@ -41,12 +41,12 @@ from adrc_mj.core.validation import flag, integer, real
 if TYPE_CHECKING:
     from adrc_mj.io import recording
     from adrc_mj.linear.assistant import TuningReport
-    from adrc_mj.batch import BatchController, BatchPlant, BatchTrajectory
-    from adrc_mj.kernel.design import ADRCDesign
+    from adrc_mj.batch import BatchPlant
     from adrc_mj.core.errors import DivergenceError
     from adrc_mj.plants import LTIPlant, MujocoPlant
     from adrc_mj.core.protocols import (Controller, ControllerDesign, LinearPlant, ParametricPlant,
                                    Plant)
+    from adrc_mj.studies.experiment import Runs
     from adrc_mj.studies.registry import DefaultTuning
     from adrc_mj.simulation.signals import Scenario
     from adrc_mj.simulation.simulate import Trajectory
@@ -166,11 +166,14 @@ class ResolvedCompare:
         return ([adrc] if adrc else []) + [(label,) for label in self.labels
                                            if label not in adrc]
 
-    def make_batch(self, labels: str | tuple[str, ...],
-                   lanes: int) -> tuple[BatchController, BatchPlant]:
-        """``(batch controller, batch plant)`` of ``lanes`` copies of the loop of each label
-        of ``labels`` (a tuple of ADRC structures, or one label), label after label."""
-        from adrc_mj.batch import BatchADRC, BatchLTIPlant
+    def lane_designs(self, labels: str | tuple[str, ...], lanes: int
+                     ) -> tuple[list[ControllerDesign], BatchPlant]:
+        """``(designs, batch plant)`` of ``lanes`` copies of the loop of each label of
+        ``labels`` (a tuple of ADRC structures, or one label), label after label: the lanes
+        of :func:`adrc_mj.studies.experiment.run` (a custom controller as
+        :class:`adrc_mj.studies.experiment.BoundCustom`)."""
+        from adrc_mj.batch import BatchLTIPlant
+        from adrc_mj.studies.experiment import BoundCustom
 
         labels = (labels,) if isinstance(labels, str) else labels
         total = lanes * len(labels)
@@ -188,12 +191,9 @@ class ResolvedCompare:
             plant = BatchLTIPlant([cast("LTIPlant", self.make_plant()) for _ in range(total)])
             scalar = self.make_plant()
         custom = {c.label: c for c in self.custom}
-        if len(labels) == 1 and labels[0] in custom:
-            return custom[labels[0]].lanes(scalar, lanes), plant
-        if len(labels) == 1:
-            return self.design(labels[0], scalar).batch(lanes), plant
-        designs = [cast("ADRCDesign", self.design(label, scalar)) for label in labels]
-        return BatchADRC([d for d in designs for _ in range(lanes)]), plant
+        designs = [BoundCustom(custom[label], scalar) if label in custom
+                   else self.design(label, scalar) for label in labels]
+        return [d for d in designs for _ in range(lanes)], plant
 
     def scenario(self, seed: int | None = None) -> Scenario:
         """The scenario every structure runs on, with noise seed ``seed`` (default: the
@@ -373,12 +373,6 @@ class Comparison:
     failed: dict[str, str] = dataclasses.field(default_factory=dict)
 
 
-def _metrics(config: ResolvedCompare, traj: Trajectory, twin: Trajectory) -> dict[str, Any]:
-    from adrc_mj.simulation.metrics import RECOVERY_BAND, windowed_summary
-
-    return windowed_summary(traj, config.setting.windows(), twin, recovery_band=RECOVERY_BAND)
-
-
 def run(config: CompareConfig | ResolvedCompare | None = None, *,
         recorder: recording.Recorder | None = None,
         progress: Callable[[str, float], object] | None = None,
@@ -429,17 +423,17 @@ def run(config: CompareConfig | ResolvedCompare | None = None, *,
     per = config.seeds + 1
     for labels in config.batch_groups():
         try:
-            batch, diverged = _run_group(config, labels, recorder, progress)
+            runs, diverged = _run_group(config, labels, recorder, progress)
         except Exception as err:  # a user's controller fails its own run only
             if labels[0] not in custom:
                 raise
             result.failed[labels[0]] = _failure(err)
             continue
         for j, label in enumerate(labels):
-            if diverged is not None and any(batch.status[j * per:(j + 1) * per] != "ok"):
-                _record_failed(recorder, config, batch.lane(j * per), diverged)
+            if diverged is not None and any(runs.status[j * per:(j + 1) * per] != "ok"):
+                _record_failed(recorder, config, runs.lane(j * per), diverged)
                 continue
-            _collect(result, label, batch, j * per)
+            _collect(result, label, runs, j * per)
             if recorder is not None:
                 traj = result.trajectories[label]
                 recorder.add(traj, poses=body_poses(config, config.make_plant(), traj),
@@ -463,32 +457,40 @@ def _failure(err: Exception) -> str:
 def _run_group(config: ResolvedCompare, labels: tuple[str, ...],
                recorder: recording.Recorder | None,
                progress: Callable[[str, float], object] | None
-               ) -> tuple[BatchTrajectory, DivergenceError | None]:
-    """One batch of the runs of ``labels`` (lanes ``j (N + 1) .. j (N + 1) + N - 1`` the
-    seeds of ``labels[j]``, lane ``j (N + 1) + N`` its twin) and the divergence of its first
-    diverged lane (None if none). A batch stopped by an exception (or Ctrl-C) adds each
-    structure's seed 0 so far to the recording, marked failed."""
-    from adrc_mj.batch import simulate_batch
+               ) -> tuple[Runs, DivergenceError | None]:
+    """One experiment (:func:`adrc_mj.experiment.run`) of the runs of ``labels`` (lanes
+    ``j (N + 1) .. j (N + 1) + N - 1`` the seeds of ``labels[j]``, lane ``j (N + 1) + N`` its
+    twin), measured by :class:`adrc_mj.experiment.Summaries` (each seed against its twin), and
+    the divergence of its first diverged lane (None if none). A batch stopped by an exception
+    (or Ctrl-C) adds each structure's seed 0 so far to the recording, marked failed."""
+    from adrc_mj.studies import experiment
     from adrc_mj.batch.lanes import FirstLane
     from adrc_mj.core.errors import DivergenceError
+    from adrc_mj.simulation.metrics import RECOVERY_BAND
 
     per = config.seeds + 1
-    controller, plant = config.make_batch(labels, per)
+    designs, plant = config.lane_designs(labels, per)
+    controller = designs[0].batch(designs)
     scenarios = ([config.scenario(seed) for seed in config.seed_list]
                  + [config.twin_scenario()]) * len(labels)
     samples = round(config.setting.duration / config.ts) + 1
     firsts = [j * per for j in range(len(labels))]
     hook = FirstLane(", ".join(labels), per * len(labels), samples, progress, firsts)
+    twin_of = [(i // per) * per + config.seeds for i in range(len(designs))]
+    measure = experiment.Summaries(config.setting.windows(), twin_of, RECOVERY_BAND,
+                                   [i for i in range(len(designs)) if i % per != config.seeds])
     try:
-        batch = simulate_batch(controller, plant, scenarios, on_block=hook)
+        runs = experiment.run(designs, plant, scenarios, measure=measure, on_block=hook,
+                              controller=controller)
     except BaseException as failure:
         for j, label in enumerate(labels):
             _record_failed(recorder, config, hook.partial(
                 {"controller": controller.config(firsts[j])}, firsts[j], label), failure)
         raise
+    batch = runs.table
     bad = [i for i in range(per * len(labels)) if batch.status[i] != "ok"]
     if not bad:
-        return batch, None
+        return runs, None
     i = bad[0]
     label, k = labels[i // per], i % per
     which = "its noise-free twin" if k == config.seeds else f"seed {config.seed_list[k]}"
@@ -496,19 +498,19 @@ def _run_group(config: ResolvedCompare, labels: tuple[str, ...],
         or batch.causes[i]
     diverged = DivergenceError(cause or "a signal became non-finite",
                                t=float(batch.diverged_at[i]), cause=cause)
-    diverged.partial_trajectory = batch.lane(i)
+    diverged.partial_trajectory = runs.lane(i)
     diverged.add_note(f"in run {label} ({which})")
-    return batch, diverged
+    return runs, diverged
 
 
-def _collect(result: Comparison, label: str, batch: BatchTrajectory, first: int = 0) -> None:
+def _collect(result: Comparison, label: str, runs: Runs, first: int = 0) -> None:
     """Seed 0, the twin, the metrics over the seeds and the envelope of one structure, its
-    lanes ``first .. first + N`` of ``batch``."""
+    lanes ``first .. first + N`` of ``runs``."""
     config = result.config
     n = config.seeds
-    twin = batch.lane(first + n)
-    rows = [_metrics(config, batch.lane(first + i), twin) for i in range(n)]
-    result.trajectories[label], result.twins[label] = batch.lane(first), twin
+    batch = runs.table
+    rows = [cast("dict[str, Any]", runs.metrics[first + i]) for i in range(n)]
+    result.trajectories[label], result.twins[label] = runs.lane(first), runs.lane(first + n)
     result.metrics[label] = {key: seed_statistics([row[key] for row in rows])
                              for key in METRIC_COLUMNS}
     signals: dict[str, Any] = {"y": batch.y, "e": batch.e, "u": batch.u}

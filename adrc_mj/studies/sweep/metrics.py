@@ -71,6 +71,7 @@ from __future__ import annotations
 import dataclasses
 import math
 from collections.abc import Sequence
+from typing import Any
 
 import numpy as np
 from numpy.typing import ArrayLike
@@ -404,6 +405,13 @@ class StreamingMetrics:
         where the scalar summary has none (no reference step, no load step in the run)."""
         ok = np.asarray(status) == "ok"
         return {**self._step.result(ok), **self._load.result(ok), **self._tail.result(ok)}
+
+    def __call__(self, runs: Any) -> list[dict[str, float]]:
+        """Each lane's metrics (:meth:`result` of ``runs.status``) as a dict of floats: the
+        :class:`adrc_mj.experiment.Measure` of a streaming experiment."""
+        result = self.result(runs.status)
+        return [{key: float(values[i]) for key, values in result.items()}
+                for i in range(len(runs.status))]
 
     def status(self, status: Sequence[str] | np.ndarray,
                linear_growth: ArrayLike | None = None) -> np.ndarray:

@@ -21,9 +21,10 @@ from typing import TYPE_CHECKING, Any, cast
 
 import numpy as np
 
-from adrc_mj.batch import BatchLTIPlant, BatchPlant, BatchTrajectory, simulate_batch
+from adrc_mj.batch import BatchLTIPlant, BatchPlant
 from adrc_mj.core.serialize import to_plain
 from adrc_mj.simulation.simulate import ClosedLoop, Trajectory
+from adrc_mj.studies import experiment
 from adrc_mj.studies.sweep import build, linear
 from adrc_mj.studies.sweep.metrics import METRICS, StreamingMetrics, reference_at
 from adrc_mj.core.limits import MAX_RUNS, MAX_SAMPLES
@@ -35,6 +36,7 @@ if TYPE_CHECKING:
 
     from adrc_mj.batch.mujoco import BatchMujocoPlant
     from adrc_mj.plants import LTIPlant
+    from adrc_mj.studies.experiment import Runs
 
 __all__ = ["check_spec", "evaluate_chunk", "run_chunk", "simulate_runs", "ChunkResult",
            "columns", "linear_growths", "run_lanes"]
@@ -195,12 +197,6 @@ def check_spec(spec: SweepSpec) -> None:
 # --- chunks ---------------------------------------------------------------------------------
 
 
-def _controller(lanes: Sequence[build.Lane]) -> Any:
-    """The batch controller of lanes of one kind: one lane per design."""
-    first: Any = lanes[0].controller
-    return first.batch([lane.controller for lane in lanes])
-
-
 def _plant(model: build.StudyModel, lanes: Sequence[build.Lane]) -> build.GainPlant:
     """The lanes' batch plant: the model (its MJCF variants), amplified by gain_ratio."""
     plant: BatchPlant
@@ -249,9 +245,10 @@ def linear_growths(model: build.StudyModel, lanes: Sequence[build.Lane],
 
 
 def _run_group(model: build.StudyModel, lanes: Sequence[build.Lane], n_samples: int,
-               keep: bool) -> tuple[dict[str, np.ndarray], np.ndarray, BatchTrajectory]:
-    """Simulate lanes of one kind together; their metrics (with ``linear_growth``), verdict
-    (:meth:`StreamingMetrics.status`) and the batch result."""
+               keep: bool) -> tuple[dict[str, np.ndarray], np.ndarray, Runs]:
+    """Simulate lanes of one kind together (:func:`adrc_mj.experiment.run`, measured by
+    :class:`StreamingMetrics`); their metrics (with ``linear_growth``), verdict
+    (:meth:`StreamingMetrics.status`) and the runs."""
     ts = model.ts
     ends = [StreamingMetrics.window_end(lane.windows, ts, n_samples) for lane in lanes]
     r_final = [reference_at(lane.scenario.reference, lane.ref_derivatives, k, ts, n_samples,
@@ -260,11 +257,12 @@ def _run_group(model: build.StudyModel, lanes: Sequence[build.Lane], n_samples: 
                            u_limits=_u_limits(model, lanes))
     plant = _plant(model, lanes)
     growth = linear_growths(model, lanes, plant.plant)
-    traj = simulate_batch(_controller(lanes), plant,
-                          [lane.scenario for lane in lanes], keep="all" if keep else "none",
-                          on_block=acc.update, block=BLOCK)
-    return ({**acc.result(traj.status), "linear_growth": growth},
-            acc.status(traj.status, growth), traj)
+    runs = experiment.run([lane.controller for lane in lanes], plant,
+                          [lane.scenario for lane in lanes], measure=acc,
+                          keep="all" if keep else "none", block=BLOCK)
+    lanes_metrics = [cast("dict[str, float]", m) for m in runs.metrics]
+    metrics = {key: np.array([m[key] for m in lanes_metrics]) for key in lanes_metrics[0]}
+    return {**metrics, "linear_growth": growth}, acc.status(runs.status, growth), runs
 
 
 def run_lanes(model: build.StudyModel, lanes: Sequence[build.Lane], duration: float
@@ -277,9 +275,9 @@ def run_lanes(model: build.StudyModel, lanes: Sequence[build.Lane], duration: fl
     return metrics, status
 
 
-def _trajectory_arrays(traj: BatchTrajectory, i: int) -> dict[str, np.ndarray]:
+def _trajectory_arrays(runs: Runs, i: int) -> dict[str, np.ndarray]:
     """Lane i's signals as named arrays (``config`` as JSON text)."""
-    lane = traj.lane(i)
+    lane = runs.lane(i)
     arrays = {name: getattr(lane, name) for name in ("t", "r", "rd", "y", "y_meas", "u", "d")}
     if lane.x_hat is not None:
         arrays["x_hat"] = lane.x_hat
@@ -318,13 +316,13 @@ def _run_chunk(spec: SweepSpec, index: int) -> ChunkResult:
         lanes.append(build.resolve(model, values, spec.duration))
     trajectories = {}
     for (_, _, keep), group in _groups(lanes, set(spec.keep)).items():
-        metrics, status, traj = _run_group(model, group, n_samples, keep)
+        metrics, status, runs = _run_group(model, group, n_samples, keep)
         for i, lane in enumerate(group):
             rows[lane.run].update({k: float(v[i]) for k, v in metrics.items()},
                                   status=str(status[i]),
-                                  diverged_at=float(traj.diverged_at[i]))
+                                  diverged_at=float(runs.table.diverged_at[i]))
             if keep:
-                trajectories[lane.run] = _trajectory_arrays(traj, i)
+                trajectories[lane.run] = _trajectory_arrays(runs, i)
     table = pd.DataFrame([rows[run] for run in spec.chunk(index)], columns=columns(spec))
     return ChunkResult(index, table, trajectories)
 
@@ -350,7 +348,7 @@ def simulate_runs(spec: SweepSpec, runs: Iterable[int]) -> dict[int, tuple[Traje
     out: dict[int, tuple[Trajectory, str]] = {}
     with threadpool_limits(1):
         for group in _groups(lanes, set()).values():
-            _, status, traj = _run_group(model, group, n_samples, keep=True)
-            out.update({lane.run: (traj.lane(i), str(status[i]))
+            _, status, done = _run_group(model, group, n_samples, keep=True)
+            out.update({lane.run: (done.lane(i), str(status[i]))
                         for i, lane in enumerate(group)})
     return out

@@ -24,6 +24,7 @@ import numpy as np
 from adrc_mj.simulation.disturbances import Disturbance
 from adrc_mj.batch.sensors import BatchSensors as _Sensors
 from adrc_mj.core.limits import check_kept_bytes
+from adrc_mj.core.validation import integer
 from adrc_mj.simulation.signals import Scenario
 from adrc_mj.simulation.simulate import (ClosedLoop, Trajectory, change_samples, check_same_ts,
                               describe, estimate_f)
@@ -262,22 +263,28 @@ class BatchTrajectory:
 
         return batch_frame(map(self.lane, range(self.n_lanes)), {"lane": range(self.n_lanes)})
 
-    def lane(self, i: int) -> Trajectory:
+    def lane(self, i: int, samples: int | None = None, *,
+             estimates: bool = True) -> Trajectory:
         """Lane i as the :class:`adrc_mj.simulation.simulate.Trajectory` that ``simulate`` gives (only
-        the samples before a divergence)."""
+        the samples before a divergence; ``samples``: at most its first ``samples``).
+        ``estimates=False`` leaves out the ESO states and the f estimate (x_hat, f_hat None),
+        which cost a scalar controller per lane."""
         if not (isinstance(i, Integral) and -self.n_lanes <= i < self.n_lanes):
             raise ValueError(f"i must be a lane index in 0..{self.n_lanes - 1}, got {i!r}")
         i = int(i) % self.n_lanes
         n, m = self.samples(i), int(self.ref_derivatives[i])
+        n = n if samples is None else min(n, integer("samples", samples, 0))
         r, rd, y, y_meas, u, d = self._signals("r", "rd", "y", "y_meas", "u", "d")
         lane = [np.ascontiguousarray(a[i, :n]) for a in (r, y, y_meas, u, d)]
         t = self.t[:n].copy()
-        x_hat = None if self.x_hat is None else np.ascontiguousarray(self.x_hat[i, :n])
+        x_hat = (None if self.x_hat is None or not estimates
+                 else np.ascontiguousarray(self.x_hat[i, :n]))
         return Trajectory(
             t=t, r=lane[0], rd=np.ascontiguousarray(rd[i, :n, :m]),
             y=lane[1], y_meas=lane[2], u=lane[3], d=lane[4], x_hat=x_hat,
             outputs={k: np.ascontiguousarray(v[i, :n]) for k, v in self.outputs.items()},
-            config=self.config(i), label=self.labels[i], f_hat=self._lane_f(i, t, x_hat))
+            config=self.config(i), label=self.labels[i],
+            f_hat=self._lane_f(i, t, x_hat) if estimates else None)
 
 
 def _cache_key(obj: Any, *extra: Any) -> Any:

@@ -19,10 +19,9 @@ from collections.abc import Iterator, Sequence
 from concurrent.futures import Executor
 from typing import Any
 
-import numpy as np
-
+from adrc_mj.studies import experiment
 from adrc_mj.linear import analysis
-from adrc_mj.batch import BatchADRC, BatchLTIPlant, simulate_batch
+from adrc_mj.batch import BatchLTIPlant
 from adrc_mj.kernel.controllers import adrc_from_label
 from adrc_mj.kernel.design import ADRCDesign
 from adrc_mj.studies.paper.constants import B0, CASES, FAMILY_PLANTS, OBSERVER, TS
@@ -131,31 +130,21 @@ def margin_configurations() -> int:
 
 
 def _lane(batch: Any, i: int, scenario: Scenario) -> Trajectory:
-    """Lane i of ``batch``, its first samples as many as ``scenario`` has: the signals of
-    :class:`adrc_mj.simulation.simulate.Trajectory` that the reproduction reads (t, r, rd, y, y_meas, u,
-    d; no ESO states or f estimate), described by ``scenario``."""
-    n = len(scenario.times(TS))
-    m = int(batch.ref_derivatives[i])
-
-    def cut(a: Any) -> Any:
-        return np.ascontiguousarray(a[i, :n])
-
-    return Trajectory(t=batch.t[:n].copy(), r=cut(batch.r),
-                      rd=np.ascontiguousarray(batch.rd[i, :n, :m]), y=cut(batch.y),
-                      y_meas=cut(batch.y_meas), u=cut(batch.u), d=cut(batch.d), x_hat=None,
-                      outputs={}, config={**batch.config(i), "scenario": describe(scenario)},
-                      label=batch.labels[i])
+    """Lane i of ``batch``, its first samples as many as ``scenario`` has, without ESO states
+    or f estimate (the reproduction reads neither), described by ``scenario``."""
+    traj = batch.lane(i, len(scenario.times(TS)), estimates=False)
+    return dataclasses.replace(traj, config={**traj.config, "scenario": describe(scenario)})
 
 
 def _simulate(requests: Sequence[Request]) -> list[Trajectory]:
-    """``requests`` of plants of one order as the lanes of one batch, each run to the longest
-    duration and cut back to its own."""
+    """``requests`` of plants of one order as the lanes of one experiment
+    (:func:`adrc_mj.experiment.run`), each run to the longest duration and cut back to its
+    own."""
     duration = max(r[-1].duration for r in requests)
-    controller = BatchADRC([design(p, label, wc, k) for p, label, wc, k, _ in requests])
-    model = BatchLTIPlant([plant_model(p) for p, *_ in requests])
-    batch = simulate_batch(controller, model, [dataclasses.replace(r[-1], duration=duration)
-                                               for r in requests])
-    return [_lane(batch, i, r[-1]) for i, r in enumerate(requests)]
+    runs = experiment.run([design(p, label, wc, k) for p, label, wc, k, _ in requests],
+                          BatchLTIPlant([plant_model(p) for p, *_ in requests]),
+                          [dataclasses.replace(r[-1], duration=duration) for r in requests])
+    return [_lane(runs.table, i, r[-1]) for i, r in enumerate(requests)]
 
 
 def shared_batches(requests: Sequence[Request],

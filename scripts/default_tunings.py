@@ -45,9 +45,8 @@ def env_metrics() -> dict[str, Any]:
         task = TASKS[model]
         t_load = task.load.times[0]
         tuning = default_tuning(env_id)
-        rows[env_id] = {"tuning": {k: getattr(tuning, k) for k in
-                                   ("order", "b0", "omega_cl", "k_eso", "kp", "ki", "kd",
-                                    "derivative_filter_tau", "rule")},
+        rows[env_id] = {"tuning": {"rule": tuning.rule, "adrc": tuning.adrc_base.config(),
+                                   "pid": tuning.pid_base and tuning.pid_base.config()},
                         "task": {"reference": repr(task.reference), "load": repr(task.load),
                                  "duration_s": task.duration}, "results": {}}
         for label in ("oADRC-A", "oADRC-B", "eADRC", "PID"):

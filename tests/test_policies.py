@@ -40,7 +40,7 @@ from adrc_mj.simulation import metrics
 from adrc_mj.studies import registry
 from adrc_mj.kernel.controllers import PID, ErrorADRC, OutputADRC
 from adrc_mj.core.errors import DivergenceError
-from adrc_mj.agents.policies import ADRCPolicy, PIDPolicy, run_episode
+from adrc_mj.agents.policies import ADRCPolicy, ControllerPolicy, PIDPolicy, run_episode
 from adrc_mj.studies.registry import default_tuning
 from adrc_mj.simulation.signals import StepDisturbance
 from adrc_mj.simulation.simulate import Trajectory
@@ -430,10 +430,6 @@ def test_policy_rejects_mismatched_controllers():
     with pytest.raises(ValueError, match="reference derivatives"):
         ADRCPolicy(OutputADRC(2, tuning.b0, 50.0, 5.0, 1e-3, ref_derivatives=2),
                    gym.make("adrc_mj/DCMotor-v0", ref_derivatives=1))
-    with pytest.raises(ValueError, match="OutputADRC or ErrorADRC"):
-        ADRCPolicy(tuning.pid(), env)
-    with pytest.raises(ValueError, match="PID"):
-        PIDPolicy(tuning.adrc("oADRC-A"), env)
     with pytest.raises(ValueError, match="plant"):
         default_tuning(42)
     with pytest.raises(ValueError, match="order"):
@@ -497,3 +493,19 @@ def test_run_episode_raises_the_physics_divergence_with_the_episode_so_far(tmp_p
     assert part.t.size == part.x_hat.shape[0] == 100 and part.label == "oADRC-B"
     np.testing.assert_allclose(part.t, np.arange(100) * 1e-3, rtol=1e-12)
     assert list(tmp_path.iterdir()) == []  # MuJoCo's warning went to the log, not a file
+
+
+@pytest.mark.parametrize("label", ["oADRC-A", "eADRC", "PID"])
+def test_a_design_and_its_controller_give_the_same_policy(label):
+    """One policy class for every design: the design itself or its controller (the second
+    path, ``with_limits``) give the same actions on the same observations."""
+    env = gym.make("adrc_mj/DCMotor-v0")
+    design = default_tuning(env).design(label)
+    a, b = ControllerPolicy(design, env), ControllerPolicy(design.controller(), env)
+    assert a.label == b.label == label
+    obs, _ = env.reset(seed=3)
+    a.reset(obs), b.reset(obs)
+    for _ in range(50):
+        action = a(obs)
+        assert action[0] == b(obs)[0]
+        obs, *_ = env.step(action)

@@ -27,7 +27,7 @@ def test_the_paper_plants_carry_the_papers_tuning(name, omega_cl, k_eso):
     tuning = registry.default_tuning(name)
     assert (tuning.order, tuning.omega_cl, tuning.k_eso, tuning.b0) == (order, omega_cl, k_eso,
                                                                        1.0)
-    assert tuning.ts == 1e-3 and tuning.kp is None
+    assert tuning.ts == 1e-3 and tuning.pid_base is None
     # a plant with the paper's transfer function gets the same rule, whatever its ts
     assert registry.default_tuning(paper_plant(name, 0.01)).omega_cl == omega_cl
     ctrl = tuning.adrc("eADRC")
@@ -90,7 +90,7 @@ def test_nominal_tunings_are_the_assistants_design_for_the_stated_targets():
         assert (tuning.order, tuning.omega_cl, tuning.k_eso, tuning.b0) == (
             report.order, report.omega_cl, report.k_eso, report.b0)
         old = registry.BandwidthRule()(plant)
-        assert (tuning.kp, tuning.ki, tuning.kd) == (old.kp, old.ki, old.kd)
+        assert tuning.pid_base == old.pid_base
 
 
 def test_bad_names_outputs_and_orders_are_refused():

@@ -1,4 +1,4 @@
-"""Baseline policies on the gymnasium envs: ADRC and PID controllers as observation -> action maps.
+"""Baseline policies on the gymnasium envs: controller designs as observation -> action maps.
 
 A policy sees only what an agent sees: the observation, laid out as documented in
 :mod:`adrc_mj.envs.tracking` (``env.observation_names``), and the env's spaces. It reads the
@@ -22,7 +22,6 @@ from typing import Any
 import gymnasium as gym
 import numpy as np
 
-from adrc_mj.kernel.controllers import PID, ErrorADRC, OutputADRC
 from adrc_mj.core.errors import DivergenceError
 from adrc_mj.simulation.simulate import Trajectory, estimate_f
 from adrc_mj.core.validation import real
@@ -31,13 +30,17 @@ __all__ = ["ControllerPolicy", "ADRCPolicy", "PIDPolicy", "SwitchingPolicy", "ru
 
 
 class ControllerPolicy:
-    """A controller of the controller protocol as a policy of a tracking env.
+    """A controller design as a policy of a tracking env: one class for every design (ADRC
+    of any case, PID, a user's).
 
     Parameters
     ----------
-    controller : controller protocol
-        Its ``ts`` must equal the env's control period; it is copied with the saturation
-        limits of ``env.action_space`` (``controller.with_limits``).
+    controller : ControllerDesign or controller
+        A design (:class:`adrc_mj.core.protocols.ControllerDesign`, e.g.
+        ``default_tuning(env).design("eADRC")``: its ``replace(u_min=..., u_max=...)``
+        with the limits of ``env.action_space`` runs), or a controller of the controller
+        protocol (copied with them, ``controller.with_limits``). Its ``ts`` must equal the
+        env's control period.
     env : gymnasium.Env
         A :class:`adrc_mj.envs.tracking.TrackingEnv`, possibly wrapped; its observation
         must hold at least ``controller.ref_derivatives`` reference derivatives.
@@ -64,7 +67,10 @@ class ControllerPolicy:
         space: Any = env.action_space  # a Box (its low and high are read)
         if space.shape != (1,):
             raise ValueError(f"env.action_space must have shape (1,), got {space.shape}")
-        self.controller = controller.with_limits(float(space.low[0]), float(space.high[0]))
+        low, high = float(space.low[0]), float(space.high[0])
+        is_design = not hasattr(controller, "step")  # a design: no step of its own
+        self.controller = (controller.replace(u_min=low, u_max=high).controller() if is_design
+                           else controller.with_limits(low, high))
         self.label = self.controller.label
         self.duration = float(env.get_wrapper_attr("duration"))  # of the env's episodes (s)
         self._i_y = names.index(env.get_wrapper_attr("output"))
@@ -89,23 +95,8 @@ class ControllerPolicy:
         return self.controller.config()
 
 
-class ADRCPolicy(ControllerPolicy):
-    """:class:`ControllerPolicy` of an :class:`~adrc_mj.kernel.controllers.OutputADRC` or
-    :class:`~adrc_mj.kernel.controllers.ErrorADRC` (any case A, A1, ..., B, or eADRC)."""
-
-    def __init__(self, controller: Any, env: gym.Env[Any, Any]) -> None:
-        if not isinstance(controller, (OutputADRC, ErrorADRC)):
-            raise ValueError(f"controller must be an OutputADRC or ErrorADRC, got {controller!r}")
-        super().__init__(controller, env)
-
-
-class PIDPolicy(ControllerPolicy):
-    """:class:`ControllerPolicy` of a :class:`~adrc_mj.kernel.controllers.PID`."""
-
-    def __init__(self, pid: Any, env: gym.Env[Any, Any]) -> None:
-        if not isinstance(pid, PID):
-            raise ValueError(f"pid must be a PID, got {pid!r}")
-        super().__init__(pid, env)
+#: The former names of :class:`ControllerPolicy` for an ADRC and a PID (kept: one class).
+ADRCPolicy = PIDPolicy = ControllerPolicy
 
 
 class SwitchingPolicy:
@@ -116,7 +107,8 @@ class SwitchingPolicy:
     :func:`adrc_mj.simulate` does with ``switch=``; a controller without it is reset at the
     measured output). For example PID to eADRC at 5 s::
 
-        SwitchingPolicy([PIDPolicy(tuning.pid(), env), (5.0, ADRCPolicy(eadrc, env))])
+        SwitchingPolicy([ControllerPolicy(tuning.design("PID"), env),
+                         (5.0, ControllerPolicy(tuning.design("eADRC"), env))])
 
     Parameters
     ----------

@@ -32,7 +32,7 @@ import numpy as np
 from adrc_mj.studies.compare_config import CompareConfig
 from adrc_mj.agents.custom import CustomRun, c_runs, python_runs
 from adrc_mj.core.limits import MAX_SEEDS
-from adrc_mj.studies.registry import MODELS, ModelSpec, ScenarioSpec
+from adrc_mj.studies.registry import MODELS, DefaultTuning, ModelSpec, ScenarioSpec
 from adrc_mj.studies.report import (METRIC_COLUMNS, METRIC_DEFINITIONS, STATISTICS_DEFINITIONS,
                             format_table, plot, seed_statistics, summary_markdown, units,
                             write_outputs)
@@ -47,7 +47,6 @@ if TYPE_CHECKING:
     from adrc_mj.core.protocols import (Controller, ControllerDesign, LinearPlant, ParametricPlant,
                                    Plant)
     from adrc_mj.studies.experiment import Runs
-    from adrc_mj.studies.registry import DefaultTuning
     from adrc_mj.simulation.signals import Scenario
     from adrc_mj.simulation.simulate import Trajectory
 
@@ -137,34 +136,38 @@ class ResolvedCompare:
         """The design options of every ADRC: the plant's limits, the rate limit, the form."""
         return dict(**self._limits(plant), rate_limit=self.rate_limit, form=self.form)
 
-    def _pid_tuning(self, plant: LinearPlant) -> DefaultTuning:
-        tuning = self.model.tuning(plant, None)
-        if tuning.kp is None:
-            raise ValueError(f"structure 'PID' needs a MuJoCo plant, got {self.plant!r}")
-        return tuning
-
-    def design(self, label: str, plant: LinearPlant) -> ControllerDesign:
-        """The design of ``label`` with this tuning, the plant's actuator limits, the rate
-        limit and the form (``PID``: the gains of the model's rule, magnitude limits only)."""
-        if label == "PID":
-            return self._pid_tuning(plant).pid_design(**self._limits(plant))
+    def tuning(self, plant: LinearPlant) -> DefaultTuning:
+        """The designs of the runs (:class:`adrc_mj.studies.registry.DefaultTuning`): the ADRC of
+        this order, b0, omega_cl, k_eso and ts, the PID of the model's rule (None where the
+        rule gives none, the paper's plants)."""
         from adrc_mj.kernel.design import ADRCDesign
 
-        return ADRCDesign.from_label(label, self.order, self.b0, self.omega_cl, self.k_eso,
-                                     real("ts", self.ts, positive=True),
-                                     **self._adrc_options(plant))
+        adrc = ADRCDesign(self.order, self.b0, self.omega_cl, self.k_eso,
+                          real("ts", self.ts, positive=True))
+        if "PID" not in self.structures:  # the model's rule runs only for its PID gains
+            return DefaultTuning(adrc, None, self.tuning_rule)
+        return dataclasses.replace(self.model.tuning(plant, None), adrc_base=adrc)
+
+    def design(self, label: str, plant: LinearPlant) -> ControllerDesign:
+        """The design of ``label`` (:meth:`adrc_mj.studies.registry.DefaultTuning.design` of
+        :meth:`tuning`) with the plant's actuator limits, the rate limit and the form (those
+        the design has: a PID takes the magnitude limits only)."""
+        return self.tuning(plant).design(label, **self._adrc_options(plant))
 
     def make_controller(self, label: str, plant: LinearPlant) -> Controller:
         """The scalar controller of :meth:`design`."""
         return self.design(label, plant).controller()
 
     def batch_groups(self) -> list[tuple[str, ...]]:
-        """The labels run together as one batch: every ADRC structure in one (they share
-        order and ts: :class:`adrc_mj.batch.BatchADRC` lanes of mixed structures), PID and
-        each custom controller alone."""
-        adrc = tuple(label for label in self.structures if label != "PID")
-        return ([adrc] if adrc else []) + [(label,) for label in self.labels
-                                           if label not in adrc]
+        """The labels run together as one batch: the structures whose designs are of one
+        class (every ADRC structure in one: they share order and ts,
+        :class:`adrc_mj.batch.BatchADRC` lanes of mixed structures), then each custom
+        controller alone."""
+        plant = self.make_plant()
+        groups: dict[type, list[str]] = {}
+        for label in self.structures:
+            groups.setdefault(type(self.design(label, plant)), []).append(label)
+        return [tuple(g) for g in groups.values()] + [(c.label,) for c in self.custom]
 
     def lane_designs(self, labels: str | tuple[str, ...], lanes: int
                      ) -> tuple[list[ControllerDesign], BatchPlant]:
@@ -458,9 +461,9 @@ def _run_group(config: ResolvedCompare, labels: tuple[str, ...],
                recorder: recording.Recorder | None,
                progress: Callable[[str, float], object] | None
                ) -> tuple[Runs, DivergenceError | None]:
-    """One experiment (:func:`adrc_mj.experiment.run`) of the runs of ``labels`` (lanes
+    """One experiment (:func:`adrc_mj.studies.experiment.run`) of the runs of ``labels`` (lanes
     ``j (N + 1) .. j (N + 1) + N - 1`` the seeds of ``labels[j]``, lane ``j (N + 1) + N`` its
-    twin), measured by :class:`adrc_mj.experiment.Summaries` (each seed against its twin), and
+    twin), measured by :class:`adrc_mj.studies.experiment.Summaries` (each seed against its twin), and
     the divergence of its first diverged lane (None if none). A batch stopped by an exception
     (or Ctrl-C) adds each structure's seed 0 so far to the recording, marked failed."""
     from adrc_mj.studies import experiment

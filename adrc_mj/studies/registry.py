@@ -50,7 +50,8 @@ if TYPE_CHECKING:
     from adrc_mj.plants import LTIPlant, MujocoPlant
     from adrc_mj.core.protocols import Controller, ControllerDesign, LinearPlant
 
-__all__ = ["ScenarioSpec", "ModelSpec", "MODELS", "model", "DefaultTuning", "default_tuning",
+__all__ = ["ScenarioSpec", "ModelSpec", "MODELS", "model", "DefaultTuning", "tuning_of",
+           "default_tuning",
            "TuningRule", "AssistantRule", "DESIGN_TARGETS", "BandwidthRule", "PaperTuning", "PAPER_TUNINGS", "PAPER_SCENARIO",
            "RESONANCE_DAMPING"]
 
@@ -60,50 +61,61 @@ __all__ = ["ScenarioSpec", "ModelSpec", "MODELS", "model", "DefaultTuning", "def
 
 @dataclasses.dataclass(frozen=True)
 class DefaultTuning:
-    """A starting tuning for one plant: ADRC bandwidth parameters and PID gains.
+    """A starting tuning for one plant, as designs: the bandwidth-tuned ADRC and the PID.
 
     Attributes
     ----------
-    order : int
-        ADRC order n.
-    b0 : float
-        High-frequency gain ((output unit)/s^n per unit of u).
-    omega_cl : float
-        Closed-loop bandwidth (rad/s).
-    k_eso : float
-        Observer-to-controller bandwidth ratio.
-    kp, ki, kd : float or None
-        PID gains (V/rad, V/(rad s), V s/rad); None if the rule gives no PID (the paper's
-        plants).
-    derivative_filter_tau : float or None
-        PID derivative filter time constant (s); None with the gains.
-    ts : float
-        Sample time (s).
+    adrc_base : adrc_mj.kernel.design.ADRCDesign
+        The ADRC tuning (order n, b0 ((output unit)/s^n per unit of u), omega_cl (rad/s),
+        k_eso, ts (s)) as the design of case ``oADRC-B`` without limits; every case is
+        :meth:`adrc_design`.
+    pid_base : adrc_mj.kernel.design.PIDDesign or None
+        The PID (gains in V/rad, V/(rad s), V s/rad, derivative filter in s) without
+        limits; None if the rule gives no PID (the paper's plants).
     rule : str
         The rule that produced the numbers (with the plant quantities it used).
     report : adrc_mj.linear.assistant.TuningReport or None
         The tuning assistant's report (:class:`AssistantRule`), with the loop's margins.
     """
 
-    order: int
-    b0: float
-    omega_cl: float
-    k_eso: float
-    kp: float | None
-    ki: float | None
-    kd: float | None
-    derivative_filter_tau: float | None
-    ts: float
+    adrc_base: ADRCDesign
+    pid_base: PIDDesign | None
     rule: str
     report: assistant.TuningReport | None = dataclasses.field(default=None, compare=False,
                                                               repr=False)
+
+    @property
+    def order(self) -> int:
+        """ADRC order n."""
+        return self.adrc_base.order
+
+    @property
+    def b0(self) -> float:
+        """High-frequency gain ((output unit)/s^n per unit of u)."""
+        return self.adrc_base.b0
+
+    @property
+    def omega_cl(self) -> float:
+        """Closed-loop bandwidth (rad/s)."""
+        return self.adrc_base.omega_cl
+
+    @property
+    def k_eso(self) -> float:
+        """Observer-to-controller bandwidth ratio."""
+        return self.adrc_base.k_eso
+
+    @property
+    def ts(self) -> float:
+        """Sample time (s)."""
+        return float(cast(float, self.adrc_base.ts))
 
     def adrc_design(self, label: str = "oADRC-B", **kwargs: Any) -> ADRCDesign:
         """The ADRC design of case ``label`` (``oADRC-A``, ..., ``oADRC-B``, ``eADRC``) with
         this tuning; ``kwargs`` go to the design (observer, u_min, u_max, rate_limit, form)."""
         from adrc_mj.kernel.design import ADRCDesign
 
-        return ADRCDesign.from_label(label, self.order, self.b0, self.omega_cl, self.k_eso,
+        a = self.adrc_base
+        return ADRCDesign.from_label(label, a.order, a.b0, a.omega_cl, a.k_eso,
                                      real("ts", self.ts, positive=True), **kwargs)
 
     def pid_design(self, **kwargs: Any) -> PIDDesign:
@@ -114,22 +126,18 @@ class DefaultTuning:
         ValueError
             If the rule gave no PID gains.
         """
-        from adrc_mj.kernel.design import PIDDesign
-
-        if (self.kp is None or self.ki is None or self.kd is None
-                or self.derivative_filter_tau is None):
+        if self.pid_base is None:
             raise ValueError(f"structure 'PID' needs PID gains, and this tuning has none "
                              f"({self.rule}): use a MuJoCo model")
-        return PIDDesign(self.kp, self.ki, self.kd, self.ts, self.derivative_filter_tau,
-                         **kwargs)
+        return self.pid_base.replace(**kwargs)
 
     def design(self, label: str, **kwargs: Any) -> ControllerDesign:
-        """The design of ``label``: ``PID`` (:meth:`pid_design`, ``kwargs`` u_min, u_max) or
-        an ADRC case label (:meth:`adrc_design`)."""
-        if label == "PID":
-            return self.pid_design(**{k: v for k, v in kwargs.items()
-                                      if k in ("u_min", "u_max")})
-        return self.adrc_design(label, **kwargs)
+        """The design of ``label``: ``PID`` (:meth:`pid_design`) or an ADRC case label
+        (:meth:`adrc_design`), with those of ``kwargs`` that are fields of the design (e.g.
+        u_min, u_max for both; observer, rate_limit, form for an ADRC)."""
+        base = self.pid_design() if label == "PID" else self.adrc_design(label)
+        fields = {f.name for f in dataclasses.fields(base)}
+        return base.replace(**{k: v for k, v in kwargs.items() if k in fields})
 
     def adrc(self, label: str = "oADRC-B", **kwargs: Any) -> Controller:
         """The scalar controller of :meth:`adrc_design`."""
@@ -138,6 +146,18 @@ class DefaultTuning:
     def pid(self, **kwargs: Any) -> PID:
         """The scalar controller of :meth:`pid_design`."""
         return self.pid_design(**kwargs).controller()
+
+
+def tuning_of(order: int, b0: float, omega_cl: float, k_eso: float, ts: float,
+              pid: tuple[float, float, float, float] | None, rule: str,
+              report: assistant.TuningReport | None = None) -> DefaultTuning:
+    """A :class:`DefaultTuning` from the numbers of a rule: the ADRC bandwidth tuning and the
+    PID gains ``(kp, ki, kd, derivative_filter_tau)`` (None: no PID)."""
+    from adrc_mj.kernel.design import ADRCDesign, PIDDesign
+
+    return DefaultTuning(ADRCDesign(order, b0, omega_cl, k_eso, ts),
+                         None if pid is None else PIDDesign(pid[0], pid[1], pid[2], ts, pid[3]),
+                         rule, report)
 
 
 class TuningRule(Protocol):
@@ -219,11 +239,10 @@ class BandwidthRule:
             rule = (f"mechanical bandwidth omega_m = {omega_m:.4g} rad/s: order {order}, "
                     f"omega_cl = omega_m, k_eso = 5; PID poles at omega_m")
         b0 = assistant.rule_b0(G, order, k_eso * omega_cl)
-        return DefaultTuning(order=order, b0=b0, omega_cl=omega_cl, k_eso=k_eso,
-                             kp=3.0 * omega_pid**2 / b0_rigid, ki=omega_pid**3 / b0_rigid,
-                             kd=3.0 * omega_pid / b0_rigid,
-                             derivative_filter_tau=1.0 / (k_eso * omega_pid), ts=ts,
-                             rule=rule + "; b0 = |(j w_o)^n G(j w_o)|, w_o = k_eso omega_cl")
+        pid = (3.0 * omega_pid**2 / b0_rigid, omega_pid**3 / b0_rigid,
+               3.0 * omega_pid / b0_rigid, 1.0 / (k_eso * omega_pid))
+        return tuning_of(order, b0, omega_cl, k_eso, ts, pid,
+                         rule + "; b0 = |(j w_o)^n G(j w_o)|, w_o = k_eso omega_cl")
 
 
 #: The targets of the nominal tunings: :data:`adrc_mj.linear.assistant.DEFAULT_TARGETS`, the one
@@ -270,10 +289,11 @@ class AssistantRule:
                 f"with the 4096-count encoder): order {report.order}, omega_cl = "
                 f"{report.omega_cl:.4g} rad/s, k_eso = {report.k_eso:.3g}, limited by "
                 f"{report.binding_constraint}; PID as BandwidthRule ({pid.rule})")
-        return DefaultTuning(order=report.order, b0=report.b0, omega_cl=report.omega_cl,
-                             k_eso=report.k_eso, kp=pid.kp, ki=pid.ki, kd=pid.kd,
-                             derivative_filter_tau=pid.derivative_filter_tau, ts=report.ts,
-                             rule=rule, report=report)
+        return DefaultTuning(
+            dataclasses.replace(pid.adrc_base, order=report.order, b0=report.b0,
+                                omega_cl=report.omega_cl, k_eso=report.k_eso, ts=report.ts),
+            pid.pid_base if pid.pid_base is None or pid.pid_base.ts == report.ts
+            else pid.pid_base.replace(ts=report.ts), rule, report)
 
 
 @functools.lru_cache(maxsize=64)
@@ -315,11 +335,9 @@ class PaperTuning:
         if not isinstance(plant, LTIPlant):
             raise ValueError(f"the paper's tuning needs one of its LTI plants, got {plant!r}")
         order = len(plant.den) - 1 if order is None else integer("order", order, 1)
-        return DefaultTuning(order=order, b0=self.b0, omega_cl=self.omega_cl,
-                             k_eso=self.k_eso, kp=None, ki=None, kd=None,
-                             derivative_filter_tau=None, ts=float(plant.ts),
-                             rule=f"the paper's tuning: omega_cl = {self.omega_cl:g} rad/s, "
-                                  f"k_eso = {self.k_eso:g}, b0 = {self.b0:g}")
+        return tuning_of(order, self.b0, self.omega_cl, self.k_eso, float(plant.ts), None,
+                         f"the paper's tuning: omega_cl = {self.omega_cl:g} rad/s, "
+                         f"k_eso = {self.k_eso:g}, b0 = {self.b0:g}")
 
 
 # --- scenarios ----------------------------------------------------------------------------

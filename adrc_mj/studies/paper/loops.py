@@ -138,7 +138,7 @@ def _lane(batch: Any, i: int, scenario: Scenario) -> Trajectory:
 
 def _simulate(requests: Sequence[Request]) -> list[Trajectory]:
     """``requests`` of plants of one order as the lanes of one experiment
-    (:func:`adrc_mj.experiment.run`), each run to the longest duration and cut back to its
+    (:func:`adrc_mj.studies.experiment.run`), each run to the longest duration and cut back to its
     own."""
     duration = max(r[-1].duration for r in requests)
     runs = experiment.run([design(p, label, wc, k) for p, label, wc, k, _ in requests],

@@ -48,7 +48,7 @@ def _tunings(items: Sequence[S.Study]) -> list[str]:
         source = ("GP2 PID by `adrc_mj.studies.robustness.studies.gp2_pid` (the registry's rigid-plant "
                   "rule on GP2's ADRC tuning: poles of b0/s^2 at -omega_cl; it belongs in the "
                   "registry)" if "controller.kp" in gains else "PID by the registry's rule")
-        kp, ki, kd, tau = (gains.get(f"controller.{k}", getattr(t, k))
+        kp, ki, kd, tau = (gains.get(f"controller.{k}", getattr(t.pid_base, k, None))
                            for k in ("kp", "ki", "kd", "derivative_filter_tau"))
         lines.append(f"- **{plant}**: ADRC order {t.order}, omega_cl = {_g(t.omega_cl)} rad/s, "
                      f"k_eso = {_g(t.k_eso)}, b0 = {_g(t.b0)} ({t.rule}). {source}: kp = "

@@ -146,7 +146,7 @@ def gp2_pid(tuning: DefaultTuning) -> dict[str, float]:
 def _pid_gains(m: StudyModel) -> dict[str, float]:
     """The fixed PID gains a plant's studies give (none where the registry has a rule)."""
     tuning = m.tuning(None)
-    return gp2_pid(tuning) if tuning.kp is None else {}
+    return gp2_pid(tuning) if tuning.pid_base is None else {}
 
 
 def ratio_grid(quick: bool) -> list[float]:

@@ -220,7 +220,8 @@ def _pid_design(tuning: DefaultTuning, values: Mapping[str, Any],
                 limits: Mapping[str, float]) -> PIDDesign:
     """The design of a PID run: the rule's gains or the run's ``controller.kp`` ...,
     frequency-scaled by ``s = omega_cl / omega_cl_rule`` (see :mod:`adrc_mj.studies.sweep.spec`)."""
-    gains = {k: values.get(f"controller.{k}", getattr(tuning, k)) for k in PID_GAINS}
+    gains = {k: values.get(f"controller.{k}", getattr(tuning.pid_base, k, None))
+             for k in PID_GAINS}
     missing = [f"controller.{k}" for k, v in gains.items() if v is None]
     if missing:
         raise ValueError(f"structure 'PID' needs PID gains, and the model's rule gives none "
@@ -230,8 +231,8 @@ def _pid_design(tuning: DefaultTuning, values: Mapping[str, Any],
                nonnegative=True)
     omega = values.get("controller.omega_cl", tuning.omega_cl)
     s = real("controller.omega_cl", omega, positive=True) / tuning.omega_cl
-    return dataclasses.replace(tuning, kp=kp * s**2, ki=ki * s**3, kd=kd * s,
-                               derivative_filter_tau=tau / s).pid_design(**limits)
+    return PIDDesign(kp * s**2, ki * s**3, kd * s, tuning.ts, tau / s, u_min=limits["u_min"],
+                     u_max=limits["u_max"])
 
 
 def _scaled(name: str, values: Mapping[str, Any], levels: tuple[float, ...]

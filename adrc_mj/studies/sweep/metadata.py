@@ -38,9 +38,10 @@ def column_units(y: str, u: str) -> dict[str, str]:
 
 
 def _tuning(tuning: Any) -> dict[str, Any]:
-    keys = ("rule", "order", "omega_cl", "k_eso", "b0", "kp", "ki", "kd",
-            "derivative_filter_tau", "ts")
-    return {key: getattr(tuning, key) for key in keys}
+    """The tuning's rule and designs as plain data (``pid``: None where the rule has none)."""
+    return {"rule": tuning.rule,
+            **{key: getattr(tuning, key) for key in ("order", "omega_cl", "k_eso", "b0", "ts")},
+            "pid": None if tuning.pid_base is None else tuning.pid_base.config()}
 
 
 def results_metadata(spec: SweepSpec, table: pd.DataFrame

@@ -408,7 +408,7 @@ class StreamingMetrics:
 
     def __call__(self, runs: Any) -> list[dict[str, float]]:
         """Each lane's metrics (:meth:`result` of ``runs.status``) as a dict of floats: the
-        :class:`adrc_mj.experiment.Measure` of a streaming experiment."""
+        :class:`adrc_mj.studies.experiment.Measure` of a streaming experiment."""
         result = self.result(runs.status)
         return [{key: float(values[i]) for key, values in result.items()}
                 for i in range(len(runs.status))]

@@ -246,7 +246,7 @@ def linear_growths(model: build.StudyModel, lanes: Sequence[build.Lane],
 
 def _run_group(model: build.StudyModel, lanes: Sequence[build.Lane], n_samples: int,
                keep: bool) -> tuple[dict[str, np.ndarray], np.ndarray, Runs]:
-    """Simulate lanes of one kind together (:func:`adrc_mj.experiment.run`, measured by
+    """Simulate lanes of one kind together (:func:`adrc_mj.studies.experiment.run`, measured by
     :class:`StreamingMetrics`); their metrics (with ``linear_growth``), verdict
     (:meth:`StreamingMetrics.status`) and the runs."""
     ts = model.ts

@@ -140,12 +140,12 @@ class FirstLane:
         if not self.blocks:
             return None
         blocks = [b[lane] for b in self.blocks]
-        cat = {name: np.concatenate([b[name] for b in blocks]) for name in (
-            "r", "rd", "y", "y_meas", "u", "d")}
-        x_hat = (None if blocks[0]["x_hat"] is None
-                 else np.concatenate([b["x_hat"] for b in blocks]))
-        outputs = {k: np.concatenate([b["outputs"][k] for b in blocks])
-                   for k in blocks[0]["outputs"]}
-        return Trajectory(t=np.concatenate([b["t"] for b in self.blocks]), **cat, x_hat=x_hat,
-                          outputs=outputs, config=config,
-                          label=self.label if label is None else label)
+        table: dict[str, Any] = {name: np.concatenate([b[name] for b in blocks])[None] for name
+                                 in ("r", "rd", "y", "y_meas", "u", "d")}
+        table["x_hat"] = (None if blocks[0]["x_hat"] is None
+                          else np.concatenate([b["x_hat"] for b in blocks])[None])
+        table["outputs"] = {k: np.concatenate([b["outputs"][k] for b in blocks])[None]
+                            for k in blocks[0]["outputs"]}
+        t = np.concatenate([b["t"] for b in self.blocks])
+        return Trajectory.from_table(t, table, 0, t.size, table["rd"].shape[2], config=config,
+                                     label=self.label if label is None else label)

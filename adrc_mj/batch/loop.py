@@ -272,19 +272,15 @@ class BatchTrajectory:
         if not (isinstance(i, Integral) and -self.n_lanes <= i < self.n_lanes):
             raise ValueError(f"i must be a lane index in 0..{self.n_lanes - 1}, got {i!r}")
         i = int(i) % self.n_lanes
-        n, m = self.samples(i), int(self.ref_derivatives[i])
-        n = n if samples is None else min(n, integer("samples", samples, 0))
+        n = self.samples(i) if samples is None else min(self.samples(i),
+                                                         integer("samples", samples, 0))
         r, rd, y, y_meas, u, d = self._signals("r", "rd", "y", "y_meas", "u", "d")
-        lane = [np.ascontiguousarray(a[i, :n]) for a in (r, y, y_meas, u, d)]
-        t = self.t[:n].copy()
-        x_hat = (None if self.x_hat is None or not estimates
-                 else np.ascontiguousarray(self.x_hat[i, :n]))
-        return Trajectory(
-            t=t, r=lane[0], rd=np.ascontiguousarray(rd[i, :n, :m]),
-            y=lane[1], y_meas=lane[2], u=lane[3], d=lane[4], x_hat=x_hat,
-            outputs={k: np.ascontiguousarray(v[i, :n]) for k, v in self.outputs.items()},
-            config=self.config(i), label=self.labels[i],
-            f_hat=self._lane_f(i, t, x_hat) if estimates else None)
+        table = dict(r=r, rd=rd, y=y, y_meas=y_meas, u=u, d=d, x_hat=self.x_hat,
+                     outputs=self.outputs)
+        return Trajectory.from_table(self.t, table, i, n, int(self.ref_derivatives[i]),
+                                     config=self.config(i), label=self.labels[i],
+                                     estimates=estimates,
+                                     f_hat=lambda t, x_hat: self._lane_f(i, t, x_hat))
 
 
 def _cache_key(obj: Any, *extra: Any) -> Any:

@@ -10,7 +10,7 @@ from __future__ import annotations
 
 import dataclasses
 import math
-from collections.abc import Sequence
+from collections.abc import Callable, Mapping, Sequence
 from typing import Any, cast
 
 import numpy as np
@@ -87,6 +87,28 @@ class Trajectory:
         from adrc_mj.simulation.tables import trajectory_frame
 
         return trajectory_frame(self)
+
+    @classmethod
+    def from_table(cls, t: np.ndarray, table: Mapping[str, Any], i: int, n: int, m: int, *,
+                   config: dict[str, Any], label: str, estimates: bool = True,
+                   f_hat: Callable[[np.ndarray, np.ndarray | None], np.ndarray | None]
+                   | None = None) -> Trajectory:
+        """Lane ``i``'s first ``n`` samples of a lane-first signal table: ``r, y, y_meas, u,
+        d`` (N, T), ``rd`` (N, T, M) (its first ``m`` columns kept), ``x_hat`` (N, T, ns) or
+        None (left out unless ``estimates``), ``outputs`` by name (N, T); ``f_hat(t,
+        x_hat)`` gives the f estimate (None: none). The one place a run's Trajectory is
+        cut from batch signals (:meth:`adrc_mj.batch.BatchTrajectory.lane`, the partial runs
+        of :class:`adrc_mj.batch.lanes.FirstLane`)."""
+        lane = {name: np.ascontiguousarray(table[name][i, :n])
+                for name in ("r", "y", "y_meas", "u", "d")}
+        times = np.array(t[:n], dtype=float)
+        x_hat = table.get("x_hat")
+        x_hat = None if x_hat is None or not estimates else np.ascontiguousarray(x_hat[i, :n])
+        return cls(t=times, rd=np.ascontiguousarray(table["rd"][i, :n, :m]), **lane,
+                   x_hat=x_hat, outputs={k: np.ascontiguousarray(v[i, :n])
+                                         for k, v in table.get("outputs", {}).items()},
+                   config=config, label=label,
+                   f_hat=f_hat(times, x_hat) if estimates and f_hat is not None else None)
 
 
 def describe(obj: object) -> Any:

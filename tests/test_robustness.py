@@ -375,12 +375,19 @@ def test_figures_mark_the_nominal_point_and_carry_units_and_n(quick: pathlib.Pat
                 if line.get_marker() == "*"]  # no nominal given: none drawn
     box = figs["box_two_mass"]
     mc = table[(table["study"] == "mc") & (table["plant"] == "two_mass")]
-    for ax in box.axes:
+    censored = 0
+    for ax in box.axes:  # n drawn, and the stable draws' inf (e.g. never recovered) counted
         metric = next(m for m in figures.PERFORMANCE
-                      if ax.get_title() == figures.metric_label(m, "two_mass"))
+                      if ax.get_title().split("\n")[0] == figures.metric_label(m, "two_mass"))
         for tick in ax.get_xticklabels():
             structure, n = tick.get_text().split("\nn = ")
+            n, _, inf = n.partition(", +")
             values = mc[(mc["controller.structure"] == structure)
                         & (mc["status"] == "ok")][metric].to_numpy(float)
             assert int(n) == np.isfinite(values).sum()
+            assert (int(inf.removesuffix(" inf")) if inf else 0) == np.isposinf(values).sum()
+            censored += np.isposinf(values).sum()
+        assert ("counted, not drawn" in ax.get_title()) == any(
+            ", +" in t.get_text() for t in ax.get_xticklabels())
+    assert censored > 0  # the quick study's two-mass loads are not all recovered
     assert box.axes[0].get_title().endswith("(rad s)")

@@ -129,14 +129,14 @@ def _plot_fig4(panels: list[tuple[str, list[Fig4Panel]]], path: Path, title: str
         titles = []
         for panel in group:
             c = panel.config
-            titles.append(f"omega_CL = {c.omega_cl:g}, k_ESO = {c.k_eso:g}")
+            titles.append(f"omega_CL = {c.omega_cl:g} rad/s, k_ESO = {c.k_eso:g}")
             for label, case in panel.cases.items():
                 if case.stable:
                     ax.semilogx(case.w_rad_s, case.g_er_db, color=_COLORS[label],
-                                label=f"{label}, omega_CL = {c.omega_cl:g}")
+                                label=f"{label}, omega_CL = {c.omega_cl:g} rad/s")
                 elif case.formal_g_er_db is not None:
                     ax.semilogx(case.w_rad_s, case.formal_g_er_db, color=_COLORS[label],
-                                ls="--", lw=1, label=f"{label}, omega_CL = {c.omega_cl:g}: "
+                                ls="--", lw=1, label=f"{label}, omega_CL = {c.omega_cl:g} rad/s: "
                                 "formal, unstable loop")
             ax.axvline(c.omega_cl, color="grey", ls=":", lw=1)
         unstable = [p for p in group if not p.stable]
@@ -153,6 +153,11 @@ def _plot_fig4(panels: list[tuple[str, list[Fig4Panel]]], path: Path, title: str
         ax.legend(loc="upper center", bbox_to_anchor=(0.5, -0.14), fontsize=7, ncol=2)
     fig.suptitle(title, fontsize=10)
     fig.savefig(path, dpi=110)
+
+
+def _unit(name: str) -> str:
+    """The unit of a swept tuning parameter, as a suffix (omega_cl in rad/s, k_eso none)."""
+    return " rad/s" if name.lower().startswith("omega") else ""
 
 
 def _plot_sweeps(sweeps: Sweeps, path: Path, title: str) -> None:
@@ -176,7 +181,8 @@ def _plot_sweeps(sweeps: Sweeps, path: Path, title: str) -> None:
                     continue
                 shade = 0.35 + 0.65 * i / max(1, len(values) - 1)
                 style = {"color": cmap(shade), "lw": 1.1}
-                ax.plot(entry.curve.t, entry.curve.y, **style, label=f"{varied} = {v:g}")
+                ax.plot(entry.curve.t, entry.curve.y, **style,
+                        label=f"{varied} = {v:g}{_unit(varied)}")
                 curves.append((entry.curve.t, entry.curve.y, style))
             note = ""
             if unstable and curves:  # in the title, where no inset can cover it
@@ -184,7 +190,8 @@ def _plot_sweeps(sweeps: Sweeps, path: Path, title: str) -> None:
             elif unstable:
                 _margins_panel(ax, varied, values, sweep.cases[label], _COLORS[label])
                 note = "\nunstable at every value, not simulated: its margins"
-            ax.set_title(f"{label}, {sweep.fixed_name} = {sweep.fixed:g}{note}", fontsize=8,
+            ax.set_title(f"{label}, {sweep.fixed_name} = {sweep.fixed:g}"
+                         f"{_unit(sweep.fixed_name)}{note}", fontsize=8,
                          color="darkred" if unstable else "black")
             if curves:
                 ax.set_xlabel("t (s)")

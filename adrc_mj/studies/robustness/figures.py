@@ -29,6 +29,9 @@ LABELS = {"iae": "IAE of the step ({y} s)", "overshoot_pct": "overshoot (%)",
           "disturbance_peak": "load-step peak deviation ({y})", "disturbance_recovery_s":
           "recovery time (s)", "u_tail_std": "std of u, tail, 1 Hz high-pass ({u})",
           "unstable": "unstable"}
+#: What an inf value of a metric means (a stable draw's censored value: counted under its
+#: box as ``+c inf``, not drawn in it).
+_CENSORED = {"disturbance_recovery_s": "never recovered"}
 _STATUS = {"ok": 0, "unstable": 1, "diverged": 2}
 _STATUS_COLORS = ("#4daf4a", "#ff7f00", "#e41a1c")
 _STRUCTURE_COLORS = {"oADRC-A": "#1b9e77", "oADRC-B": "#d95f02", "eADRC": "#7570b3",
@@ -155,17 +158,21 @@ def _box(table: pd.DataFrame, plant: str, path: pathlib.Path) -> pathlib.Path:
     fig, axes = plt.subplots(1, len(PERFORMANCE), figsize=(3.1 * len(PERFORMANCE), 4.2),
                              layout="constrained")
     for ax, metric in zip(axes, PERFORMANCE):
-        data = []
+        data, never = [], []
         for s in structures:
             g = mc[(mc[STRUCTURE] == s) & stable_run(mc)][metric].to_numpy(float)
             data.append(g[np.isfinite(g)])
-        ax.boxplot(data, tick_labels=[f"{s}\nn = {d.size}" for s, d in zip(structures, data)],
+            never.append(int(np.sum(np.isposinf(g))))  # e.g. never recovered: censored
+        ax.boxplot(data, tick_labels=[f"{s}\nn = {d.size}" + (f", +{c} inf" if c else "")
+                                      for s, d, c in zip(structures, data, never)],
                    showfliers=True, flierprops={"ms": 2})
         positive = [d[d > 0] for d in data if d.size]
         if positive and all(d.size for d in positive) and \
                 max(d.max() for d in positive) > 30 * min(d.min() for d in positive):
             ax.set_yscale("log")
-        ax.set_title(metric_label(metric, plant), fontsize=9)
+        note = f"\ninf ({_CENSORED.get(metric, 'not finite')}): counted, not drawn" \
+            if any(never) else ""
+        ax.set_title(metric_label(metric, plant) + note, fontsize=9)
         ax.tick_params(axis="x", labelrotation=45, labelsize=8)
     labels = ", ".join(f"{s} {100 * shares.get(s, 0):.0f} %" for s in structures)
     fig.suptitle(f"{plant}: Monte Carlo, stable draws (not stable: {labels})", fontsize=10)

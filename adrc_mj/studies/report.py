@@ -150,7 +150,11 @@ def _title(result: Any) -> str:
              f"load steps {list(setting.loads)} at {list(setting.load_times)} s; "
              f"{config.seeds} noise seed(s) from {config.seed}: lines seed {config.seed}"
              + (", bands min-max of the others" if config.seeds > 1 else "")]
-    return "\n".join(lines)
+    d_unit = "N m" if config.is_mujoco else "units of u"
+    extra = [f"+ {load_text(d, d_unit)}" for d in setting.disturbances]
+    extra += [_faults(setting, "").lstrip(", ")] if _faults(setting, "") else []
+    extra += [_change_text(c) for c in setting.changes]
+    return "\n".join(lines + (["; ".join(extra)] if extra else []))
 
 
 def plot(result: Any, path: str | PathLike[str]) -> None:

@@ -183,8 +183,10 @@ def check_spec(spec: SweepSpec) -> None:
         except ValueError as err:
             raise _refuse(probe, err) from None
     _check_plant(spec, model)
+    disturbance = any(name.startswith("disturbance.") for name in spec.names)
     for probe in itertools.chain(_probes(spec, "scenario", model.nominal),
-                                 _probes(spec, "disturbance", model.nominal)):
+                                 _probes(spec, "disturbance", model.nominal) if disturbance
+                                 else ()):
         try:
             values = {"scenario.seed": 0, **probe}
             setting = build.setting_of(model, values, spec.duration)

@@ -513,3 +513,17 @@ def test_two_mass_full_set_finds_the_correlated_pair_through_its_combination(two
     assert margins.stable
     assert margins.phase_margin_deg >= DESIGN_TARGETS.phase_margin_deg - 0.5
     assert 20 * math.log10(margins.gain_margin) >= DESIGN_TARGETS.gain_margin_db - 0.1
+
+
+def test_a_model_with_a_delay_is_fitted_with_it_or_refits_it(dc_plan, tmp_path):
+    """identify on a calibrated.xml that holds a delay: fitting the friction only, MuJoCo
+    simulates the model's delay; fitting the delay too, the model's own is replaced by the
+    fitted one (not added to it). Both against a hidden rig with the same 1.5 ms."""
+    path, _ = _delay_only(DELAY, tmp_path, "calibrated.xml")
+    rig = bench.hidden_rig("dc_motor", {"friction": 1.5}, delay=DELAY)
+    log = bench.bench_log(rig, dc_plan.u, TS, seed=3)
+    for free in (["friction"], ["friction", "delay"]):
+        result = fit.identify(log, model=str(path), params=free)
+        for e in result.estimates:
+            assert e.identified and abs(e.value - rig.truth[e.name]) <= e.half_width, e
+        assert result.nrmse_holdout["angle"] < 0.02

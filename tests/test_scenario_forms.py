@@ -168,3 +168,26 @@ def test_a_bad_scenario_file_is_refused_naming_it_and_creates_nothing(tmp_path, 
     err = capsys.readouterr().err
     assert f"--scenario '{path}'" in err and shown in err, err
     assert not out.exists()
+
+
+def test_any_recording_draws_d_when_the_scenario_has_more_than_steps(tmp_path):
+    """recording.record of plain simulate() runs (no load_unit given): an OU load on an LTI
+    plant gets /disturbance/d in units of u, exact at the samples drawn; steps alone none."""
+    from adrc_mj import PID, simulate
+    from adrc_mj.io import recording
+    from adrc_mj.plants import LTIPlant
+    from adrc_mj.simulation import signals as S
+
+    def run(load):
+        return simulate(PID(1.0, 0.5, 0.0, 1e-3, derivative_filter_tau=0.01),
+                        LTIPlant([1.0], [1.0, 1.0], ts=1e-3),
+                        S.Scenario(S.FilteredStep(), 1.0, load, seed=2))
+
+    ou = run(D.Sum((D.StepDisturbance((0.5,), (0.1,)), D.OrnsteinUhlenbeck(std=0.05, tau=0.1))))
+    path = recording.record([ou], tmp_path / "ou.rrd")
+    drawn = temporal_columns(path)["/disturbance/d"]
+    k = np.rint(np.array(drawn["sim_time"]) * 1e-9 / 1e-3).astype(int)
+    np.testing.assert_array_equal(np.array(drawn["Scalars:scalars"], dtype=float)[:, 0], ou.d[k])
+    steps = run(D.StepDisturbance((0.5,), (0.1,)))
+    assert "/disturbance/d" not in temporal_columns(recording.record([steps],
+                                                                      tmp_path / "steps.rrd"))

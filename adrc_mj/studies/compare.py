@@ -562,9 +562,7 @@ def recorder_for(config: ResolvedCompare, path: str | Path) -> recording.Recorde
     from adrc_mj.io import recording
 
     plant = config.make_plant()
-    models = config.setting.disturbances or config.setting.changes
     return recording.Recorder(
         path, disturbance_gain=load_contribution_gain(config, plant),
         model=getattr(plant, "model", None), units=units(config),
-        summary=summary_markdown(config),
-        load_unit=("N m" if config.is_mujoco else "units of u") if models else None)
+        summary=summary_markdown(config))

@@ -213,9 +213,7 @@ def scenario_markdown(config: dict[str, Any]) -> list[str]:
     scenario = config.get("scenario")
     if not isinstance(scenario, dict):
         return []
-    plant = config.get("plant")
-    d_unit = "N m" if isinstance(plant, dict) and plant.get("type") == "MujocoPlant" else \
-        "units of u"
+    d_unit = _d_unit(config)
     rows: list[str] = []
 
     def walk(prefix: str, value: Any) -> None:
@@ -246,6 +244,24 @@ def scenario_markdown(config: dict[str, Any]) -> list[str]:
                 walk(f"{key}[{i}].", entry)
     return ["## scenario", "", "| setting | value | unit |", "|---|---|---|", *rows, ""] \
         if rows else []
+
+
+def _d_unit(config: dict[str, Any]) -> str:
+    """The unit of a run's load d: N m on a MuJoCo plant, units of u on an LTI plant."""
+    plant = config.get("plant")
+    return "N m" if isinstance(plant, dict) and plant.get("type") == "MujocoPlant" else \
+        "units of u"
+
+
+def load_unit(config: dict[str, Any]) -> str | None:
+    """The unit of the run's d (:func:`_d_unit`) when its scenario has more than load steps
+    (a load model of :mod:`adrc_mj.simulation.disturbances` or plant changes), else None."""
+    scenario = config.get("scenario")
+    if not isinstance(scenario, dict):
+        return None
+    kind = (scenario.get("disturbance") or {}).get("class")
+    plain = kind in (None, "StepDisturbance", "NoDisturbance")
+    return None if plain and not scenario.get("changes") else _d_unit(config)
 
 
 def change_text(change: dict[str, Any]) -> str:

@@ -27,7 +27,7 @@ from adrc_mj.io.recording.key import KEY
 from adrc_mj.io.recording.thin import decimate, preview as _preview, steps as _steps
 from adrc_mj.io.recording.layout import (FORMAT, MANIFEST, MANIFEST_FORMAT, TABLE, TIMELINE,
                                       Stored, change_text, columns, encode, encode_table,
-                                      pack, settings_markdown)
+                                      load_unit, pack, settings_markdown)
 from adrc_mj.simulation.simulate import Trajectory
 from adrc_mj.core.validation import real
 
@@ -126,7 +126,8 @@ class Recorder:
         Unit of the load d (``N m``, ``units of u``): the first run's d is drawn in it as
         ``/disturbance/d`` and its plant changes (``config["scenario"]["changes"]``) logged
         as ``rr.TextLog`` events at their times on ``/disturbance/events``, each with a
-        panel. None: neither.
+        panel. None: so when the first run's scenario has more than load steps (a load
+        model or plant changes), in the unit of its plant (:func:`layout.load_unit`).
     group_models : dict of str to mujoco.MjModel, optional
         The compiled model of each group's runs (e.g. per plant) where it differs from
         ``model``: the group's tab gets its own 3-D view of its runs' rigs.
@@ -148,6 +149,7 @@ class Recorder:
                  group_models: dict[str, Any] | None = None) -> None:
         self.path = check_writable(path)
         self.load_unit = load_unit
+        self._load: str | None = load_unit  # the unit d is drawn in (None: not drawn)
         self._events = False
         self.partial = partial_path(self.path)
         self.disturbance_gain = None if disturbance_gain is None else real(
@@ -208,7 +210,7 @@ class Recorder:
             rec.send_blueprint(make_blueprint(
                 self._runs, self.extra_series, self.disturbance_gain is not None, self.units,
                 self._cameras(), self.summary is not None, self.group_units,
-                (self.load_unit, self._events) if self.load_unit is not None else None))
+                (self._load, self._events) if self._load is not None else None))
         if exc_type is None:
             rec.flush()  # every run is on disk before the end marker
             manifest = {"format": MANIFEST_FORMAT,
@@ -405,7 +407,8 @@ class Recorder:
                           f"load's part of f: {self.disturbance_gain:.3g} x load d",
                           LOAD_COLOR, 2.0, aggregation="Off")
 
-        if self.load_unit is not None:
+        self._load = self.load_unit or load_unit(trajectory.config or {})
+        if self._load is not None:
             self._send_load(trajectory)
 
     def _send_load(self, trajectory: Trajectory) -> None:
@@ -416,7 +419,7 @@ class Recorder:
         if keep.size > len(t) // 10:
             keep, aggregation = decimate(d), "MinMax"
         self._scalars("/disturbance/d", [rr.TimeColumn(TIMELINE, duration=t[keep])], d[keep],
-                      f"load d ({self.load_unit})", LOAD_COLOR, 2.0, aggregation)
+                      f"load d ({self._load})", LOAD_COLOR, 2.0, aggregation)
         scenario = (trajectory.config or {}).get("scenario") or {}
         changes = [c for c in scenario.get("changes") or () if isinstance(c, dict)]
         if changes:

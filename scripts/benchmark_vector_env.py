@@ -3,7 +3,12 @@
 Each candidate steps random actions for ``--seconds`` of wall time per repeat, the repeats
 interleaved (plain, vector, sync, plain, ...) so that machine load hits all alike; the median
 of the repeats is printed with the ratio vector / plain (env steps: one step of N lanes
-counts N). ``--nthread`` sets the batch physics threads.
+counts N). ``--nthread`` sets the batch physics threads. A fourth candidate, ``physics
+only``, runs nothing but the ``mj_step`` calls of one env step (``n_substeps`` physics steps
+of the same model, one MjData): the rate no env on one thread can pass. Its ratio to the
+plain env times the threads used bounds what any vector env of these lanes can reach
+(lanes are independent; a lane must stay bitwise the plain env, so its physics is the
+same).
 
     nice -n 10 .venv/bin/python scripts/benchmark_vector_env.py
 """
@@ -35,6 +40,26 @@ def rate(env, n: int, seconds: float, rng: np.random.Generator) -> float:  # typ
     return steps / (time.perf_counter() - start)
 
 
+class PhysicsOnly:
+    """The physics of one env step and nothing else (``step`` of a rate candidate)."""
+
+    def __init__(self, env) -> None:  # type: ignore[no-untyped-def]
+        import mujoco
+
+        plant = env.unwrapped.plant
+        self.model, self.n = plant.model, plant.n_substeps
+        self.data = mujoco.MjData(self.model)
+        self.data.ctrl[:] = 1.0
+        self._step = mujoco.mj_step
+
+    def reset(self, seed=None):  # type: ignore[no-untyped-def]
+        return None
+
+    def step(self, action):  # type: ignore[no-untyped-def]
+        self._step(self.model, self.data, nstep=self.n)
+        return None, 0.0, False, False, {}
+
+
 def main() -> None:
     p = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
     p.add_argument("--num-envs", type=int, default=8)
@@ -53,6 +78,7 @@ def main() -> None:
         f"make_vec sync ({n} envs)": (
             gym.make_vec("adrc_mj/TwoMass-v1", num_envs=n, vectorization_mode="sync", **kwargs), n),
     }
+    envs["physics only (mj_step of one env step)"] = (PhysicsOnly(envs["plain gym.make"][0]), 0)
     rates: dict[str, list[float]] = {name: [] for name in envs}
     for _ in range(args.repeats):
         for name, (env, lanes) in envs.items():
@@ -65,6 +91,9 @@ def main() -> None:
         med = statistics.median(values)
         print(f"  {name:48s} {med:8.0f} ({min(values):.0f}-{max(values):.0f})  "
               f"ratio to plain {med / plain:.2f}")
+    physics = statistics.median(rates["physics only (mj_step of one env step)"])
+    print(f"  bound of a vector env on {args.nthread} thread(s): {args.nthread} x physics only "
+          f"/ plain = {args.nthread * physics / plain:.2f}")
 
 
 if __name__ == "__main__":

@@ -69,7 +69,10 @@ def configure(overrides: list[str]) -> dict:
 #: wrapper's running statistics drift under an off-policy replay buffer: old samples stay
 #: normalised by old statistics); gamma 0.99 (a 1 s horizon at control_dt 10 ms, the load
 #: step's recovery time; 0.98 saw 0.5 s); batch 256; 5000 uniform random steps before
-#: learning; episodes of 6 s (two reference steps and a load step each, levels held longer).
+#: learning; episodes of 6 s (two reference steps and two load steps each, levels held
+#: longer). Against the second run (1e-3, the env's whole penalty: its validation return
+#: fell from -93 at 10 k steps to -247 at 80 k): the termination penalty capped at its
+#: discounted worst case (:func:`discounted_penalty`) and a learning rate of 5e-4.
 CONFIG: dict = {
     "env": "adrc_mj/TwoMass-v1",
     "env_kwargs": {"noise_std": 2e-4, "du_weight": 0.1, "duration": 6.0,
@@ -77,9 +80,9 @@ CONFIG: dict = {
                                  "tau": 0.2},
                    "load": {"count": 2, "times": [1.0, 5.5], "torques": [-0.05, 0.05],
                             "ou_std": 0.01, "ou_tau": 0.2}},
-    "algorithm": "SAC", "net_arch": [64, 64], "learning_rate": 1e-3, "buffer_size": 300_000,
+    "algorithm": "SAC", "net_arch": [64, 64], "learning_rate": 5e-4, "buffer_size": 300_000,
     "batch_size": 256, "learning_starts": 5_000, "gamma": 0.99, "tau": 0.01,
-    "train_freq": 1, "gradient_steps": 1, "normalize": False,
+    "train_freq": 1, "gradient_steps": 1, "normalize": False, "discounted_penalty": True,
     "validation": {"every": 10_000, "seeds": [10_000, 10_001, 10_002, 10_003, 10_004]},
 }
 
@@ -99,9 +102,29 @@ def env_kwargs(config: dict) -> dict:
     return kwargs
 
 
-def make_env(seed: int, config: dict | None = None):  # type: ignore[no-untyped-def]
-    """The training env: the v1 env, ``NormalizeObservation`` if ``config["normalize"]``,
-    SB3's ``Monitor``; reset with ``seed``."""
+def discounted_penalty(env, gamma: float):  # type: ignore[no-untyped-def]
+    """The env with its termination penalty (``max_step_cost`` for every step left, up to
+    2640 in a 6 s episode, beside step costs of 0.01-1) capped at ``max_step_cost / (1 -
+    gamma)``: the discounted return of the worst possible continuation, so that ending early
+    still never pays in the objective SAC maximises, and the critic's targets span two
+    orders of magnitude less."""
+    import gymnasium as gym
+
+    cap = env.unwrapped.max_step_cost / (1.0 - gamma)
+
+    class DiscountedPenalty(gym.Wrapper):  # type: ignore[misc]
+        def step(self, action):  # type: ignore[no-untyped-def]
+            obs, reward, terminated, truncated, info = self.env.step(action)
+            return obs, max(reward, -cap) if terminated else reward, terminated, truncated, info
+
+    return DiscountedPenalty(env)
+
+
+def make_env(seed: int, config: dict | None = None, *, train: bool = False
+             ):  # type: ignore[no-untyped-def]
+    """The env: the v1 env, ``NormalizeObservation`` if ``config["normalize"]``, SB3's
+    ``Monitor`` (the env's own returns), in training (``train``) :func:`discounted_penalty`
+    if ``config["discounted_penalty"]``; reset with ``seed``."""
     import gymnasium as gym
     from stable_baselines3.common.monitor import Monitor
 
@@ -109,7 +132,9 @@ def make_env(seed: int, config: dict | None = None):  # type: ignore[no-untyped-
     env = gym.make(config["env"], **env_kwargs(config))
     if config["normalize"]:
         env = gym.wrappers.NormalizeObservation(env)
-    env = Monitor(env)
+    env = Monitor(env)  # logs the env's own returns
+    if train and config.get("discounted_penalty"):
+        env = discounted_penalty(env, config["gamma"])
     env.reset(seed=seed)
     env.action_space.seed(seed)
     return env
@@ -223,7 +248,7 @@ def main() -> None:
                          "the exported policy on raw (already scaled) observations")
     torch.set_num_threads(1)
     load = os.getloadavg()
-    env = make_env(args.seed, config)
+    env = make_env(args.seed, config, train=True)
     val_env = make_env(args.seed + 1, config)
     model = SAC("MlpPolicy", env, seed=args.seed, device="cpu", verbose=0,
                 policy_kwargs={"net_arch": config["net_arch"]},
@@ -244,8 +269,9 @@ def main() -> None:
         v["steps"].append(int(model.num_timesteps))
         v["returns"].append(round(ret, 3))
         v["compare_iae"].append(iae)
-        if ret > best["return"]:
-            best.update({"return": ret, "policy": policy, "steps": int(model.num_timesteps)})
+        if ret > best["return"]:  # SB3 holds this actor now: check the export against it
+            best.update({"return": ret, "policy": policy, "steps": int(model.num_timesteps),
+                         "diff": check_export(model, policy, args.seed)})
         print(f"{model.num_timesteps} steps, {time.monotonic() - start:.0f} s: validation "
               f"return {ret:.1f}, compare-default IAE {iae:.3f} rad s, last 20 training "
               f"episodes {np.mean(curve['returns'][-20:]):.1f}", flush=True)
@@ -272,8 +298,7 @@ def main() -> None:
             "features": env.unwrapped.features.config(), "torch": torch.__version__,
             "curve": curve, "nproc": os.cpu_count(), "uptime": subprocess.run(
                 ["uptime"], capture_output=True, text=True).stdout.strip()}
-    final = export(model, None, int(model.num_timesteps), {})
-    diff = check_export(model, final, args.seed)  # the last actor is the one SB3 holds
+    diff = best["diff"]
     policy: MLPPolicy = best["policy"]
     policy.meta.update(meta, export_max_abs_diff=diff, steps=best["steps"])
     policy.save(args.out)

@@ -107,7 +107,8 @@ def _add_compare(sub: argparse._SubParsersAction[argparse.ArgumentParser]) -> No
                    "(d), correlation time TAU (s), mean M (d), own sample grid DT (s); "
                    "sine:freq=F,amp=A[,harmonics=H,phase=P,offset=O] offset + sum A_i sin(2 pi "
                    "H_i F t + P_i), F in Hz, A in d, P in rad, lists as a/b/c (harmonics "
-                   "1/2/.. if not given); ramp:slope=S[,start=T0,end=T1] rising at S (d/s) from T0 "
+                   "1/2/.. if not given); ramp:slope=S[,start=T0,end=T1] rising at S (d/s) "
+                   "from T0 "
                    "(s), held from T1 (s); random-steps:rate=R,levels=LO..HI[,start=T0] steps "
                    "at Poisson times of rate R (1/s) to levels uniform in LO..HI (d); "
                    "cogging:amp=A,per_rev=N[,harmonics=H,phase=P,output=NAME] sum A_i sin(H_i "
@@ -122,11 +123,11 @@ def _add_compare(sub: argparse._SubParsersAction[argparse.ArgumentParser]) -> No
                    "([loads.ou] std = .., tau = .., with the keys of --loads); [sensor] "
                    "noise_std, noise_start, resolution, [sensor.outliers], [sensor.dropouts] "
                    "(keys of --sensor); [[plant_change]] parameter, value, time, relative")
-    p.add_argument("--sensor", action="append", default=[], metavar="FAULT",
+    p.add_argument("--sensor", action="append", default=None, metavar="FAULT",
                    help="sensor faults, repeatable: outliers:rate=R,std=S single-sample spikes "
                    "N(0, S^2) (output unit) at Poisson rate R (1/s); dropouts:rate=R,length=L "
                    "the sensor holds its last value for L (s), starting at rate R (1/s)")
-    p.add_argument("--plant-change", action="append", default=[], metavar="NAME=VALUE@T",
+    p.add_argument("--plant-change", action="append", default=None, metavar="NAME=VALUE@T",
                    help="change a plant parameter at time T (s) for the rest of the run, "
                    "repeatable (MuJoCo plants): load_inertia (kg m^2), friction (N m, "
                    "Coulomb, motor joint), motor_damping (N m s/rad); VALUE absolute or "
@@ -212,8 +213,9 @@ def _scenario_options(args: argparse.Namespace) -> dict[str, Any]:
     given = dict(duration=args.duration, step_times=step_times, step_levels=step_levels,
                  step_tau=args.step_tau, load_times=load_times, loads=loads,
                  disturbances=models, noise_std=args.noise_std, noise_start=args.noise_start,
-                 resolution=resolution, **scenario_text.sensor_faults(args.sensor),
-                 changes=tuple(scenario_text.plant_change(text) for text in args.plant_change)
+                 resolution=resolution, **scenario_text.sensor_faults(args.sensor or []),
+                 changes=tuple(scenario_text.plant_change(text)
+                               for text in args.plant_change or ())
                  or None)
     return values | {key: value for key, value in given.items() if value is not None}
 

@@ -19,8 +19,8 @@ from collections.abc import Callable, Mapping
 from typing import Any
 
 from adrc_mj.core.validation import real
-from adrc_mj.simulation.disturbances import (AngleHarmonics, Disturbance, OrnsteinUhlenbeck, Periodic,
-                                  PlantChange, RandomSteps, Ramp)
+from adrc_mj.simulation.disturbances import (AngleHarmonics, Disturbance, OrnsteinUhlenbeck,
+                                             Periodic, PlantChange, RandomSteps, Ramp)
 
 __all__ = ["LOAD_FORMS", "SENSOR_FORMS", "load_model", "load_term", "loads_of", "sensor_faults",
            "plant_change", "change_from_table", "load_text", "loads_usage", "CHANGE_FORM",

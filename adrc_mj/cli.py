@@ -372,7 +372,7 @@ def _compare(args: argparse.Namespace) -> int:
     print(f"metrics over {config.seeds} seeds: mean +/- the distances to the ends of the "
           "95 % BCa bootstrap interval of the mean (scipy.stats.bootstrap, 9999 resamples; "
           "percentiles in the JSON and CSV)")
-    print(compare.format_table(result.metrics))
+    print(compare.format_table(result.metrics, units=compare.units(config)))
     for label, why in result.failed.items():
         print(f"FAILED {label}: {why}")
     print(f"\nrecording: {paths['--rrd']}  (open it: adrc-mj replay {paths['--rrd']})")

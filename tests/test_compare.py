@@ -495,3 +495,19 @@ def test_bad_rate_limit_and_form_are_named():
         compare.resolve(compare.CompareConfig(plant="GP2", rate_limit=-1.0))
     with pytest.raises(ValueError, match="form must be one of .*got 'velocity'"):
         compare.resolve(compare.CompareConfig(plant="GP2", form="velocity"))
+
+
+def test_printed_table_names_each_metrics_unit():
+    """IAE integrates |r - y| over time (units of y times s), the u metrics are in u's unit,
+    the load peak in y's; without units (the paper's plants) only the time stays."""
+    from adrc_mj.studies.report import format_table
+
+    row = {"A": {k: 1.0 for k in ("iae", "overshoot_pct", "settling_time_s", "u_peak",
+                                  "total_variation_u", "disturbance_peak",
+                                  "disturbance_recovery_s", "u_noise_std")}}
+    header = format_table(row, units={"y": "rad", "u": "V"}).splitlines()[0].split("  ")
+    header = [h.strip() for h in header if h.strip()]
+    assert header == ["structure", "IAE (rad s)", "overshoot %", "t_s 2% (s)", "peak |u| (V)",
+                      "TV(u) (V)", "dist. peak (rad)", "recovery (s)", "std u (noise) (V)"]
+    bare = format_table(row, units={"y": "-", "u": "-"}).splitlines()[0]
+    assert "IAE (s)" in bare and "(V)" not in bare and "(rad)" not in bare

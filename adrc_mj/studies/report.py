@@ -89,12 +89,24 @@ def _cell(value: Any) -> str:
     return f"{text}+{ci[1] - mean:.2g}/-{mean - ci[0]:.2g}"
 
 
+#: Units of the :data:`METRIC_COLUMNS` without one in their name, from those of y and u.
+METRIC_UNITS = {"iae": "{y} s", "u_peak": "{u}", "total_variation_u": "{u}",
+                "disturbance_peak": "{y}", "u_noise_std": "{u}"}
+
+
 def format_table(table: dict[str, dict[str, Any]],
-                 columns: dict[str, str] = METRIC_COLUMNS) -> str:
+                 columns: dict[str, str] = METRIC_COLUMNS,
+                 units: dict[str, str] | None = None) -> str:
     """Plain-text table of ``{label: {metric: statistics or value}}``: each cell the mean over
     the seeds with the distances of its 95 % BCa bootstrap interval's ends
-    (``0.183+0.0004/-0.0003``), None printed as ``-``."""
-    header = ["structure", *columns.values()]
+    (``0.183+0.0004/-0.0003``), None printed as ``-``; with ``units`` (:func:`units`) each
+    header names its metric's unit (:data:`METRIC_UNITS`; none where y or u has none)."""
+    def head(key: str, name: str) -> str:
+        unit = METRIC_UNITS.get(key, "").format(**(units or {"y": "-", "u": "-"}))
+        unit = {"- s": "s", "-": ""}.get(unit, unit)
+        return f"{name} ({unit})" if units and unit else name
+
+    header = ["structure", *(head(key, name) for key, name in columns.items())]
     rows = [[label, *(_cell(row[key]) for key in columns)] for label, row in table.items()]
     widths = [max(len(r[i]) for r in [header, *rows]) for i in range(len(header))]
     line = "  ".join

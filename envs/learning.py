@@ -330,7 +330,7 @@ _DOC = """
     ramp, random steps, a cogging torque, a `Sum`; N m), `changes` plant changes
     (`PlantChange`: load inertia, friction, motor damping from a time on, in every episode),
     `sensor_faults` encoder outliers and dropouts (`outlier_rate` 1/s, `outlier_std` rad,
-    `dropout_rate` 1/s, `dropout_length` s); the vector env takes all but a cogging torque.
+    `dropout_rate` 1/s, `dropout_length` s); the vector env takes them all.
     `control_dt` is one of 0.001, 0.002, 0.005, 0.01 s. `render_mode="rgb_array"` renders
     one frame per step (`render_fps` = 1 / control_dt, real-time playback); headless
     rendering needs `MUJOCO_GL=egl` set before `import mujoco`.

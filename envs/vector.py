@@ -45,12 +45,16 @@ class LearningVectorEnv(gym.vector.VectorEnv):
     metadata = {"autoreset_mode": gym.vector.AutoresetMode.NEXT_STEP, "render_modes": []}
 
     def __init__(self, env: LearningEnv, num_envs: int, nthread: int = 1) -> None:
-        if isinstance(env.load, Disturbance) and angle_terms(env.load):
-            raise ValueError("an AngleHarmonics load needs the plain env (the vector env "
-                             "evaluates loads by time only)")
         self.env, self.num_envs = env, integer("num_envs", num_envs, 1)
+        # an angle-tied load (cogging) of a fixed load schedule, added at the outputs
+        self._angle = angle_terms(env.load) if isinstance(env.load, Disturbance) else ()
         self.plant = BatchMujocoPlant(env.plant.config()["model"], output=env.output, n_lanes=num_envs,
                                       control_dt=env.control_dt, nthread=nthread)
+        known = self.plant.outputs()
+        for term in self._angle:
+            if term.output not in known:
+                raise ValueError(f"AngleHarmonics output must be an output of the plant "
+                                 f"{sorted(known)}, got {term.output!r}")
         self.single_observation_space = env.observation_space
         self.single_action_space = env.action_space
         self.observation_space = batch_space(env.observation_space, num_envs)
@@ -95,7 +99,12 @@ class LearningVectorEnv(gym.vector.VectorEnv):
         u = env.volts(a)
         k = np.minimum(self._k, env.n_steps - 1)
         self._apply_changes(restart)
-        y = self.plant.step(np.where(restart, 0.0, u), np.where(restart, 0.0, self._d[lanes, k]))
+        d = self._d[lanes, k]
+        if self._angle:  # as the plain env's loop: at the outputs at the period's start
+            now = self.plant.outputs()
+            d = d + np.array([sum(float(term.at({term.output: now[term.output][i]}))
+                                  for term in self._angle) for i in lanes.tolist()])
+        y = self.plant.step(np.where(restart, 0.0, u), np.where(restart, 0.0, d))
         self._k += 1
         e = self._ref[lanes, self._k.clip(max=env.n_steps), 0] - y
         cost = np.minimum(np.abs(e), env.error_limit) / env.features.y_scale \

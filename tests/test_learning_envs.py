@@ -16,7 +16,8 @@ from gymnasium.utils.env_checker import check_env
 import adrc_mj  # noqa: F401
 from adrc_mj import simulate
 from adrc_mj.envs import LEARNING_ENVS
-from adrc_mj.simulation.disturbances import PlantChange
+from adrc_mj.simulation.disturbances import (AngleHarmonics, PlantChange,
+                                             StepDisturbance, Sum)
 from adrc_mj.envs.learning import EpisodeLoad
 from adrc_mj.agents.features import ObservationSpec
 from adrc_mj.agents.mlp import MLPController, MLPPolicy
@@ -111,7 +112,12 @@ SCENARIO_MODELS = {  # plant changes and encoder faults in every episode
                       "dropout_length": 0.02}}
 
 
-@pytest.mark.parametrize("models", [{}, SCENARIO_MODELS], ids=["plain", "changes+faults"])
+COGGING = {"load": Sum((StepDisturbance((0.2,), (0.02,)),
+                         AngleHarmonics("motor_angle", 12, (0.02, 0.005), (1, 2))))}
+
+
+@pytest.mark.parametrize("models", [{}, SCENARIO_MODELS, COGGING],
+                         ids=["plain", "changes+faults", "cogging"])
 def test_vector_env_lanes_equal_plain_envs(models):
     load = EpisodeLoad(1, (0.1, 0.4), (-0.05, 0.05), ou_std=0.01)
     n, kwargs = 2, {"duration": 0.5, "load": load, **models}  # 50-step episodes: autoresets

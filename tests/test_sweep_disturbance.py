@@ -42,6 +42,13 @@ def test_ou_std_sweep_runs_end_to_end(tmp_path):
     assert np.array_equal(plain["y"][:k + 1], runs[3]["y"][:k + 1])
     assert np.max(np.abs(plain["y"][k + 2:] - runs[3]["y"][k + 2:])) > 1e-6
     assert len(same) == 4
+    import pyarrow.parquet as pq
+
+    schema = pq.read_schema(tmp_path / "ou" / "results.parquet")
+    units = {name: schema.field(name).metadata[b"unit"].decode() for name in (
+        "disturbance.ou.std", "disturbance.ou.tau", "disturbance.plant_change.time")}
+    assert units == {"disturbance.ou.std": "N m", "disturbance.ou.tau": "s",
+                     "disturbance.plant_change.time": "s"}
 
 
 @pytest.mark.parametrize("extra, message", [

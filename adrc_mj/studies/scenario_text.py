@@ -24,7 +24,8 @@ from adrc_mj.simulation.disturbances import (AngleHarmonics, Disturbance, Ornste
 
 __all__ = ["LOAD_FORMS", "SENSOR_FORMS", "load_model", "load_term", "loads_of", "sensor_faults",
            "plant_change", "change_from_table", "load_text", "loads_usage", "CHANGE_FORM",
-           "parameter_names", "table_values", "models_of", "scenario_file"]
+           "parameter_names", "parameter_units", "table_values", "models_of",
+           "scenario_file"]
 
 
 @dataclasses.dataclass(frozen=True)
@@ -339,6 +340,19 @@ def parameter_names() -> tuple[str, ...]:
     forms = {**LOAD_FORMS, **SENSOR_FORMS}
     return (*(f"{kind}.{key}" for kind, form in forms.items() for key in form.keys),
             *(f"plant_change.{key}" for key in CHANGE_KEYS))
+
+
+def parameter_units(d_unit: str, y_unit: str) -> dict[str, str]:
+    """The unit of every ``disturbance.KIND.KEY`` parameter that has one, with ``d`` the
+    load's unit (``N m``) and ``y`` the output's (``rad``); ``plant_change.time`` in s."""
+    out = {"disturbance.plant_change.time": "s"}
+    for kind, form in {**LOAD_FORMS, **SENSOR_FORMS}.items():
+        for key, spec in form.keys.items():
+            base, slash, rest = spec.unit.partition("/")
+            unit = {"d": d_unit, "y": y_unit}.get(base, base) + slash + rest
+            if unit:
+                out[f"disturbance.{kind}.{key}"] = unit
+    return out
 
 
 def table_values(table: Mapping[str, Any], prefix: str = "disturbance") -> dict[str, Any]:

@@ -8,6 +8,7 @@ from __future__ import annotations
 import json
 from typing import TYPE_CHECKING, Any
 
+from adrc_mj.studies.scenario_text import parameter_units
 from adrc_mj.studies.sweep.spec import SweepSpec
 
 if TYPE_CHECKING:
@@ -60,6 +61,8 @@ def results_metadata(spec: SweepSpec, table: pd.DataFrame
         "rule": _tuning(model.tuning(None))}
     y = _OUTPUT_UNITS.get(model.output, _OUTPUT_UNITS.get(model.output.rpartition(":")[2], "-"))
     u = "V" if model.spec.is_mujoco and spec.rig is None else "-"
-    units = {k: v for k, v in column_units(y, u).items() if k in table}
+    d = "N m" if model.spec.is_mujoco else u  # a load torque, or at the LTI plant's input
+    units = {k: v for k, v in {**column_units(y, u), **parameter_units(d, y)}.items()
+             if k in table}
     return ({VERSION_METADATA_KEY: package_version().encode(),
              TUNING_METADATA_KEY: json.dumps(tunings).encode()}, units)

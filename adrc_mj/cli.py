@@ -101,20 +101,9 @@ def _add_compare(sub: argparse._SubParsersAction[argparse.ArgumentParser]) -> No
     p.add_argument("--loads", action="append", default=None, metavar="FORM",
                    help="the load d (N m on the load joint of MuJoCo plants, units of u at the "
                    "input of LTI plants; the unit 'd' below), repeatable: the forms given add "
-                   "up and replace the plant's own load steps ('' for no load). Forms: "
-                   "T:X,T:X,.. steps of increment X (d) at time T (s), e.g. 5:0.05,15:-0.05; "
-                   "ou:std=S,tau=TAU[,mean=M,dt=DT] Ornstein-Uhlenbeck load of stationary std S "
-                   "(d), correlation time TAU (s), mean M (d), own sample grid DT (s); "
-                   "sine:freq=F,amp=A[,harmonics=H,phase=P,offset=O] offset + sum A_i sin(2 pi "
-                   "H_i F t + P_i), F in Hz, A in d, P in rad, lists as a/b/c (harmonics "
-                   "1/2/.. if not given); ramp:slope=S[,start=T0,end=T1] rising at S (d/s) "
-                   "from T0 "
-                   "(s), held from T1 (s); random-steps:rate=R,levels=LO..HI[,start=T0] steps "
-                   "at Poisson times of rate R (1/s) to levels uniform in LO..HI (d); "
-                   "cogging:amp=A,per_rev=N[,harmonics=H,phase=P,output=NAME] sum A_i sin(H_i "
-                   "N theta + P_i) with theta the angle output NAME (rad; the motor angle if "
-                   "not given). Random forms draw from the run's seed. Example: --loads "
-                   "5:0.05,15:-0.05 --loads ou:std=0.02,tau=0.2")
+                   "up and replace the plant's own load steps ('' for no load); lists as a/b/c. "
+                   f"Forms: {scenario_text.loads_help()}. Random forms draw from the run's "
+                   "seed. Example: --loads 5:0.05,15:-0.05 --loads ou:std=0.02,tau=0.2")
     p.add_argument("--scenario", default=None, metavar="FILE.toml",
                    help="the scenario from a TOML file (every part optional, each replacing "
                    "the plant's default; the options above and below override it): duration "
@@ -201,7 +190,7 @@ def _scenario_options(args: argparse.Namespace) -> dict[str, Any]:
     from adrc_mj.studies.registry import MODELS
 
     outputs = getattr(MODELS.get(args.plant), "outputs", ())
-    angle = next((o for o in ("motor_angle", "angle") if o in outputs), "angle")
+    angle = next((o for o in ("load_angle", "angle") if o in outputs), "angle")
     values = ({} if args.scenario is None else
               scenario_text.scenario_file(args.scenario, angle_output=angle))
     step_times, step_levels = _pairs(args.steps, "--steps")

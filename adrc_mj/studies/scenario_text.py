@@ -23,7 +23,8 @@ from adrc_mj.simulation.disturbances import (AngleHarmonics, Disturbance, Ornste
                                              Periodic, PlantChange, RandomSteps, Ramp)
 
 __all__ = ["LOAD_FORMS", "SENSOR_FORMS", "load_model", "load_term", "loads_of", "sensor_faults",
-           "plant_change", "change_from_table", "load_text", "loads_usage", "CHANGE_FORM",
+           "plant_change", "change_from_table", "load_text", "loads_usage", "loads_help",
+           "CHANGE_FORM",
            "parameter_names", "parameter_units", "table_values", "models_of",
            "scenario_file"]
 
@@ -87,7 +88,7 @@ LOAD_FORMS: dict[str, Form] = {
                   "phase": Key("phases", "rad", "reals"), "offset": Key("offset", "d")},
                  ("freq", "amp"), _periodic,
                  "periodic load offset + sum amp_i sin(2 pi harmonic_i freq t + phase_i) "
-                 "(harmonics default 1, 2, ..)"),
+                 "(harmonics 1/2/.. if not given)"),
     "ramp": Form({"slope": Key("slope", "d/s"), "start": Key("t_start", "s"),
                   "end": Key("t_end", "s")}, ("slope",),
                  lambda v, _: Ramp(v["slope"], v.get("start", 0.0), v.get("end", float("inf"))),
@@ -102,8 +103,8 @@ LOAD_FORMS: dict[str, Form] = {
                      "phase": Key("phases", "rad", "reals"), "output": Key("output", "", "str")},
                     ("amp", "per_rev"), _cogging,
                     "load tied to the shaft angle theta: sum amp_i sin(harmonic_i per_rev theta "
-                    "+ phase_i), theta the plant output 'output' (default: the plant's motor "
-                    "angle)"),
+                    "+ phase_i), theta the plant output 'output' (rad; if not given the angle "
+                    "of the joint d acts on: load_angle, the DC motor's angle)"),
 }
 
 #: The sensor faults by kind (``--sensor KIND:...``): the SensorModel fields they set.
@@ -200,6 +201,12 @@ def loads_usage() -> str:
     """Every form ``--loads`` takes, ``; ``-separated."""
     return "; ".join(["T:X,T:X,.. (steps: time s, increment d)",
                       *(f.usage(k) for k, f in LOAD_FORMS.items())])
+
+
+def loads_help() -> str:
+    """Every ``--loads`` form with its units and meaning (the option's help)."""
+    return "; ".join(["T:X,T:X,.. (time s, increment d) load steps",
+                      *(f"{f.usage(k)} {f.meaning}" for k, f in LOAD_FORMS.items())])
 
 
 def load_term(text: str, option: str = "--loads", **context: Any

@@ -266,7 +266,7 @@ def setting_of(model: StudyModel, values: Mapping[str, Any], duration: float) ->
         resolution = 2 * math.pi / integer("scenario.encoder_counts",
                                            values["scenario.encoder_counts"], 1)
     noise = values.get("scenario.noise_std", s.noise_std)
-    angle = next((o for o in ("motor_angle", "angle") if o in model.spec.outputs), "angle")
+    angle = next((o for o in ("load_angle", "angle") if o in model.spec.outputs), "angle")
     models, faults, changes = models_of(values, angle_output=angle)
     for output in {getattr(term, "output", None) for term in models} - {None}:
         if output not in model.base.outputs():

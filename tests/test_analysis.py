@@ -266,3 +266,91 @@ def test_plant_objects_and_controllers_are_accepted():
 def test_bad_input(call, match):
     with pytest.raises(ValueError, match=match):
         call()
+
+
+def test_negative_real_crossings_of_an_integrator_behind_a_dead_time():
+    """``L = e^(-j w tau) / (j w)``: its phase ``-pi/2 - w tau`` passes ``-pi (2k+1)`` at
+    ``w_k = (pi/2 + 2 pi k) / tau``, where ``L = -1 / w_k`` (derived by hand); the routine
+    finds every one of them (30 on the grid), refined to 1e-12."""
+    from adrc_mj.linear import nyquist
+
+    tau = 0.2
+    def response(w):
+        return np.exp(-1j * w * tau) / (1j * w)
+
+    w = np.linspace(0.1, 950.0, 20000)
+    w_c, re_c = nyquist.negative_real_crossings(response, w, response(w))
+    want = (math.pi / 2 + 2 * math.pi * np.arange(31)) / tau
+    want = want[want < w[-1]]
+    np.testing.assert_allclose(w_c, want, rtol=1e-12)
+    np.testing.assert_allclose(re_c, -1.0 / want, rtol=1e-12)
+
+
+def test_negative_real_crossings_skip_near_unity_and_the_nyquist_sample():
+    """``K / (s (s + 1)^2)`` crosses once, at w = 1 with ``L = -K / 2`` (by hand); a skipped
+    interval hides it; a discrete loop's Nyquist sample counts when negative; with
+    ``near_unity`` only the crossings whose gain can be nearest 1 are refined."""
+    from adrc_mj.linear import nyquist
+
+    K = 0.8
+    def response(w):
+        s = 1j * np.asarray(w)
+        return K / (s * (s + 1.0) ** 2)
+
+    w = np.geomspace(0.01, 100.0, 400)
+    L = response(w)
+    w_c, re_c = nyquist.negative_real_crossings(response, w, L)
+    np.testing.assert_allclose([w_c[0], re_c[0]], [1.0, -K / 2], rtol=1e-12)
+    i = int(np.searchsorted(w, 1.0)) - 1
+    skip = np.zeros(len(w) - 1, bool)
+    skip[i] = True
+    assert nyquist.negative_real_crossings(response, w, L, skip=skip)[0].size == 0
+    ends_negative = np.append(L[:-1], -3.0 + 0j)  # as if w[-1] were pi / ts with L real there
+    w_n, re_n = nyquist.negative_real_crossings(response, w, ends_negative, nyquist=True)
+    assert (w_n[-1], re_n[-1]) == (w[-1], -3.0) and w_n.size == 2
+    tau = 0.2  # crossings at gains 1 / w_k: only those within e^0.5 of the nearest to 1
+    def delayed(w):
+        return np.exp(-1j * w * tau) / (1j * w) * 8.0
+
+    wd = np.linspace(0.1, 950.0, 20000)
+    all_c = nyquist.negative_real_crossings(delayed, wd, delayed(wd))[1]
+    near = nyquist.negative_real_crossings(delayed, wd, delayed(wd), near_unity=0.5)[1]
+    logs = np.abs(np.log(np.abs(all_c)))
+    np.testing.assert_array_equal(near, all_c[logs <= logs.min() + 0.5 + 1e-9])
+    assert 0 < near.size < all_c.size
+
+
+def test_design_loop_of_a_pid_and_an_adrc_against_loops_built_here():
+    """DesignLoop takes a design, not its kind: a PID's G_OL equals its backward-Euler law
+    ``kp + ki ts / (z - 1) + kd / (tau + ts) (z - 1) / (z - a)`` (by hand) times GP2's ZOH
+    model from scipy; an ADRC's equals analysis.open_loop; at the critical gains of the
+    negative-real-axis crossings the eigenvalue verdict flips (independent of the crossings)."""
+    from scipy import signal
+
+    from adrc_mj.linear import nyquist
+    from adrc_mj.kernel.design import ADRCDesign, PIDDesign
+    from adrc_mj.linear.design_loop import DesignLoop
+
+    ts, plant = 0.01, paper_plant("GP2", 0.01)
+    pid = PIDDesign(kp=4.0, ki=3.0, kd=1.5, ts=ts, derivative_filter_tau=0.02)
+    w = np.geomspace(0.05, math.pi / ts, 300)
+    z = np.exp(1j * w * ts)
+    tau, a = 0.02, 0.02 / (0.02 + ts)
+    law = 4.0 + 3.0 * ts / (z - 1) + 1.5 / (tau + ts) * (z - 1) / (z - a)
+    num, den, _ = signal.cont2discrete(([1.0], [1.0, 2.0, 1.0]), ts, method="zoh")
+    zoh = np.polyval(np.ravel(num), z) / np.polyval(den, z)
+    loop = DesignLoop(plant, pid)
+    np.testing.assert_allclose(loop.response(w), law * zoh, rtol=1e-9)
+    adrc = ADRCDesign(2, 1.0, 3.0, 8.0, ts)
+    np.testing.assert_array_equal(DesignLoop(plant, adrc).response(w),
+                                  analysis.open_loop(plant, adrc, w))
+    for d in (pid, adrc):
+        loop = DesignLoop(plant, d)
+        grid = analysis.nyquist_grid(plant, ts, 4000, w_min=1e-4)
+        _, re_c = nyquist.negative_real_crossings(loop.response, grid, loop.response(grid),
+                                                  nyquist=True)
+        k_c = np.sort(-1.0 / re_c)
+        hi = k_c[k_c > 1].min()
+        assert loop.stable(1.0) and loop.stable(hi * 0.999) and not loop.stable(hi * 1.001)
+    with pytest.raises(ValueError, match="discrete"):
+        DesignLoop(plant, ADRCDesign(2, 1.0, 3.0, 8.0, None))

@@ -14,7 +14,8 @@ import scipy.optimize
 
 from adrc_mj import cli
 from adrc_mj.linear import transfer
-from adrc_mj.studies.sweep.linear import GROWTH_LIMIT, pid_law
+from adrc_mj.studies.sweep.linear import GROWTH_LIMIT
+from adrc_mj.linear.transfer import pid_law
 from adrc_mj.studies.user_model import user_model
 
 REACHER = str(Path(gymnasium.__file__).parent / "envs" / "mujoco" / "assets" / "reacher.xml")

@@ -265,24 +265,14 @@ def _gain_crossovers(loop: _Loop, w: np.ndarray,
 
 
 def _phase_crossover(loop: _Loop, w: np.ndarray, L: np.ndarray) -> tuple[float, float]:
-    """``(gain_margin, w_pc)``: the negative-real-axis crossing with gain nearest to 1."""
-    idx = _crossings(L.imag, loop.across_pole(w))
-    idx = idx[(L.real[idx] < 0) | (L.real[idx + 1] < 0)]
-    candidates: list[tuple[float, float]] = []
-    if idx.size:
-        approx = np.abs(np.log(np.sqrt(np.abs(L[idx]) * np.abs(L[idx + 1]))))
-        idx = idx[approx <= approx.min() + 0.5]  # only those that can be nearest to gain 1
-        w_pc = _refine(loop._scalar(lambda v: v.imag), w, idx)
-        L_pc = loop.open(w_pc)
-        candidates += [(wi, Li.real) for wi, Li in zip(w_pc, L_pc) if Li.real < 0]
-    if loop.ts is not None:  # the Nyquist frequency, where L(z = -1) is real
-        L_ny = loop.open(np.array([w[-1]]))[0]
-        if L_ny.real < 0:
-            candidates.append((w[-1], L_ny.real))
-    if not candidates:
+    """``(gain_margin, w_pc)``: the negative-real-axis crossing with gain nearest to 1
+    (:func:`adrc_mj.linear.nyquist.negative_real_crossings`, only the brackets within 0.5 of the
+    nearest in ``|ln|L||`` refined; a discrete loop's Nyquist frequency counted)."""
+    w_pc, gains = nyquist.negative_real_crossings(loop.open, w, L, skip=loop.across_pole(w),
+                                                  near_unity=0.5, nyquist=loop.ts is not None)
+    if not w_pc.size:
         return math.inf, math.nan
     with np.errstate(divide="ignore"):
-        w_pc, gains = np.array(candidates).T
         gm = 1.0 / np.abs(gains)
     best = np.argmin(np.abs(np.log(gm)))
     return float(gm[best]), float(w_pc[best])
@@ -382,7 +372,8 @@ def _stable(loop: _Loop) -> bool:
     return bool(np.all(np.abs(poles) < 1.0) if loop.ts is not None else np.all(poles.real < 0))
 
 
-def closed_loop_stable(plant: PlantModel, controller: LoopController, *, delay: float | None = None) -> bool:
+def closed_loop_stable(plant: PlantModel, controller: LoopController, *,
+                       delay: float | None = None) -> bool:
     """Whether the loop of ``controller`` on ``plant`` is stable.
 
     Parameters
@@ -596,3 +587,4 @@ def g_er(plant: PlantModel, controller: LoopController, w: npt.ArrayLike, *,
     """
     loop = _Loop(plant, controller, delay)
     return 1.0 - loop.plant(w) * loop.form.reference_response(w) / (1.0 + loop.open(w))
+

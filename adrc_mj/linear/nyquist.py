@@ -1,7 +1,9 @@
 """Margins and the Nyquist count of discrete loops from their sampled open loop, vectorised
 over loops: the one implementation of the sampled margins, used by
 :func:`adrc_mj.linear.analysis.loop_analysis` (``method="sampled"``) and by the tuning assistant's
-lattice (:mod:`adrc_mj.linear.loopscreen`).
+lattice (:mod:`adrc_mj.linear.loopscreen`); and the one exact search of the negative-real-axis
+crossings (:func:`negative_real_crossings`, root-refined), used by the exact method's gain
+margin and by the ``b / b0`` stability boundary (:mod:`adrc_mj.studies.robustness.boundary`).
 
 The open loop ``L(w) = L0(w) exp(-j w tau)`` (eqn:Open_loop_tf) is given by its delay-free part
 ``L0`` sampled on a grid ``w`` (rad/s, increasing, the last sample at the Nyquist frequency
@@ -27,17 +29,19 @@ samples wherever ``|L| >= RESOLVED_GAIN`` and either ``|L0| > 1`` at the first s
 grid starts below every gain crossover) or ``L0`` follows its integrators' asymptote there
 (:func:`phase_margins`); margins of an unresolved loop are not to be trusted.
 
-Imports: numpy only.
+Imports: numpy; scipy.optimize where the crossings are root-refined.
 """
 
 from __future__ import annotations
 
 import dataclasses
 import math
+from collections.abc import Callable
 
 import numpy as np
 
-__all__ = ["Sampled", "sampled", "phase_margins", "MAX_PHASE_STEP", "RESOLVED_GAIN"]
+__all__ = ["Sampled", "sampled", "phase_margins", "negative_real_crossings", "MAX_PHASE_STEP",
+           "RESOLVED_GAIN"]
 
 #: Largest phase step (rad) of ``L0`` between samples of a resolved loop.
 MAX_PHASE_STEP = math.pi / 3
@@ -239,3 +243,63 @@ def _indentation(phi0: np.ndarray, q: int) -> np.ndarray:
     b = a + change / (2.0 * math.pi)
     n = np.abs(np.floor(b) - np.floor(a))
     return np.where(b < a, n, -n)
+
+
+def negative_real_crossings(response: Callable[[np.ndarray], np.ndarray], w: np.ndarray,
+                            L: np.ndarray, *, skip: np.ndarray | None = None,
+                            near_unity: float = math.inf, nyquist: bool = False,
+                            xtol: float = 1e-14, rtol: float = 1e-14,
+                            ) -> tuple[np.ndarray, np.ndarray]:
+    """Every crossing of the negative real axis by an open loop ``L = response(w)``, each
+    located by root finding on ``Im L`` (:func:`scipy.optimize.brentq`) between the two
+    samples whose ``Im L`` differ in sign, one of them with ``Re L < 0``.
+
+    Parameters
+    ----------
+    response : callable
+        ``L`` at an array of frequencies (rad/s), complex ndarray of the same shape.
+    w : ndarray (F,)
+        Increasing frequencies (rad/s) resolving the crossings.
+    L : ndarray of complex (F,)
+        ``response(w)``.
+    skip : ndarray of bool (F - 1,), optional
+        Intervals ``(w[i], w[i+1])`` not searched (e.g. across a pole on the axis).
+    near_unity : float
+        Only the brackets whose geometric-mean gain ``g`` has ``|ln g|`` within
+        ``near_unity`` of the smallest such value are refined (those that can hold the
+        crossing nearest gain 1); inf: every crossing.
+    nyquist : bool
+        Whether ``w[-1]`` is the Nyquist frequency ``pi / ts``, where the discrete ``L`` is
+        real: it counts as a crossing when ``Re L[-1] < 0``.
+    xtol, rtol : float
+        brentq's tolerances, ``xtol`` relative to the bracket's lower end.
+
+    Returns
+    -------
+    w_c : ndarray (K,)
+        The crossings' frequencies (rad/s), increasing (the Nyquist frequency last).
+    re_c : ndarray (K,)
+        ``Re L`` there (< 0): the critical gains are ``-1 / re_c``.
+    """
+    import scipy.optimize
+
+    im = L.imag
+    idx = np.nonzero(np.signbit(im[:-1]) != np.signbit(im[1:]))[0]
+    if skip is not None:
+        idx = idx[~skip[idx]]
+    idx = idx[(L.real[idx] < 0) | (L.real[idx + 1] < 0)]
+    if idx.size and near_unity < math.inf:
+        approx = np.abs(np.log(np.sqrt(np.abs(L[idx]) * np.abs(L[idx + 1]))))
+        idx = idx[approx <= approx.min() + near_unity]
+
+    def imag(x: float) -> float:
+        return float(response(np.array([x]))[0].imag)
+
+    w_c = np.array([scipy.optimize.brentq(imag, w[i], w[i + 1], xtol=xtol * w[i], rtol=rtol)
+                    for i in idx])
+    re_c = response(w_c).real if w_c.size else np.empty(0)
+    keep = re_c < 0
+    w_c, re_c = w_c[keep], re_c[keep]
+    if nyquist and L.real[-1] < 0:
+        w_c, re_c = np.append(w_c, w[-1]), np.append(re_c, L.real[-1])
+    return w_c, re_c

@@ -53,13 +53,13 @@ import numpy.typing as npt
 import scipy.linalg
 
 from adrc_mj.kernel import tuning
-from adrc_mj.kernel.design import STRUCTURES, ADRCDesign
+from adrc_mj.kernel.design import STRUCTURES, ADRCDesign, PIDDesign
 from adrc_mj.kernel.discretize import zoh
 from adrc_mj.core.protocols import Controller, LinearPlant
 
 __all__ = ["OperatorForm", "operator_form", "operator_form_of", "ADRCTransferFunctions",
-           "transfer_functions", "transfer_functions_of", "delta_to_z", "PlantModel",
-           "LoopController"]
+           "transfer_functions", "transfer_functions_of", "delta_to_z", "pid_law",
+           "feedback_law", "PlantModel", "LoopController"]
 
 
 def _delta_model(order: int, ts: float | None) -> tuple[np.ndarray, np.ndarray]:
@@ -257,6 +257,23 @@ def operator_form_of(design: ADRCDesign) -> OperatorForm:
     b_w = I_Lc @ b_p
     return OperatorForm(n, d.b0, d.omega_cl, d.k_eso, ts, d.observer, d.structure,
                         d.ref_derivatives, psi, l_p, b_w, g)
+
+
+def pid_law(d: PIDDesign) -> control.TransferFunction:
+    """The feedback law of the PID design as a z-transfer function (dt = ``d.ts``): the sum
+    of its :meth:`~adrc_mj.kernel.design.PIDDesign.feedback_terms`, ``kp + ki ts / (z - 1) + kd /
+    (tau + ts) (z - 1) / (z - a)``, ``a = tau / (tau + ts)``."""
+    terms = [control.tf(list(num), list(den), d.ts) for num, den in d.feedback_terms()]
+    return terms[0] + terms[1] + terms[2]
+
+
+def feedback_law(design: ADRCDesign | PIDDesign) -> control.StateSpace:
+    """The controller's C(z), ``y -> -u`` while unsaturated, as a discrete StateSpace
+    (dt = ``design.ts``): an ADRC's ``G_FB`` (eqn:Feedback_TF,
+    :meth:`OperatorForm.feedback_state_space`), a PID's :func:`pid_law`."""
+    if isinstance(design, ADRCDesign):
+        return operator_form_of(design).feedback_state_space()
+    return control.ss(pid_law(design))
 
 
 def delta_to_z(num: npt.ArrayLike, den: npt.ArrayLike,

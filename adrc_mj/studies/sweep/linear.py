@@ -11,10 +11,10 @@ exceeds :data:`GROWTH_LIMIT` is unstable whatever its simulated tail shows
 (:func:`adrc_mj.studies.sweep.metrics.verdict`).
 
 The plant's ZOH model is python-control's ``c2d`` of a state-space realisation of
-``linear_model()``; the feedback laws are those of :mod:`adrc_mj.linear.transfer` (ADRC) and
-:func:`pid_law`. (:func:`adrc_mj.linear.analysis.closed_loop_stable` decides stability from a
-separately assembled loop, the delta-form ZOH of :mod:`adrc_mj.kernel.discretize`;
-``adrc-mj robustness`` compares the two at every grid point.)
+``linear_model()``; the controller's C(z) is :func:`adrc_mj.linear.transfer.feedback_law`
+(the ADRC's ``G_FB``, the PID's law). (:func:`adrc_mj.linear.analysis.closed_loop_stable`
+decides stability from a separately assembled loop, the delta-form ZOH of
+:mod:`adrc_mj.kernel.discretize`; ``adrc-mj robustness`` compares the two at every grid point.)
 """
 
 from __future__ import annotations
@@ -27,35 +27,13 @@ import numpy as np
 from adrc_mj.kernel.design import ADRCDesign, PIDDesign
 from adrc_mj.core.protocols import LinearPlant
 
-__all__ = ["GROWTH_LIMIT", "pid_law", "closed_loop", "growth_rate"]
+__all__ = ["GROWTH_LIMIT", "closed_loop", "growth_rate"]
 
 #: Growth rate (1/s) above which the linear loop counts as unstable: 1e-3 /s, a mode whose
 #: amplitude grows by 0.3 % in a 3 s run (no finite simulation sees it), yet far above the
 #: eigenvalues' round-off for loops without repeated poles on the unit circle (1e-9 /s at
 #: ts = 1 ms for simple eigenvalues).
 GROWTH_LIMIT = 1e-3
-
-
-def pid_law(d: PIDDesign) -> Any:
-    """The feedback law of the PID design as a z-transfer function
-    (``control.TransferFunction``, dt = ``d.ts``): the sum of its
-    :meth:`~adrc_mj.kernel.design.PIDDesign.feedback_terms`, ``kp + ki ts / (z - 1) + kd / (tau +
-    ts) (z - 1) / (z - a)``, ``a = tau / (tau + ts)``."""
-    import control
-
-    terms = [control.tf(list(num), list(den), d.ts) for num, den in d.feedback_terms()]
-    return terms[0] + terms[1] + terms[2]
-
-
-def _feedback_law(controller: ADRCDesign | PIDDesign) -> Any:
-    """``y -> -u`` of the controller as a discrete StateSpace."""
-    import control
-
-    from adrc_mj.linear import transfer
-
-    if isinstance(controller, ADRCDesign):
-        return transfer.operator_form_of(controller).feedback_state_space()
-    return control.ss(pid_law(controller))
 
 
 def closed_loop(plant: LinearPlant, controller: ADRCDesign | PIDDesign,
@@ -74,6 +52,8 @@ def closed_loop(plant: LinearPlant, controller: ADRCDesign | PIDDesign,
     """
     import control
 
+    from adrc_mj.linear.transfer import feedback_law
+
     ts = controller.ts
     assert ts is not None
     model = control.c2d(control.ss(plant.linear_model()), ts, "zoh")
@@ -82,7 +62,7 @@ def closed_loop(plant: LinearPlant, controller: ADRCDesign | PIDDesign,
         chain = control.ss(np.eye(delay, k=-1), np.eye(delay, 1), np.eye(1, delay, delay - 1),
                            0.0, ts)
         model = model * chain
-    return control.feedback(gain_ratio * model * _feedback_law(controller), 1)
+    return control.feedback(gain_ratio * model * feedback_law(controller), 1)
 
 
 def growth_rate(plant: LinearPlant, controller: ADRCDesign | PIDDesign,

@@ -46,6 +46,7 @@ from adrc_mj.core.atomic import PathArg, atomic_file
 from adrc_mj.kernel.controllers import raise_bad_input
 from adrc_mj.kernel.design import ADRCDesign
 from adrc_mj.core.errors import DivergenceError
+from adrc_mj.core.protocols import Controller
 from adrc_mj.core.validation import limit, real
 
 __all__ = ["CController", "OneSampleDelay", "load_c", "build_library", "CFLAGS", "cache_dir"]
@@ -356,7 +357,7 @@ class OneSampleDelay:
     (that is the cost of the delay being measured). Every other member is the wrapped one's.
     """
 
-    def __init__(self, controller: Any, u0: float = 0.0) -> None:
+    def __init__(self, controller: Controller, u0: float = 0.0) -> None:
         self.controller, self.u0 = controller, real("u0", u0)
         self._pending = self.u0
         self.label = f"{getattr(controller, 'label', type(controller).__name__)} (+1 sample)"

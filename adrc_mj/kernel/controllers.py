@@ -19,7 +19,7 @@ from __future__ import annotations
 
 import math
 from collections.abc import Callable, Sequence
-from typing import Any, NoReturn, Self
+from typing import Any, NoReturn, Self, cast
 
 import numpy as np
 
@@ -419,7 +419,7 @@ def discrete_ts(design: ADRCDesign) -> float:
 
 def from_design(design: ADRCDesign) -> _DiscreteADRC:
     """The scalar controller of ``design``: :class:`OutputADRC` or :class:`ErrorADRC`."""
-    return design.controller()
+    return cast(_DiscreteADRC, design.controller())
 
 
 def adrc_from_label(label: str, order: int, b0: float, omega_cl: float, k_eso: float,

@@ -18,13 +18,16 @@ import importlib
 import math
 import re
 from collections.abc import Sequence
-from typing import Any, ClassVar
+from typing import TYPE_CHECKING, Any, ClassVar
 
 import numpy as np
 import numpy.typing as npt
 
 from adrc_mj.kernel import tuning
 from adrc_mj.core.validation import integer, limit, real
+
+if TYPE_CHECKING:
+    from adrc_mj.core.protocols import Controller
 
 __all__ = ["ADRCDesign", "Structure", "STRUCTURES", "FORMS", "structure", "case_label",
            "parse_label", "limits", "check_rate_limit", "PIDDesign"]
@@ -281,7 +284,7 @@ class ADRCDesign:
         """A copy with some fields changed (validated again)."""
         return dataclasses.replace(self, **changes)
 
-    def controller(self) -> Any:
+    def controller(self) -> Controller:
         """The scalar controller of this design (:class:`adrc_mj.OutputADRC` or
         :class:`adrc_mj.ErrorADRC`, freshly reset)."""
         if self.ts is None:
@@ -436,7 +439,7 @@ class PIDDesign:
         """A copy with some fields changed (validated again)."""
         return dataclasses.replace(self, **changes)
 
-    def controller(self) -> Any:
+    def controller(self) -> Controller:
         """The scalar controller of this design (:class:`adrc_mj.PID`, freshly reset)."""
         return _kernel("adrc_mj.kernel.controllers", "PID").from_design(self)
 

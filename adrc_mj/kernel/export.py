@@ -34,6 +34,7 @@ from adrc_mj.core.atomic import PathArg, atomic_files, check_writable
 from adrc_mj.kernel.controllers import raise_bad_input
 from adrc_mj.kernel.design import ADRCDesign, PIDDesign
 from adrc_mj.core.errors import DivergenceError
+from adrc_mj.core.protocols import Controller, ControllerDesign
 from adrc_mj.core.validation import finite_reals, integer
 
 __all__ = ["PRECISIONS", "MAX_NAME_LENGTH", "MAX_ORDER", "STANDARD_HEADERS", "to_c", "c_sources", "c_literal", "Float32Twin"]
@@ -66,7 +67,7 @@ def c_literal(value: float, precision: str = "double") -> str:
     return float.hex(float(value))
 
 
-def _design_of(controller: Any) -> ADRCDesign | PIDDesign:
+def _design_of(controller: Controller | ControllerDesign) -> ADRCDesign | PIDDesign:
     """The discrete state-space ADRC or PID design of ``controller`` (or a design), else
     ValueError."""
     design = controller if isinstance(controller, (ADRCDesign, PIDDesign)) else getattr(
@@ -194,7 +195,8 @@ def _source(d: ADRCDesign | PIDDesign, name: str, t: str, p: codegen.Program, pr
         *body, "}", ""])
 
 
-def c_sources(controller: Any, name: str, *, precision: str = "double") -> dict[str, str]:
+def c_sources(controller: Controller | ControllerDesign, name: str, *,
+              precision: str = "double") -> dict[str, str]:
     """``{"NAME.h": text, "NAME.c": text}`` of the controller (see :func:`to_c`)."""
     d, name = _design_of(controller), _check_name(name)
     if isinstance(d, ADRCDesign):
@@ -206,7 +208,7 @@ def c_sources(controller: Any, name: str, *, precision: str = "double") -> dict[
     return {f"{name}.h": _header(d, name, t, p), f"{name}.c": _source(d, name, t, p, precision)}
 
 
-def to_c(controller: Any, name: str, out_dir: PathArg, *,
+def to_c(controller: Controller | ControllerDesign, name: str, out_dir: PathArg, *,
          precision: str = "double") -> tuple[Path, Path]:
     """Write ``name.h`` and ``name.c`` (C99) of a discrete state-space ADRC into ``out_dir``.
 
@@ -249,7 +251,7 @@ class Float32Twin:
     :class:`adrc_mj.core.errors.DivergenceError`, the state kept, as the double-precision step.
     """
 
-    def __init__(self, controller: Any) -> None:
+    def __init__(self, controller: Controller | ControllerDesign) -> None:
         d = _design_of(controller)
         self.label = f"{d.label} (float32)"
         constants: dict[str, Any] = {}

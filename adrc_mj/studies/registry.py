@@ -145,7 +145,7 @@ class DefaultTuning:
 
     def pid(self, **kwargs: Any) -> PID:
         """The scalar controller of :meth:`pid_design`."""
-        return self.pid_design(**kwargs).controller()
+        return cast("PID", self.pid_design(**kwargs).controller())
 
 
 def tuning_of(order: int, b0: float, omega_cl: float, k_eso: float, ts: float,

@@ -22,7 +22,7 @@ from typing import Any
 from adrc_mj.studies import experiment
 from adrc_mj.linear import analysis
 from adrc_mj.batch import BatchLTIPlant
-from adrc_mj.kernel.controllers import adrc_from_label
+from adrc_mj.kernel.controllers import _DiscreteADRC, adrc_from_label
 from adrc_mj.kernel.design import ADRCDesign
 from adrc_mj.studies.paper.constants import B0, CASES, FAMILY_PLANTS, OBSERVER, TS
 from adrc_mj.studies.paper.results import Config, Margins, ScenarioConfig
@@ -68,7 +68,8 @@ def design(plant: str, label: str, omega_cl: float, k_eso: float) -> ADRCDesign:
                                  observer=OBSERVER)
 
 
-def make_controller(plant: str, label: str, omega_cl: float, k_eso: float) -> Any:
+def make_controller(plant: str, label: str, omega_cl: float,
+                    k_eso: float) -> _DiscreteADRC:
     """The discrete ADRC ``label`` for ``plant`` (order from the plant, TS, B0, OBSERVER)."""
     return adrc_from_label(label, plant_order(plant), B0, omega_cl, k_eso, TS, observer=OBSERVER)
 

@@ -24,6 +24,9 @@ spec format (TOML; every key is documented in adrc_mj.studies.sweep.spec):
   [random]                     samples = K draws per grid point of
                                "group.name" = {uniform|loguniform = [low, high]} or
                                {choice = [...]}, optionally integer = true, scale = "nominal"
+  [disturbance.KIND]           KEY = value: a load model, sensor fault or plant change on
+                               every run (the values not swept; lists for amp, harmonics,
+                               phase, levels)
 
 parameters:
   controller.structure         oADRC-A, oADRC-A1, ..., oADRC-B, eADRC or PID
@@ -37,6 +40,14 @@ parameters:
   .friction (N m), .motor_damping (N m s/rad), .resistance (ohm)   MuJoCo models only
   scenario.seed, .step, .load, .load_time (s), .noise_std, .noise_start (s),
   .encoder_counts
+  disturbance.KIND.KEY         the keys of compare --loads / --sensor (d: N m on MuJoCo,
+                               units of u on LTI): ou .std (d) .tau (s) .mean (d) .dt (s);
+                               sine .freq (Hz) .amp (d) .harmonics .phase (rad) .offset (d);
+                               ramp .slope (d/s) .start .end (s); random-steps .rate (1/s)
+                               .levels ("LOW..HIGH", d) .start (s); cogging .amp (d) .per_rev
+                               .harmonics .phase (rad) .output; outliers .rate (1/s) .std;
+                               dropouts .rate (1/s) .length (s); plant_change .parameter
+                               .value .time (s) .relative (MuJoCo models)
 
 Each run's random stream is numpy.random.SeedSequence(seed, spawn_key=(run, ...)): results
 do not depend on the chunking or the executor. Status: ok, diverged (a value became
@@ -50,7 +61,8 @@ killed study started again with the same DIR continues from its completed chunks
 file that is not this study's chunk, whole, is recomputed and named on stderr). Limits
 (adrc_mj.core.limits): 10^7 runs per study, 10^7 samples per run.
 
-examples: scripts/sweeps/b0_gp2.toml, scripts/sweeps/two_mass_mc.toml
+examples: scripts/sweeps/b0_gp2.toml, scripts/sweeps/two_mass_mc.toml,
+scripts/sweeps/two_mass_ou.toml
 """
 
 

@@ -20,15 +20,16 @@ from __future__ import annotations
 
 import dataclasses
 from collections.abc import Callable, Mapping, Sequence
-from typing import TYPE_CHECKING, Any, Protocol
+from typing import TYPE_CHECKING, Any, Protocol, cast
 
 import numpy as np
 
 if TYPE_CHECKING:
-    from adrc_mj.batch import BatchBlock, BatchTrajectory
+    from adrc_mj.batch import BatchBlock, BatchController, BatchPlant, BatchTrajectory
     from adrc_mj.agents.custom import CustomRun
     from adrc_mj.simulation.metrics import Windows
-    from adrc_mj.core.protocols import Controller, ControllerDesign
+    from adrc_mj.core.protocols import Controller, ControllerDesign, LinearPlant
+    from adrc_mj.plants.lti import LTIPlant
     from adrc_mj.simulation.signals import Scenario
     from adrc_mj.simulation.simulate import Trajectory
 
@@ -125,7 +126,7 @@ class BoundCustom:
     (:class:`adrc_mj.batch.lanes.ScalarLanes`)."""
 
     custom: CustomRun
-    plant: Any = dataclasses.field(compare=False, repr=False)
+    plant: LinearPlant = dataclasses.field(compare=False, repr=False)
 
     @property
     def label(self) -> str:
@@ -150,10 +151,11 @@ class BoundCustom:
         return self.custom.to_dict()
 
 
-def run(designs: Sequence[ControllerDesign], plant: Any, scenarios: Sequence[Scenario], *,
+def run(designs: Sequence[ControllerDesign], plant: BatchPlant | LTIPlant,
+        scenarios: Sequence[Scenario], *,
         measure: Measure | None = None, keep: str = "all",
         on_block: Callable[[BatchBlock], None] | None = None,
-        controller: Any = None, block: int | None = None) -> Runs:
+        controller: BatchController | None = None, block: int | None = None) -> Runs:
     """Run lane i: ``designs[i]`` on lane i of ``plant`` under ``scenarios[i]``; measure it.
 
     Parameters
@@ -195,7 +197,8 @@ def run(designs: Sequence[ControllerDesign], plant: Any, scenarios: Sequence[Sce
         raise ValueError(f"scenarios must give one scenario per design (lane), got "
                          f"{len(scenarios)} for {len(designs)} designs")
     if not hasattr(plant, "n_lanes"):
-        plant = BatchLTIPlant([plant] * len(designs))
+        plant = BatchLTIPlant([cast("LTIPlant", plant)] * len(designs))
+    plant = cast("BatchPlant", plant)
     if controller is None:
         controller = designs[0].batch(list(designs))
     hooks = [h for h in (getattr(measure, "update", None), on_block) if h is not None]

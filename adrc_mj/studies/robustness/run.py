@@ -22,7 +22,7 @@ import os
 import pathlib
 import shutil
 from collections.abc import Mapping, Sequence
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
 import numpy as np
 import pandas as pd
@@ -35,6 +35,10 @@ from adrc_mj.simulation.simulate import Trajectory
 from adrc_mj.studies.sweep import run_studies
 from adrc_mj.studies.sweep.execute import executor
 from adrc_mj.studies.sweep.runner import simulate_runs
+
+if TYPE_CHECKING:
+    from adrc_mj.io.recording import BodyPoses
+    from adrc_mj.plants.mujoco_plant import MujocoPlant
 
 #: The kind of output (:data:`adrc_mj.core.atomic.KINDS`) of the folder.
 KIND = "robustness"
@@ -165,7 +169,8 @@ def record_worst(picks: Sequence[tuple[S.Study, int, str]], path: pathlib.Path
     return done
 
 
-def _poses(plant: Any, traj: Trajectory, ts: float, rate_hz: float = 50.0) -> Any:
+def _poses(plant: MujocoPlant, traj: Trajectory, ts: float,
+           rate_hz: float = 50.0) -> BodyPoses:
     """Body poses of a MuJoCo run (sample period ``ts``, s) at ``rate_hz`` for the 3-D
     view, replayed from its recorded joint angles on the nominal rig ``plant``."""
     from adrc_mj.io.recording import BodyPoses

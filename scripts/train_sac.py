@@ -222,9 +222,12 @@ def plot_curve(path: str, curve: dict, title: str) -> None:
     ax.set_ylim(min(min(returns), min(v["returns"], default=0)) * 1.1, 0)
     ax.grid(alpha=0.3)
     ax.legend(loc="lower right", fontsize=8)
-    iae = np.array(v["compare_iae"], dtype=float)
+    iae = np.array(v["compare_iae"], dtype=float)  # NaN: not the two-mass env
     ax_iae.semilogy(v["steps"], np.where(np.isfinite(iae), iae, np.nan), "s-", ms=4,
                     color="tab:red", label="SAC, compare default seed 0 (20 s)")
+    if not np.isfinite(iae).any():
+        ax_iae.text(0.5, 0.5, "compare scenario: two-mass env only", ha="center",
+                    transform=ax_iae.transAxes)
     ax_iae.set_ylabel("IAE (rad s)")
     ax_iae.set_xlabel("env steps")
     ax_iae.grid(alpha=0.3, which="both")
@@ -264,7 +267,7 @@ def main() -> None:
         policy = export(model, None, int(model.num_timesteps),
                         {"features": env.unwrapped.features.config()})
         ret = validate(policy, val_env, config["validation"]["seeds"])
-        iae = compare_iae(policy)
+        iae = compare_iae(policy) if config["env"] == "adrc_mj/TwoMass-v1" else float("nan")
         v = curve["validation"]
         v["steps"].append(int(model.num_timesteps))
         v["returns"].append(round(ret, 3))
@@ -303,7 +306,7 @@ def main() -> None:
     policy.meta.update(meta, export_max_abs_diff=diff, steps=best["steps"])
     policy.save(args.out)
     plot_curve(args.curve, curve,
-               f"SAC on TwoMass-v1: {model.num_timesteps} steps in {wall / 60:.1f} min "
+               f"SAC on {config['env']}: {model.num_timesteps} steps in {wall / 60:.1f} min "
                f"(seed {args.seed}, load {load[0]:.1f} at start); exported: {best['steps']}")
     print(json.dumps({k: meta[k] for k in ("seed", "wall_s", "episodes", "load_at_start",
                                            "load_at_end", "steps_of_exported")}))

@@ -513,8 +513,11 @@ def _add_paper(sub: argparse._SubParsersAction[argparse.ArgumentParser]) -> None
         "it is missing, empty or an earlier adrc-mj output.", formatter_class=HelpFormatter)
     p.add_argument("--out", type=Path, default=Path("out/paper"), metavar="DIR",
                    help="output folder")
-    p.add_argument("--grid", choices=("full", "reduced"), default="full",
-                   help="sweep and stability-map resolution (reduced: a quick smoke run)")
+    grid = p.add_mutually_exclusive_group()
+    grid.add_argument("--grid", choices=("full", "reduced"), default="full",
+                      help="sweep and stability-map resolution (reduced: a quick smoke run)")
+    grid.add_argument("--quick", dest="grid", action="store_const", const="reduced",
+                      help="the same as --grid reduced (as robustness --quick)")
     add_quiet(p)
     p.set_defaults(func=_paper)
 

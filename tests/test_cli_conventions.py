@@ -187,3 +187,15 @@ def test_other_commands_name_the_option_as_typed(argv, expected, tmp_path, capsy
     assert cli.main([*argv, *out]) == 2
     assert capsys.readouterr().err.startswith(expected)
     assert not (tmp_path / "o").exists()
+
+
+def test_quick_means_the_reduced_run_on_paper_as_on_robustness():
+    """``paper --quick`` is ``--grid reduced`` (robustness has ``--quick``; a newcomer types
+    the same flag); both forms together are refused."""
+    from adrc_mj import cli
+
+    parser = cli.build_parser()
+    assert parser.parse_args(["paper", "--quick"]).grid == "reduced"
+    assert parser.parse_args(["paper"]).grid == "full"
+    with pytest.raises(SystemExit):
+        parser.parse_args(["paper", "--quick", "--grid", "reduced"])

@@ -322,14 +322,15 @@ class Lattice:
         with np.errstate(all="ignore"):
             L0 = (cn @ (V * self.r)) / (cd @ V)
             mag2 = L0.real**2 + L0.imag**2
-            pm, dm, _, low = nyquist.phase_margins(self.w, L0, self.tau, mag2,
-                                                   1 + self.integrators)
+            pm, dm, w_gc, low = nyquist.phase_margins(self.w, L0, self.tau, mag2,
+                                                      1 + self.integrators)
             noise = self._noise(L0, mag2)
             keep = (np.ones(C, bool) if prune is None else
                     ((pm >= prune.phase_margin_deg) & (dm >= prune.delay_margin) | ~low)
                     & (noise <= prune.u_noise_std))
             if keep.any():
-                m = nyquist.sampled(self.w, L0[keep], self.tau, 1 + self.integrators)
+                m = nyquist.sampled(self.w, L0[keep], self.tau, 1 + self.integrators,
+                                    margins=(pm[keep], dm[keep], w_gc[keep], low[keep]))
                 roots = np.linalg.eigvals(psi[keep][:, :order, :order])  # G_FB's poles
                 outside = np.sum(np.abs(1.0 + w_ts[keep, None] * roots) > 1.0 + 1e-9, axis=1)
                 gm[keep] = m.gain_margin

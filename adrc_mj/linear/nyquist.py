@@ -106,7 +106,9 @@ def _first_per_row(rows: np.ndarray, key: np.ndarray) -> np.ndarray:
 
 
 def sampled(w: np.ndarray, L0: np.ndarray, tau: float = 0.0, integrators: int = 1,
-            nyquist: bool = True) -> Sampled:
+            nyquist: bool = True,
+            margins: tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray] | None = None,
+            ) -> Sampled:
     """Margins, encirclements and resolution of loops sampled on ``w``.
 
     Parameters
@@ -121,6 +123,9 @@ def sampled(w: np.ndarray, L0: np.ndarray, tau: float = 0.0, integrators: int = 
         Poles of the loop at z = 1 (the ADRC's integrator and the plant's), >= 1.
     nyquist : bool
         Whether ``w[-1]`` is the Nyquist frequency (``L`` real there).
+    margins : tuple of 4 ndarray (C,), optional
+        :func:`phase_margins` of these loops when the caller has them already (the
+        lattice prunes by them first); default: computed here.
 
     Returns
     -------
@@ -135,7 +140,8 @@ def sampled(w: np.ndarray, L0: np.ndarray, tau: float = 0.0, integrators: int = 
         phi, steps = _phase(w, angle, tau)
         if nyquist:  # L(e^(j pi)) is real
             phi[:, -1] = math.pi * np.round(phi[:, -1] / math.pi)
-        pm, dm, w_gc, low = phase_margins(w, L0, tau, integrators=integrators)
+        pm, dm, w_gc, low = (phase_margins(w, L0, tau, integrators=integrators)
+                             if margins is None else margins)
         gm, w_pc, cw = _phase_crossings(w, lm, phi, nyquist)
         loud = np.maximum(lm[:, 1:], lm[:, :-1]) >= math.log(RESOLVED_GAIN)
         resolved = ~np.any(loud & ~(np.abs(steps) <= MAX_PHASE_STEP), axis=1) & low

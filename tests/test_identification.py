@@ -477,7 +477,7 @@ TWO_MASS_FREE = [*TWO_MASS_FACTORS, "delay"]
 @pytest.fixture(scope="module")
 def two_mass_fit():
     rig = bench.hidden_rig("two_mass", TWO_MASS_FACTORS, delay=DELAY)
-    excitation = plan.excitation("two_mass", duration=4.0, period=1.0)
+    excitation = plan.excitation("two_mass", duration=3.0, period=1.0)
     log = bench.bench_log(rig, excitation.u, TS, seed=0)
     return rig, fit.identify(log, model="two_mass", params=TWO_MASS_FREE)
 

@@ -49,7 +49,10 @@ def add_parsers(sub: Any) -> None:
         "score on the rest. Writes DIR/calibrated.xml, result.json, summary.md, fit.png, "
         "fit.rrd. Parameters the data cannot determine (interval wider than "
         "+-max-halfwidth of the value, at a bound, or |correlation| > --max-correlation) "
-        "are named and left at the model's values.",
+        "are named and left at the model's values; a pair correlated beyond the limit is "
+        "judged through its identifiable combination (e.g. sqrt(stiffness / inertia), the "
+        "load's anti-resonance) and the better determined member. The fitted delay goes on "
+        "the actuator (MuJoCo's delay), so 'tune --model DIR/calibrated.xml' tunes with it.",
         formatter_class=HelpFormatter)
     q.add_argument("log", type=Path, help="the measured log (.csv, .parquet, .rrd)")
     q.add_argument("--model", required=True, help="bundled model name or MJCF file")
@@ -68,7 +71,8 @@ def add_parsers(sub: Any) -> None:
                    help="largest interval half-width, as a fraction of the value, of an "
                    "identified parameter")
     q.add_argument("--max-correlation", type=float, default=0.95,
-                   help="largest |correlation| of an identified parameter with another")
+                   help="largest |correlation| of an identified parameter with another; a "
+                   "pair above it is judged through its identifiable combination")
     q.add_argument("--max-iters", type=int, default=50, help="optimiser iterations")
     q.set_defaults(func=_identify)
 

@@ -182,3 +182,24 @@ def test_overflowing_gains_name_the_order_beside_the_bandwidth(args, blamed):
     is about 2.7e299, times 3^500) was reported as "omega_cl = 3.0 is too large"."""
     with pytest.raises(ValueError, match=blamed):
         ADRCDesign(*args)
+
+
+def test_pid_with_mirrored_gains_drives_the_mirrored_plant_identically():
+    """Mirror symmetry of the loop (u -> -u, b -> -b): a plant driven the negative way with
+    every PID gain negated has the same output and the opposite input, sample by sample,
+    also while u saturates (symmetric limits) and the anti-windup freezes the integrator.
+    Mixed signs are refused by name."""
+    ts = 1e-3
+    runs = []
+    for sign in (1.0, -1.0):  # d enters with u: it is mirrored too
+        scenario = Scenario(FilteredStep(1.0, tau=0.05, filter_order=1), duration=2.0,
+                            disturbance=StepDisturbance((1.0,), (sign * 0.5,)))
+        plant = LTIPlant([sign * 4.0], [1.0, 1.0, 0.0], ts=ts, u_min=-2.0, u_max=2.0)
+        pid = PIDDesign(sign * 8.0, sign * 3.0, sign * 0.5, ts, 0.01, u_min=-2.0, u_max=2.0)
+        runs.append(simulate(pid.controller(), plant, scenario))
+    plus, minus = runs
+    assert np.any(np.abs(plus.u) == 2.0)  # the limits are reached: the anti-windup acts
+    np.testing.assert_array_equal(minus.y, plus.y)
+    np.testing.assert_array_equal(minus.u, -plus.u)
+    with pytest.raises(ValueError, match="kp, ki and kd must share one sign"):
+        PIDDesign(-1.0, 1.0, 0.0, ts, 0.01)

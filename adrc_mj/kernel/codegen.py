@@ -439,9 +439,10 @@ def pid_program(c: PIDCoefficients, k: Constants) -> Program:
     term ``d`` the backward-Euler discretisation of ``kd s / (tau s + 1)`` acting on ``-y``
     (no derivative kick on a reference step) and the integrator advanced by ``ki ts e`` only
     while u is unclipped or e drives it back out of saturation (conditional integration,
-    anti-windup).
+    anti-windup; which sign of e does depends on the sign of the gains).
     """
     lower, upper = c.limits
+    direction = np.where(np.asarray(c.ki_ts) < 0.0, -1.0, 1.0)  # the sign of the gains
     body: list[Statement] = [
         ("set", "d", f"{k.text(c.a)} * dp - {k.text(c.kd)} * (y - yp) / {k.text(c.den)}"),
         ("set", "w", f"{k.text(c.kp)} * v + ip + d"),
@@ -449,7 +450,8 @@ def pid_program(c: PIDCoefficients, k: Constants) -> Program:
         *([("max", "u", k.text(c.u_min))] if lower else []),
         *([("min", "u", k.text(c.u_max))] if upper else []),
         ("set", "i", "ip"),
-        ("if", "(u == w) | ((u > w) == (v > 0.0))", "i", f"ip + {k.text(c.ki_ts)} * v"),
+        ("if", f"(u == w) | ((u > w) == ({k.term(direction, 'v')} > 0.0))", "i",
+         f"ip + {k.text(c.ki_ts)} * v"),
         ("check", "w + i"),  # w holds d; beyond about 1e307 counts as divergence
         ("commit", (("ip", "i"), ("dp", "d"), ("yp", "y"), ("up", "u")))]
     zero = k.text(0.0)

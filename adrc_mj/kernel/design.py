@@ -376,6 +376,15 @@ def _lane_designs(design: Any, lanes: Any) -> list[Any]:
     return [design] * integer("lanes", lanes, 1)
 
 
+def _one_sign(kp: float, ki: float, kd: float) -> None:
+    """Refuse PID gains of mixed signs: u = kp e + ... pushes the way of the plant's input
+    gain only if every term does."""
+    if min(kp, ki, kd) < 0 < max(kp, ki, kd):
+        raise ValueError(f"kp, ki and kd must share one sign (that of the plant's input "
+                         f"gain; zero goes with either), got kp = {kp!r}, ki = {ki!r}, "
+                         f"kd = {kd!r}")
+
+
 @dataclasses.dataclass(frozen=True)
 class PIDDesign:
     """A discrete PID with a filtered derivative on the measurement and anti-windup.
@@ -390,11 +399,13 @@ class PIDDesign:
     Parameters
     ----------
     kp : float
-        Proportional gain (units of u per unit of y), >= 0.
+        Proportional gain (units of u per unit of y).
     ki : float
-        Integral gain (units of u per unit of y and second), >= 0.
+        Integral gain (units of u per unit of y and second).
     kd : float
-        Derivative gain (units of u per unit of y per second, i.e. times s), >= 0.
+        Derivative gain (units of u per unit of y per second, i.e. times s). The three
+        gains share one sign, the sign of the plant's input gain (zero goes with either):
+        a plant driven the negative way (b0 < 0) takes the mirrored gains.
     ts : float
         Sample time (s), > 0.
     derivative_filter_tau : float
@@ -417,8 +428,9 @@ class PIDDesign:
     ref_derivatives: ClassVar[int] = 0
 
     def __post_init__(self) -> None:
-        values: dict[str, Any] = {name: real(name, getattr(self, name), nonnegative=True)
+        values: dict[str, Any] = {name: real(name, getattr(self, name))
                                   for name in ("kp", "ki", "kd")}
+        _one_sign(values["kp"], values["ki"], values["kd"])
         values["ts"] = real("ts", self.ts, positive=True)
         values["derivative_filter_tau"] = real("derivative_filter_tau",
                                                self.derivative_filter_tau, positive=True)

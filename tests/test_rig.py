@@ -179,10 +179,13 @@ def test_a_rig_driven_the_negative_way_gets_the_mirrored_design(tmp_path):
     text = Path(REACHER).read_text()
     flipped = tmp_path / "reacher_reversed.xml"
     flipped.write_text(text.replace('gear="200.0" joint="joint0"', 'gear="-200.0" joint="joint0"'))
-    designs = []
+    designs, pids = [], []
     for path in (REACHER, str(flipped)):
         spec = user_model(path, output="joint0", actuator=0, ts=0.01)
         t = spec.tuning(spec.make_plant("joint0", 0.01))
         designs.append((t.order, t.omega_cl, t.k_eso, t.b0))
+        pids.append(t.pid_base)
     (n, w, k, b0), (n2, w2, k2, b02) = designs
     assert (n2, w2, k2) == (n, w, k) and b0 > 0 and b02 == pytest.approx(-b0, rel=1e-9)
+    # the mirrored PID would take gains < 0 (PIDDesign takes gains >= 0): none is given
+    assert pids[0] is not None and pids[0].kp > 0 and pids[1] is None

@@ -187,5 +187,7 @@ def test_a_rig_driven_the_negative_way_gets_the_mirrored_design(tmp_path):
         pids.append(t.pid_base)
     (n, w, k, b0), (n2, w2, k2, b02) = designs
     assert (n2, w2, k2) == (n, w, k) and b0 > 0 and b02 == pytest.approx(-b0, rel=1e-9)
-    # the mirrored PID would take gains < 0 (PIDDesign takes gains >= 0): none is given
-    assert pids[0] is not None and pids[0].kp > 0 and pids[1] is None
+    # and the mirrored PID: the gains negated (PIDDesign: gains of one sign)
+    assert pids[0] is not None and pids[1] is not None and pids[0].kp > 0
+    assert (pids[1].kp, pids[1].ki, pids[1].kd) == pytest.approx(
+        (-pids[0].kp, -pids[0].ki, -pids[0].kd), rel=1e-9)

@@ -239,13 +239,10 @@ class BandwidthRule:
             rule = (f"mechanical bandwidth omega_m = {omega_m:.4g} rad/s: order {order}, "
                     f"omega_cl = omega_m, k_eso = 5; PID poles at omega_m")
         b0 = assistant.rule_b0(G, order, k_eso * omega_cl)
-        rule += "; b0 = |(j w_o)^n G(j w_o)|, w_o = k_eso omega_cl"
-        if b0_rigid < 0:  # the mirrored PID would need gains < 0, which PIDDesign refuses
-            return tuning_of(order, b0, omega_cl, k_eso, ts, None,
-                             rule + "; no PID: the plant's gain nominal_b0 is negative")
         pid = (3.0 * omega_pid**2 / b0_rigid, omega_pid**3 / b0_rigid,
                3.0 * omega_pid / b0_rigid, 1.0 / (k_eso * omega_pid))
-        return tuning_of(order, b0, omega_cl, k_eso, ts, pid, rule)
+        return tuning_of(order, b0, omega_cl, k_eso, ts, pid,
+                         rule + "; b0 = |(j w_o)^n G(j w_o)|, w_o = k_eso omega_cl")
 
 
 #: The targets of the nominal tunings: :data:`adrc_mj.linear.assistant.DEFAULT_TARGETS`, the one

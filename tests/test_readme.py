@@ -60,3 +60,18 @@ def test_contents_list_every_section_with_a_working_link():
     headings = [h for h in re.findall(r"^##+ (.+)$", text, flags=re.M) if h != "Contents"]
     assert [title for title, _ in links] == headings, "update the Contents list of README.md"
     assert [anchor for _, anchor in links] == [github_anchor(h) for h in headings]
+
+
+def test_every_image_of_the_readme_is_on_the_docs_site_too():
+    """The site's index is the README as it is: each image it links (a path in the
+    repository) must also resolve below docs/, or `make docs` fails in strict mode."""
+    import pathlib
+    import re
+
+    root = pathlib.Path(__file__).resolve().parents[1]
+    text = (root / "README.md").read_text()
+    images = re.findall(r"!\[[^\]]*\]\(([^)\s]+)\)", text)
+    assert images  # the README shows figures
+    for image in images:
+        assert (root / image).is_file(), image
+        assert (root / "docs" / image).resolve() == (root / image).resolve(), image

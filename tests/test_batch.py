@@ -385,8 +385,8 @@ def test_bad_input_names_the_parameter():
         c.step([0.0, 0.0], [0.0, math.inf], np.zeros((2, 2)))
     with pytest.raises(ValueError, match="y0"):
         c.reset(True)
-    with pytest.raises(ValueError, match="kp"):
-        BatchPID(-1.0, 0.0, 0.0, 1e-3, derivative_filter_tau=0.01)
+    with pytest.raises(ValueError, match="kp"):  # gains of mixed signs
+        BatchPID(-1.0, 0.5, 0.0, 1e-3, derivative_filter_tau=0.01)
     plant = BatchLTIPlant([LTIPlant(*GP2, ts=1e-3)] * 2)
     short = S.Scenario(S.FilteredStep(), 1.0)
     with pytest.raises(ValueError, match="duration"):

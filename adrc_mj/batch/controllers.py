@@ -26,6 +26,7 @@ import numpy as np
 
 from adrc_mj.kernel import codegen
 from adrc_mj.kernel.design import STRUCTURES, ADRCDesign, PIDDesign
+from adrc_mj.core.protocols import Controller
 from adrc_mj.core.validation import integer, real
 
 __all__ = ["BatchADRC", "BatchPID", "lane_array"]
@@ -261,7 +262,7 @@ class BatchADRC(_Lanes):
                     x_last[lanes], None if r_n is None else np.asarray(r_n)[lanes])
         return out
 
-    def lane_controller(self, i: int) -> Any:
+    def lane_controller(self, i: int) -> Controller:
         """A fresh scalar controller of lane i's design (OutputADRC or ErrorADRC)."""
         return self.designs[i].controller()
 
@@ -357,7 +358,7 @@ class BatchPID(_Lanes):
         """Integrator and filtered derivative term per lane, shape (N, 2)."""
         return np.column_stack(self._lanes.get_state())
 
-    def lane_controller(self, i: int) -> Any:
+    def lane_controller(self, i: int) -> Controller:
         """A fresh scalar PID equal to lane i."""
         return self.designs[i].controller()
 

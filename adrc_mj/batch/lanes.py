@@ -17,6 +17,7 @@ from typing import Any
 
 import numpy as np
 
+from adrc_mj.core.protocols import Controller
 from adrc_mj.simulation.simulate import Trajectory, describe
 
 __all__ = ["ScalarLanes", "FirstLane"]
@@ -38,7 +39,7 @@ class ScalarLanes:
         Per lane the one-line reason it was frozen (``"ValueError: ..."``), None if running.
     """
 
-    def __init__(self, controllers: Sequence[Any], label: str | None = None) -> None:
+    def __init__(self, controllers: Sequence[Controller], label: str | None = None) -> None:
         self.controllers = list(controllers)
         if not self.controllers:
             raise ValueError("controllers must hold at least one controller, got none")
@@ -107,7 +108,7 @@ class ScalarLanes:
         d = describe(self.controllers[i])
         return d if isinstance(d, dict) else {"controller": d}
 
-    def lane_controller(self, i: int) -> Any:
+    def lane_controller(self, i: int) -> Controller:
         """Lane i's controller (it gives the lane's ``f_hat`` if it estimates one)."""
         return self.controllers[i]
 

@@ -24,6 +24,7 @@ import numpy as np
 from adrc_mj.simulation.disturbances import Disturbance
 from adrc_mj.batch.sensors import BatchSensors as _Sensors
 from adrc_mj.core.limits import check_kept_bytes
+from adrc_mj.core.protocols import Controller
 from adrc_mj.core.validation import integer
 from adrc_mj.simulation.signals import Scenario
 from adrc_mj.simulation.simulate import (ClosedLoop, Trajectory, change_samples, check_same_ts,
@@ -138,7 +139,7 @@ class BatchController(Protocol):
     def config(self, i: int) -> dict[str, Any]:
         """Plain-data description of lane i (as the scalar controller's ``config()``)."""
 
-    def lane_controller(self, i: int) -> Any:
+    def lane_controller(self, i: int) -> Controller:
         """A fresh scalar controller equal to lane i (it gives a lane's ``f_hat``)."""
 
 

@@ -481,7 +481,7 @@ def test_results_carry_version_resolved_tuning_and_units(tmp_path: pathlib.Path)
     schema = pq.read_schema(tmp_path / "gp2" / "results.parquet")
     meta = schema.metadata
     assert meta[b"adrc_mj.version"].decode() == importlib.metadata.version("adrc-mj")
-    [tuning] = json.loads(meta[b"adrc_mj.studies.sweep.tuning"]).values()
+    [tuning] = json.loads(meta[b"adrc_mj.sweep.tuning"]).values()
     assert (tuning["order"], tuning["omega_cl"], tuning["k_eso"], tuning["b0"]) == (2, 3, 8, 1)
     assert tuning["pid"] is None  # the paper's rule gives no PID
     unit = {f.name: (f.metadata or {}).get(b"unit", b"").decode() for f in schema}

@@ -19,8 +19,9 @@ __all__ = ["VERSION_METADATA_KEY", "TUNING_METADATA_KEY", "UNIT_KEY", "column_un
 
 #: Schema metadata key of the adrc_mj version that wrote the table.
 VERSION_METADATA_KEY = b"adrc_mj.version"
-#: Schema metadata key of the resolved default tuning (JSON, per ``controller.order``).
-TUNING_METADATA_KEY = b"adrc_mj.studies.sweep.tuning"
+#: Schema metadata key of the resolved default tuning (JSON, per ``controller.order``); a
+#: name in the file format (as earlier versions wrote it), not a module path.
+TUNING_METADATA_KEY = b"adrc_mj.sweep.tuning"
 #: Field metadata key of a column's unit.
 UNIT_KEY = b"unit"
 

@@ -482,6 +482,10 @@ def test_results_carry_version_resolved_tuning_and_units(tmp_path: pathlib.Path)
     meta = schema.metadata
     assert meta[b"adrc_mj.version"].decode() == importlib.metadata.version("adrc-mj")
     [tuning] = json.loads(meta[b"adrc_mj.sweep.tuning"]).values()
+    # the file format's keys as versions before the re-layout wrote them
+    assert json.loads(meta[b"adrc_mj.sweep.spec"])["study"]["plant"] == "GP2"
+    [chunk, *_] = sorted((tmp_path / "gp2" / "chunks").glob("chunk-*.parquet"))
+    assert b"adrc_mj.sweep.digest" in pq.read_schema(chunk).metadata
     assert (tuning["order"], tuning["omega_cl"], tuning["k_eso"], tuning["b0"]) == (2, 3, 8, 1)
     assert tuning["pid"] is None  # the paper's rule gives no PID
     unit = {f.name: (f.metadata or {}).get(b"unit", b"").decode() for f in schema}

@@ -43,10 +43,11 @@ if TYPE_CHECKING:
 
 __all__ = ["StudyStore", "read_results", "SPEC_METADATA_KEY"]
 
-#: Key of the spec (JSON) in the Parquet schema metadata of ``results.parquet``.
-SPEC_METADATA_KEY = b"adrc_mj.studies.sweep.spec"
+#: Key of the spec (JSON) in the Parquet schema metadata of ``results.parquet``; like the
+#: digest's, a name in the file format (as earlier versions wrote it), not a module path.
+SPEC_METADATA_KEY = b"adrc_mj.sweep.spec"
 #: Key of the spec digest in the Parquet schema metadata of every chunk file.
-DIGEST_METADATA_KEY = b"adrc_mj.studies.sweep.digest"
+DIGEST_METADATA_KEY = b"adrc_mj.sweep.digest"
 #: The kind of output (:data:`adrc_mj.core.atomic.KINDS`) of a study folder.
 KIND = "sweep"
 _CHUNK = re.compile(r"chunk-(\d{6,})\.parquet")

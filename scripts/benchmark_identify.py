@@ -6,7 +6,8 @@ encoders on both shafts and 2e-4 rad noise) driven by `adrc-mj excite`'s default
 Side by side, interleaved, --repeats times:
 
 - identify: adrc_mj.identify (mujoco.sysid: MuJoCo's Levenberg-Marquardt, finite-difference
-  columns rolled out in parallel on all cores), the whole call (fit, final Jacobian and
+  columns rolled out in parallel on fit.rollout_threads() threads, the cores this process may
+  run on), the whole call (fit, final Jacobian and
   intervals, held-out simulation);
 - least_squares: plain scipy.optimize.least_squares (trust-region reflective, serial
   2-point Jacobian) on the same residual (Problem.vector_residual), same start, bounds,
@@ -98,7 +99,8 @@ def main() -> None:
                   median["least_squares"] / median["identify"],
               "ratio_cpu_median": median_cpu["least_squares"] / median_cpu["identify"],
               "load_average_start": load_start,
-              "cores": os.cpu_count(), "load_average_end": os.getloadavg()}
+              "cores": os.cpu_count(), "identify_rollout_threads": fit.rollout_threads(),
+              "load_average_end": os.getloadavg()}
     for n in runs:
         rel = np.abs(np.array(runs[n][0]["x"]) / np.array(truth, dtype=float) - 1)
         print(f"{n:14s} best {best[n]:.1f} s wall ({best_cpu[n]:.1f} s CPU), median "
@@ -106,7 +108,8 @@ def main() -> None:
               f"max relative error vs truth (delay excluded) {np.max(rel[:-1]):.2%}")
     print(f"least_squares / identify: best {result['ratio_least_squares_over_identify_best']:.2f},"
           f" median {result['ratio_least_squares_over_identify_median']:.2f} (wall), median CPU "
-          f"{result['ratio_cpu_median']:.2f}, on {os.cpu_count()} cores; load average at the "
+          f"{result['ratio_cpu_median']:.2f}, on {os.cpu_count()} cores (identify's rollout "
+          f"threads {fit.rollout_threads()}); load average at the "
           f"start {load_start}, at the end {os.getloadavg()}")
     with atomic_file(args.out) as tmp:
         tmp.write_text(json.dumps(result, indent=1) + "\n")

@@ -212,6 +212,23 @@ def test_held_out_error_is_the_encoders_noise(fits):
         assert result.nrmse_holdout["angle"] < 0.02
 
 
+def test_parallel_rollouts_give_the_serial_fit_bitwise(fits, rig, dc_plan):
+    """The Jacobian's columns rolled out on several threads (the fixture: the default,
+    fit.rollout_threads()) and one after another on one: the same optimiser path, the same
+    estimates, intervals and correlations to the last bit."""
+    threads = fit.rollout_threads()
+    log = bench.bench_log(rig, dc_plan.u, 1e-3, seed=SEEDS[0])
+    other = fit.identify(log, model="dc_motor", params=FREE, n_threads=1 if threads > 1 else 2)
+    parallel = fits[SEEDS[0]]
+    assert other.estimates == parallel.estimates
+    assert np.array_equal(other.correlation, parallel.correlation)
+    assert (other.iterations, other.evaluations) == (parallel.iterations, parallel.evaluations)
+    assert all(np.array_equal(other.simulated[n], parallel.simulated[n]) for n in other.simulated)
+    for bad in (0, 1.5, True):
+        with pytest.raises(ValueError, match=f"n_threads must be an integer >= 1, got {bad!r}"):
+            fit.rollout_threads(bad)
+
+
 def test_degenerate_parameters_are_named_not_found(dc_plan):
     """The disc's inertia and the motor's sit on the same hinge: only their sum acts."""
     rig = bench.hidden_rig("dc_motor", FACTORS)

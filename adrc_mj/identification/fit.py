@@ -38,7 +38,7 @@ from adrc_mj.identification.params import (MAX_DELAY, PARAMETERS, RigNames, appl
                                            nominal_values, parameter_names, rig_names)
 from adrc_mj.core.validation import integer, real
 
-__all__ = ["ParameterEstimate", "Identification", "identify", "Problem"]
+__all__ = ["ParameterEstimate", "Identification", "identify", "Problem", "rollout_threads"]
 
 #: Finite-difference step of the Jacobian, on the factors (order 1) and the delay (ms).
 FD_STEP = 1e-6
@@ -182,7 +182,9 @@ class Problem:
         Search range per parameter (SI); default a factor 4 either way of the nominal, the
         delay in ``[0, 20 ms]``.
     n_threads : int, optional
-        Rollout threads (default: the machine's cores).
+        Rollout threads (:func:`rollout_threads`; default the cores this process may run
+        on). The finite-difference columns of a Jacobian are one batch of rollouts, run
+        in parallel on these threads; the result does not depend on their number.
 
     Notes
     -----
@@ -221,7 +223,7 @@ class Problem:
             self.params.add(sysid.Parameter(name, start, lo / scale, hi / scale))
         self.scale = 1.0 / max(float(np.sqrt(np.mean(np.concatenate(
             [v - v[0] for v in log.outputs.values()]) ** 2))), 1e-12)
-        self.n_threads = n_threads or os.cpu_count() or 1
+        self.n_threads = rollout_threads(n_threads)
         self.log = log
         self.rollouts = 0
         self._cache: collections.OrderedDict[tuple[float, ...], Any] = \
@@ -347,6 +349,16 @@ def _own(run: Any) -> Any:
                           for ts in [getattr(run, field)]})
 
 
+def rollout_threads(n_threads: int | None = None) -> int:
+    """Threads of the parallel rollouts: ``n_threads``, or the cores this process may run on
+    (``os.sched_getaffinity``, else ``os.cpu_count()``) if None."""
+    if n_threads is not None:
+        return integer("n_threads", n_threads, 1)
+    if hasattr(os, "sched_getaffinity"):
+        return len(os.sched_getaffinity(0))
+    return os.cpu_count() or 1
+
+
 def initial_angles(log: MeasuredLog) -> dict[str, float]:
     """The rig's angles at rest at the start of ``log``: the mean of each output over the
     leading rows where ``u`` is 0 (at least the first row), which averages the encoder's
@@ -444,7 +456,8 @@ def identify(log: MeasuredLog | str | os.PathLike[str], *, model: str | os.PathL
     max_iters : int
         Optimiser iterations.
     n_threads : int, optional
-        Rollout threads (default all cores).
+        Rollout threads for the Jacobian's columns (:func:`rollout_threads`; default the
+        cores this process may run on); estimates and intervals are the same for any.
 
     Returns
     -------

@@ -116,3 +116,32 @@ def test_the_rk4_fallback_differences_agree_with_mjd_transition_fd():
     A2 = np.column_stack([_central(m, 1e-6, plant._load_dof, "x", i) for i in range(nx)])
     B2 = _central(m, 1e-6, plant._load_dof, "u", 0)
     assert np.allclose(A1, A2, rtol=1e-6, atol=1e-9) and np.allclose(B1[:, 0], B2, atol=1e-12)
+
+
+
+@pytest.mark.parametrize("name,output", CASES)
+def test_fd_transfer_function_has_the_first_principles_high_frequency_sign(name, output):
+    """The FD model's high-frequency gain up to the Nyquist frequency has the analytic
+    model's sign: the finite-difference / matrix-logarithm remainder in the leading Markov
+    parameters (c b = -4e-7 on the two-mass load angle, whose relative degree is 3) is no
+    zero of the plant; kept, it made that gain negative."""
+    from adrc_mj.linear.loopscreen import high_frequency_gain
+
+    plant = MujocoPlant(name, output=output)
+    w_band = math.pi / plant.ts
+    exact, fd = plant.linear_model(), fd_of(plant).transfer_function()
+    assert np.sign(high_frequency_gain(fd, w_band)) == np.sign(high_frequency_gain(exact, w_band))
+
+
+def test_tune_on_the_bundled_mjcf_as_a_user_model_finds_the_closed_form_tuning():
+    """The two-mass rig's MJCF given as a user's model (FD linear model) gets the tuning of
+    the bundled rig's closed-form model (it found no stable tuning on the load angle)."""
+    from adrc_mj.linear import assistant
+    from adrc_mj.studies.user_model import user_model
+
+    models = Path(__file__).resolve().parents[1] / "models"
+    user = user_model(str(models / "two_mass.xml"), output="load", actuator=None,
+                      load_joint=None, allow_unstable=False, ts=1e-3).make_plant("load", 1e-3)
+    a, b = (assistant.tune(p, order=1) for p in (MujocoPlant("two_mass", output="load_angle"), user))
+    assert b.omega_cl == pytest.approx(a.omega_cl, rel=0.01)
+    assert b.k_eso == a.k_eso and b.b0 == pytest.approx(a.b0, rel=0.01)

@@ -109,8 +109,13 @@ class FDModel:
             raise ValueError(f"input must be 'u' or 'd', got {input!r}")
         Ac, Bc, Bdc = self.continuous()
         b = Bc if input == "u" else Bdc
-        G = control.tf(control.ss(Ac, b[:, None], self.C[None, :], 0.0))
-        return G.minreal(1e-6)
+        G = control.tf(control.ss(Ac, b[:, None], self.C[None, :], 0.0)).minreal(1e-6)
+        num, den = G.num[0][0], G.den[0][0]
+        keep = len(den) - _relative_degree(Ac, b, self.C)  # numerator coefficients kept
+        if 0 < keep < len(num):  # the leading ones were the FD/logm remainder, not zeros
+            G = control.tf(num[-keep:], den)
+        return G
+
 
     def frequency_response(self, w: np.ndarray, input: str = "u") -> np.ndarray:
         """The discrete model's response ``C (e^(j w ts) I - A)^-1 B`` at ``w`` (rad/s)."""
@@ -368,3 +373,17 @@ def chirp_check(plant: SimulatedModel, fd: FDModel, *, amplitude: float, band: t
         phase_error_deg=float(np.degrees(np.abs(np.angle(ratio))).max()),
         time_error=float(np.abs(y - ylin).max() / np.abs(ylin).max()),
         amplitude=float(amplitude), band=(w0, w1), friction=bool(friction))
+
+
+def _relative_degree(A: np.ndarray, b: np.ndarray, c: np.ndarray, rtol: float = 1e-6) -> int:
+    """Relative degree of ``c (sI - A)^-1 b``: one more than the index of its first Markov
+    parameter ``c A^k b`` above ``rtol ||c|| ||A^k b||`` (below it, the remainder of the finite
+    differences and the matrix logarithm: e.g. ``c b = -4e-7`` on the two-mass load angle, whose
+    true relative degree is 3); the state dimension if none is."""
+    v = np.asarray(b, dtype=float)
+    for k in range(A.shape[0]):
+        if abs(float(c @ v)) > rtol * float(np.linalg.norm(c) * np.linalg.norm(v)):
+            return k + 1
+        v = A @ v
+    return int(A.shape[0])
+

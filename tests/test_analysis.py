@@ -354,3 +354,19 @@ def test_design_loop_of_a_pid_and_an_adrc_against_loops_built_here():
         assert loop.stable(1.0) and loop.stable(hi * 0.999) and not loop.stable(hi * 1.001)
     with pytest.raises(ValueError, match="discrete"):
         DesignLoop(plant, ADRCDesign(2, 1.0, 3.0, 8.0, None))
+
+
+def test_has_exact_loop_is_true_exactly_where_loop_analysis_applies():
+    """An ADRC design, its controller and its operator form have the exact loop of
+    eqn:Open_loop_tf; a PID design and its controller have none (loop_analysis refuses them)."""
+    from adrc_mj.kernel.design import ADRCDesign, PIDDesign
+
+    adrc = ADRCDesign(2, 1.0, 3.0, 8.0, 1e-3)
+    pid = PIDDesign(2.0, 1.0, 0.1, 1e-3, 0.01)
+    plant = paper_plant("GP2", ts=1e-3)
+    for item in (adrc, adrc.controller(), transfer.operator_form_of(adrc)):
+        assert analysis.has_exact_loop(item)
+    for item in (pid, pid.controller(), object()):
+        assert not analysis.has_exact_loop(item)
+        with pytest.raises(ValueError, match="controller must be an OperatorForm"):
+            analysis.loop_analysis(plant, item)

@@ -511,3 +511,31 @@ def test_printed_table_names_each_metrics_unit():
                       "TV(u) (V)", "dist. peak (rad)", "recovery (s)", "std u (noise) (V)"]
     bare = format_table(row, units={"y": "-", "u": "-"}).splitlines()[0]
     assert "IAE (s)" in bare and "(V)" not in bare and "(rad)" not in bare
+
+
+def test_margins_and_rule_follow_the_designs_not_their_labels():
+    """The margins are those of the first design with an exact loop, whatever its place among
+    the structures (here after the PID, which has none): equal to loop_analysis of the eADRC
+    design built by hand from the resolved numbers; and the model's tuning rule runs only when
+    a structure's design needs it (a rule that fails is never called without the PID)."""
+    import dataclasses
+
+    from adrc_mj.kernel.design import ADRCDesign
+    from adrc_mj.linear import analysis
+
+    base = dict(order=2, omega_cl=2.0, k_eso=3.0, b0=300.0)  # resolved only, never run
+    with_pid = compare.resolve(compare.CompareConfig(structures=("PID", "eADRC"), **base))
+    by_hand = ADRCDesign(2, 300.0, 2.0, 3.0, with_pid.ts, structure="error")
+    expected = dataclasses.asdict(analysis.loop_analysis(with_pid.make_plant(), by_hand))
+    assert with_pid.margins() == expected
+    only_pid = dataclasses.replace(with_pid, structures=("PID",))
+    assert only_pid.margins() is None
+
+    def failing_rule(plant, order=None):
+        raise AssertionError("the tuning rule ran")
+
+    no_rule = dataclasses.replace(with_pid.model, tuning=failing_rule)
+    adrc_only = dataclasses.replace(with_pid, model=no_rule, structures=("eADRC", "oADRC-B"))
+    assert adrc_only.tuning(adrc_only.make_plant()).pid_base is None
+    with pytest.raises(AssertionError, match="the tuning rule ran"):
+        dataclasses.replace(with_pid, model=no_rule).tuning(with_pid.make_plant())

@@ -509,3 +509,13 @@ def test_a_design_and_its_controller_give_the_same_policy(label):
         action = a(obs)
         assert action[0] == b(obs)[0]
         obs, *_ = env.step(action)
+
+
+def test_a_continuous_design_is_refused_naming_its_ts():
+    """A design without a sample time (ts=None) cannot run at the env's control period: a
+    ValueError naming ts and the env's control_dt (not a TypeError from the comparison)."""
+    env = gym.make("adrc_mj/DCMotor-v0")
+    design = default_tuning(env).design("eADRC").replace(ts=None)
+    with pytest.raises(ValueError, match=r"controller ts \(None s\) must equal the env's "
+                                         r"control_dt"):
+        ControllerPolicy(design, env)

@@ -17,7 +17,7 @@ from __future__ import annotations
 import dataclasses
 import math
 from collections.abc import Sequence
-from typing import Any
+from typing import TYPE_CHECKING, Any, cast
 
 import gymnasium as gym
 import numpy as np
@@ -25,6 +25,9 @@ import numpy as np
 from adrc_mj.core.errors import DivergenceError
 from adrc_mj.simulation.simulate import Trajectory, estimate_f
 from adrc_mj.core.validation import real
+
+if TYPE_CHECKING:
+    from adrc_mj.core.protocols import Controller, LimitableController, LimitableDesign
 
 __all__ = ["ControllerPolicy", "ADRCPolicy", "PIDPolicy", "SwitchingPolicy", "run_episode"]
 
@@ -35,28 +38,30 @@ class ControllerPolicy:
 
     Parameters
     ----------
-    controller : ControllerDesign or controller
-        A design (:class:`adrc_mj.core.protocols.ControllerDesign`, e.g.
+    controller : LimitableDesign or LimitableController
+        A design (:class:`adrc_mj.core.protocols.LimitableDesign`, e.g.
         ``default_tuning(env).design("eADRC")``: its ``replace(u_min=..., u_max=...)``
-        with the limits of ``env.action_space`` runs), or a controller of the controller
-        protocol (copied with them, ``controller.with_limits``). Its ``ts`` must equal the
-        env's control period.
+        with the limits of ``env.action_space`` runs), or a controller
+        (:class:`adrc_mj.core.protocols.LimitableController`, copied with them,
+        ``controller.with_limits``). Its ``ts`` must equal the env's control period.
     env : gymnasium.Env
         A :class:`adrc_mj.envs.tracking.TrackingEnv`, possibly wrapped; its observation
         must hold at least ``controller.ref_derivatives`` reference derivatives.
 
     Attributes
     ----------
-    controller : controller protocol
+    controller : adrc_mj.core.protocols.Controller
         The copy that runs (limits from the action space).
     label : str
         The controller's label (e.g. ``oADRC-B``, ``PID``).
     """
 
-    def __init__(self, controller: Any, env: gym.Env[Any, Any]) -> None:
+    def __init__(self, controller: LimitableDesign | LimitableController,
+                 env: gym.Env[Any, Any]) -> None:
         names = tuple(env.get_wrapper_attr("observation_names"))
         dt = float(env.get_wrapper_attr("control_dt"))
-        if not math.isclose(controller.ts, dt, rel_tol=1e-9, abs_tol=0.0):
+        if controller.ts is None or not math.isclose(controller.ts, dt, rel_tol=1e-9,
+                                                      abs_tol=0.0):
             raise ValueError(f"controller ts ({controller.ts!r} s) must equal the env's "
                              f"control_dt ({dt!r} s)")
         m = controller.ref_derivatives
@@ -68,10 +73,13 @@ class ControllerPolicy:
         if space.shape != (1,):
             raise ValueError(f"env.action_space must have shape (1,), got {space.shape}")
         low, high = float(space.low[0]), float(space.high[0])
-        is_design = not hasattr(controller, "step")  # a design: no step of its own
-        self.controller = (controller.replace(u_min=low, u_max=high).controller() if is_design
-                           else controller.with_limits(low, high))
-        self.label = self.controller.label
+        self.controller: Controller
+        if hasattr(controller, "step"):  # a controller; a design has no step of its own
+            self.controller = cast("LimitableController", controller).with_limits(low, high)
+        else:
+            self.controller = cast("LimitableDesign", controller).replace(
+                u_min=low, u_max=high).controller()
+        self.label: str = getattr(self.controller, "label")
         self.duration = float(env.get_wrapper_attr("duration"))  # of the env's episodes (s)
         self._i_y = names.index(env.get_wrapper_attr("output"))
         self._m = m

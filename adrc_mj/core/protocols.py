@@ -17,7 +17,7 @@ from typing import Any, Protocol, runtime_checkable
 
 import numpy as np
 
-__all__ = ["Controller", "ControllerDesign", "Plant", "LinearPlant", "ParametricPlant",
+__all__ = ["Controller", "ControllerDesign", "LimitableController", "LimitableDesign", "Plant", "LinearPlant", "ParametricPlant",
            "Sampled", "DisturbanceEstimator"]
 
 
@@ -98,6 +98,35 @@ class ControllerDesign(Protocol):
 
     def config(self) -> dict[str, Any]:
         """Plain-data description (for trajectories and results files)."""
+
+
+class LimitableController(Controller, Protocol):
+    """A :class:`Controller` with a label that copies itself with other actuator limits:
+    what :class:`adrc_mj.agents.policies.ControllerPolicy` needs of a controller.
+
+    Implemented by :class:`adrc_mj.OutputADRC`, :class:`adrc_mj.ErrorADRC`,
+    :class:`adrc_mj.TransferFunctionADRC` and :class:`adrc_mj.PID`.
+    """
+
+    @property
+    def label(self) -> str:
+        """Name of the controller in results (e.g. ``oADRC-B``, ``PID``)."""
+
+    def with_limits(self, u_min: float, u_max: float) -> LimitableController:
+        """A fresh copy saturating at ``u_min``, ``u_max`` (units of u)."""
+
+
+class LimitableDesign(ControllerDesign, Protocol):
+    """A :class:`ControllerDesign` that copies itself with some fields changed (its actuator
+    limits ``u_min``, ``u_max`` among them): what
+    :class:`adrc_mj.agents.policies.ControllerPolicy` needs of a design.
+
+    Implemented by :class:`adrc_mj.kernel.design.ADRCDesign` and
+    :class:`adrc_mj.kernel.design.PIDDesign`.
+    """
+
+    def replace(self, **changes: Any) -> ControllerDesign:
+        """A copy with the fields of ``changes`` changed (validated again)."""
 
 
 @runtime_checkable

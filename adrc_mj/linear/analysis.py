@@ -39,6 +39,8 @@ from __future__ import annotations
 import dataclasses
 import math
 from collections.abc import Callable
+from typing import TypeGuard
+
 import control
 import numpy as np
 import numpy.typing as npt
@@ -52,7 +54,7 @@ from adrc_mj.kernel.discretize import zoh
 from adrc_mj.core.validation import whole_periods
 
 __all__ = ["LoopMargins", "frequency_response", "open_loop", "g_yd", "g_un", "g_er",
-           "closed_loop_stable", "loop_analysis", "nyquist_grid", "sampled_margins"]
+           "closed_loop_stable", "loop_analysis", "has_exact_loop", "nyquist_grid", "sampled_margins"]
 
 _POINTS_PER_DECADE = 100
 _MAX_DELAY_PHASE_STEP = 0.2  # rad of exp(-j w tau) between grid points
@@ -126,17 +128,25 @@ def _delay(delay: float) -> float:
     return delay
 
 
+def has_exact_loop(controller: object) -> TypeGuard[LoopController]:
+    """Whether :func:`loop_analysis` takes ``controller`` (the exact loop of
+    eqn:Open_loop_tf): an OperatorForm, an :class:`adrc_mj.kernel.design.ADRCDesign` or a
+    controller built from one. A study asks this of its designs instead of their kind."""
+    return isinstance(controller, transfer.OperatorForm) or isinstance(
+        controller if isinstance(controller, ADRCDesign) else getattr(controller, "design", None),
+        ADRCDesign)
+
+
 def _form(controller: LoopController) -> transfer.OperatorForm:
     """The controller's :class:`OperatorForm`: from an OperatorForm, an
     :class:`adrc_mj.kernel.design.ADRCDesign` or a controller built from one (its ``design``)."""
-    if isinstance(controller, transfer.OperatorForm):
-        return controller
-    design = controller if isinstance(controller, ADRCDesign) else getattr(controller, "design",
-                                                                          None)
-    if not isinstance(design, ADRCDesign):
+    if not has_exact_loop(controller):
         raise ValueError(f"controller must be an OperatorForm, an ADRCDesign or an ADRC "
                          f"controller built from one, got {controller!r}")
-    return transfer.operator_form_of(design)
+    if isinstance(controller, transfer.OperatorForm):
+        return controller
+    return transfer.operator_form_of(controller if isinstance(controller, ADRCDesign)
+                                     else getattr(controller, "design"))
 
 
 def _plant(plant: PlantModel, delay: float | None) -> tuple[control.TransferFunction, float]:

@@ -144,8 +144,9 @@ class ResolvedCompare:
 
         adrc = ADRCDesign(self.order, self.b0, self.omega_cl, self.k_eso,
                           real("ts", self.ts, positive=True))
-        if "PID" not in self.structures:  # the model's rule runs only for its PID gains
-            return DefaultTuning(adrc, None, self.tuning_rule)
+        own = DefaultTuning(adrc, None, self.tuning_rule)
+        if all(own.gives(label) for label in self.structures):  # the rule runs only if needed
+            return own
         return dataclasses.replace(self.model.tuning(plant, None), adrc_base=adrc)
 
     def design(self, label: str, plant: LinearPlant) -> ControllerDesign:
@@ -209,16 +210,18 @@ class ResolvedCompare:
         return dataclasses.replace(sc, sensor=dataclasses.replace(sc.sensor, noise_std=0.0))
 
     def margins(self) -> dict[str, Any] | None:
-        """Stability margins of the ADRC loop on the plant's linear model (every ADRC structure
-        shares G_FB, hence G_OL: eqn:Open_loop_tf), as plain data; None if no ADRC runs."""
+        """Stability margins of the exact loop on the plant's linear model, as plain data: of
+        the first design that has one (:func:`adrc_mj.linear.analysis.has_exact_loop`; every
+        ADRC structure shares G_FB, hence G_OL: eqn:Open_loop_tf); None if no design has.
+        The analysis reads the design, so no controller is built for it."""
         from adrc_mj.linear import analysis
 
-        labels = [label for label in self.structures if label != "PID"]
-        if not labels:
-            return None
         plant = self.make_plant()
-        m = analysis.loop_analysis(plant, self.make_controller(labels[0], plant))
-        return dataclasses.asdict(m)
+        for label in self.structures:
+            design = self.design(label, plant)
+            if analysis.has_exact_loop(design):
+                return dataclasses.asdict(analysis.loop_analysis(plant, design))
+        return None
 
     def windows(self) -> dict[str, Any]:
         """Metric windows (s, :meth:`adrc_mj.studies.registry.ScenarioSpec.windows`): the first

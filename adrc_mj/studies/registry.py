@@ -131,6 +131,11 @@ class DefaultTuning:
                              f"({self.rule}): use a MuJoCo model")
         return self.pid_base.replace(**kwargs)
 
+    def gives(self, label: str) -> bool:
+        """Whether this tuning has a design for ``label``: every label but ``PID`` names an
+        ADRC case (checked by :meth:`design`), ``PID`` needs the rule's PID gains."""
+        return label != "PID" or self.pid_base is not None
+
     def design(self, label: str, **kwargs: Any) -> ControllerDesign:
         """The design of ``label``: ``PID`` (:meth:`pid_design`) or an ADRC case label
         (:meth:`adrc_design`), with those of ``kwargs`` that are fields of the design (e.g.

@@ -603,7 +603,7 @@ def test_long_legends_are_hidden_short_ones_shown(written, tmp_path):
 
 def test_grouped_runs_get_one_tab_each_in_their_units(tmp_path):
     """Runs of two plants: each plant's panels hold its runs only, named with its units;
-    the shared reference (the first run's) only in the first plant's."""
+    each plant's reference (its first run's) in its own."""
     runs = comparison()
     path = tmp_path / "grouped.rrd"
     with recording.Recorder(path, units={"y": "rad", "u": "V", "f": "rad/s"},
@@ -614,7 +614,10 @@ def test_grouped_runs_get_one_tab_each_in_their_units(tmp_path):
     roots = [root(i, r.label) for i, r in enumerate(runs)]
     assert panels["two_mass: y: reference r and outputs (rad)"] == {
         "/reference/r", *(f"{r}/y" for r in roots[:2])}
-    assert panels["GP2: y: reference r and outputs (-)"] == {f"{r}/y" for r in roots[2:]}
+    assert panels["GP2: y: reference r and outputs (-)"] == {
+        "/reference/GP2/r", *(f"{r}/y" for r in roots[2:])}
+    _, temporal = read_rrd(path)
+    assert np.isin(scalars(temporal, "/reference/GP2/r"), runs[2].r).all()  # its first run's
     assert panels["GP2: u: control signal (-)"] >= {f"{r}/u" for r in roots[2:]}
     assert "GP2: f: total disturbance, ESO estimates and load contribution (1/s^2)" in panels
     assert not any(name.startswith("y:") for name in panels)  # no ungrouped panels

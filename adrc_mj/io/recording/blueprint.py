@@ -96,10 +96,17 @@ MAX_LEGEND = 3
 LEGEND_ROOM = (0.06, 0.12)
 
 
+def reference_entity(group: str | None, first: bool) -> str:
+    """Entity of the reference r drawn with ``group``'s runs: the first run's
+    ``/reference/r`` for the ungrouped runs and the ``first`` group, else the group's first
+    run's ``/reference/GROUP/r``."""
+    return "/reference/r" if group is None or first else f"/reference/{rr_part(group)}/r"
+
+
 def _panels(runs: Sequence[Run], extra_series: Sequence[str], show_load: bool,
-            unit: dict[str, str], prefix: str, reference: bool) -> list[rrb.TimeSeriesView]:
-    """The time-series panels over ``runs``, names after ``prefix``; ``reference``: with the
-    shared reference r."""
+            unit: dict[str, str], prefix: str, reference: str) -> list[rrb.TimeSeriesView]:
+    """The time-series panels over ``runs``, names after ``prefix``, with the reference r
+    of entity ``reference``."""
 
     def series(name: str, contents: list[str], signals: Sequence[str] = (),
                scale: bool = False) -> rrb.TimeSeriesView:
@@ -124,7 +131,7 @@ def _panels(runs: Sequence[Run], extra_series: Sequence[str], show_load: bool,
     band = [r for r in runs if r.has_band]
     return [
         series(f"y: reference r and outputs ({unit['y']})",
-               [*(["/reference/r"] if reference else []), *(f"{r.root}/y" for r in runs),
+               [reference, *(f"{r.root}/y" for r in runs),
                 *(f"{r.root}/y_seeds" for r in band),
                 *(f"{r.root}/y_left" for r in runs if r.left_at is not None)],
                ("y", "y_seeds")),
@@ -187,16 +194,18 @@ def make_blueprint(runs: Sequence[Run], extra_series: Sequence[str], show_load: 
     if load is not None and load[1]:
         docs.append(rrb.TextLogView(name="plant changes", origin="/disturbance/events"))
     if groups:
-        # the shared reference and load are the first run's: drawn in its group only
+        # the load is the first run's: drawn in its group only; each group its own reference
         tabs = [_layout([r for r in runs if r.group == g], _panels(
             [r for r in runs if r.group == g], extra_series, show_load and g == groups[0],
-            {**unit, **(group_units or {}).get(g, {})}, f"{g}: ", g == groups[0])
+            {**unit, **(group_units or {}).get(g, {})}, f"{g}: ",
+            reference_entity(g, first=g == groups[0]))
             + (load_panel if g == groups[0] else []),
             cameras.get(g), docs if g == groups[0] else [], f"{KEY}/{rr_part(g)}", name=g)
             for g in groups]
         root: Any = rrb.Tabs(*tabs)
     else:
-        root = _layout(runs, _panels(runs, extra_series, show_load, unit, "", True)
+        root = _layout(runs, _panels(runs, extra_series, show_load, unit, "",
+                                     reference_entity(None, first=True))
                        + load_panel, cameras.get(None), docs, KEY)
     return rrb.Blueprint(root, rrb.BlueprintPanel(state="collapsed"),
                          rrb.SelectionPanel(state="collapsed"),

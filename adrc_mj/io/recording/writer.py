@@ -21,7 +21,8 @@ from adrc_mj.core import atomic
 from adrc_mj.io.recording import key as keys
 from adrc_mj.io.recording import rigs, scene
 from adrc_mj.io.recording.paths import check_writable, partial_path
-from adrc_mj.io.recording.blueprint import SUMMARY, Color, Run, make_blueprint
+from adrc_mj.io.recording.blueprint import (SUMMARY, Color, Run, make_blueprint,
+                                            reference_entity)
 from adrc_mj.io.recording.style import LOAD_COLOR, PALETTE, REFERENCE_COLOR, u_limits_near
 from adrc_mj.io.recording.key import KEY
 from adrc_mj.io.recording.thin import decimate, preview as _preview, steps as _steps
@@ -291,6 +292,8 @@ class Recorder:
         rec = self._stream()
         if not self._runs:
             self._send_shared(trajectory)
+        elif group is not None and not self._members(group):  # its tab's reference
+            self._send_reference(trajectory, reference_entity(group, first=False))
         table, layout = pack(trajectory, position, self._stored)
         if table is not None:
             # on the timeline at the run's end, not static: a viewer streams every static
@@ -395,10 +398,7 @@ class Recorder:
         """Reference (and load contribution at its steps) of the first run, drawn for the
         comparison."""
         t = trajectory.t
-        r = columns(trajectory.r, len(t), "r")
-        k = decimate(r)
-        self._scalars("/reference/r", [rr.TimeColumn(TIMELINE, duration=t[k])], r[k],
-                      "reference r", REFERENCE_COLOR, width=2.5)
+        self._send_reference(trajectory, reference_entity(None, first=True))
         if self.disturbance_gain is not None:
             f_load = (self.disturbance_gain * np.asarray(trajectory.d, dtype=float))
             keep = _steps(f_load)
@@ -410,6 +410,14 @@ class Recorder:
         self._load = self.load_unit or load_unit(trajectory.config or {})
         if self._load is not None:
             self._send_load(trajectory)
+
+    def _send_reference(self, trajectory: Trajectory, entity: str) -> None:
+        """The run's reference r at ``entity``, min-max decimated."""
+        t = trajectory.t
+        r = columns(trajectory.r, len(t), "r")
+        k = decimate(r)
+        self._scalars(entity, [rr.TimeColumn(TIMELINE, duration=t[k])], r[k],
+                      "reference r", REFERENCE_COLOR, width=2.5)
 
     def _send_load(self, trajectory: Trajectory) -> None:
         """The first run's load d in its unit (exact at its steps, else min-max decimated)

@@ -7,6 +7,8 @@ it as int64 ns, so t is also stored as data). Entity paths of a recording:
 ==================================  =========================================================
 ``/reference/r``                    reference of the first run (the runs of one comparison
                                     share their scenario)
+``/reference/<group>/r``            with grouped runs: each later group's first run's, drawn
+                                    in that group's tab
 ``/disturbance/f_load``             load contribution ``disturbance_gain * d`` of the first run
                                     in units of the total disturbance f (of y^(n))
 ``/runs/<label>/config``            ``rr.TextDocument`` (strict JSON, inf as ``"inf"``):

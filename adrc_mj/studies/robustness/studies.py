@@ -143,10 +143,12 @@ def gp2_pid(tuning: DefaultTuning) -> dict[str, float]:
             "controller.derivative_filter_tau": 1.0 / (tuning.k_eso * w)}
 
 
-def _pid_gains(m: StudyModel) -> dict[str, float]:
-    """The fixed PID gains a plant's studies give (none where the registry has a rule)."""
+def _given_gains(m: StudyModel, structure: str) -> dict[str, float]:
+    """The gains a plant's studies of ``structure`` give in the spec: none where the model's
+    tuning has the structure's design (:meth:`adrc_mj.studies.registry.DefaultTuning.gives`),
+    else the fixed PID gains of :func:`gp2_pid`."""
     tuning = m.tuning(None)
-    return gp2_pid(tuning) if tuning.pid_base is None else {}
+    return {} if tuning.gives(structure) else gp2_pid(tuning)
 
 
 def ratio_grid(quick: bool) -> list[float]:
@@ -189,7 +191,7 @@ def _doc(name: str, plant: str, seed: int, chunk_size: int, fixed: Mapping[str, 
 def _b0_study(plant: str, structure: str, quick: bool, rig: Rig | None = None) -> Study:
     ts = TS if rig is None else rig_ts(plant)
     fixed = {**SCENARIO, "controller.structure": structure,
-             **(_pid_gains(model(plant, rig, ts)) if structure == "PID" else {})}
+             **_given_gains(model(plant, rig, ts), structure)}
     grid = {"controller.omega_cl": omega_grid(plant, quick, rig, ts),
             "plant.gain_ratio": ratio_grid(quick)}
     chunk = 84 if plant == "GP2" else 63  # whole omega_cl rows of the default grid
@@ -213,7 +215,7 @@ def _mc_random(plant: str, draws: int) -> dict[str, Any]:
 
 def _mc_study(plant: str, structure: str, draws: int) -> Study:
     fixed = {**SCENARIO, "controller.structure": structure,
-             **(_pid_gains(model(plant)) if structure == "PID" else {})}
+             **_given_gains(model(plant), structure)}
     doc = _doc(f"mc-{plant}-{structure}", plant, SEEDS["mc"], min(50, draws),
                fixed, {}, _mc_random(plant, draws))
     return Study("mc", plant, structure, spec_from_dict(doc))

@@ -75,3 +75,20 @@ def test_every_image_of_the_readme_is_on_the_docs_site_too():
     for image in images:
         assert (root / image).is_file(), image
         assert (root / "docs" / image).resolve() == (root / image).resolve(), image
+
+
+DOCS = sorted((README.parent / "docs").glob("*.md"))
+DOC_BLOCKS = [(page.name, block) for page in DOCS
+              for block in re.findall(r"```python\n(.*?)```", page.read_text(), flags=re.S)]
+
+
+@pytest.mark.parametrize("page,block", DOC_BLOCKS, ids=[p for p, _ in DOC_BLOCKS])
+def test_docs_snippet_runs(page, block, tmp_path, monkeypatch, capsys):
+    """The docs site's snippets (getting started) run as written, like the README's."""
+    monkeypatch.chdir(tmp_path)
+    monkeypatch.setenv("MPLBACKEND", "Agg")
+    namespace: dict = {}
+    exec(compile(block, f"docs/{page}", "exec"), namespace)
+    assert capsys.readouterr().out.strip(), "a docs snippet should show its result"
+    if "traj.to_pandas()" in block:  # 5 s at 1 ms: samples 0..5000
+        assert len(namespace["df"]) == 5001 and namespace["df"].attrs["units"]

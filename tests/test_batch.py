@@ -399,3 +399,19 @@ def test_bad_input_names_the_parameter():
         simulate_batch(BatchADRC([d2]), plant, short)
     with pytest.raises(ValueError, match="ts"):
         simulate_batch(c, BatchLTIPlant([LTIPlant(*GP2, ts=1e-2)] * 2), short)
+
+
+def test_lane_configs_are_each_designs_scalar_config_as_separate_dicts():
+    """BatchADRC.config(i) is the config of a scalar controller built from lane i's design
+    (built here independently), for lanes sharing a design too; each call a separate dict."""
+    from adrc_mj.batch import BatchADRC
+    from adrc_mj.kernel.design import ADRCDesign
+
+    a = ADRCDesign(2, 1.0, 3.0, 8.0, 1e-3, structure="error")
+    b = ADRCDesign(2, 2.0, 3.0, 8.0, 1e-3)
+    batch = BatchADRC([a, a, b])
+    for i, design in enumerate((a, a, b)):
+        assert batch.config(i) == design.controller().config()
+    first = batch.config(0)
+    first["b0"] = -1.0
+    assert batch.config(1)["b0"] == 1.0

@@ -177,6 +177,7 @@ class BatchADRC(_Lanes):
         assert ts is not None
         self._start(len(designs), ts)
         self.designs, self.order = designs, first.order
+        self._configs: dict[ADRCDesign, dict[str, Any]] = {}
         self.labels = [d.label for d in designs]
         self.ref_derivatives = np.array([d.ref_derivatives for d in designs])
         self.u_min = np.array([d.u_min for d in designs])
@@ -267,8 +268,12 @@ class BatchADRC(_Lanes):
         return self.designs[i].controller()
 
     def config(self, i: int) -> dict[str, Any]:
-        """Plain-data description of lane i: the scalar controller's ``config()``."""
-        return dict(self.lane_controller(i).config())
+        """Plain-data description of lane i: the scalar controller's ``config()``, built
+        once per distinct design (the lanes of one design, e.g. its noise seeds, share it)."""
+        design = self.designs[i]
+        if design not in self._configs:
+            self._configs[design] = self.lane_controller(i).config()
+        return dict(self._configs[design])
 
 
 class BatchPID(_Lanes):

@@ -44,6 +44,9 @@ def raises(info): return Raises()
 def not_finite(info): return NotFinite()
 def broken_factory(info): raise KeyError("no gains for this plant")
 def no_step(info): return object()
+class NeedsRdd(Raises):
+    ref_derivatives = 2
+def needs_rdd(info): return NeedsRdd()
 '''
 
 
@@ -73,18 +76,23 @@ def test_lqr_example_gains_solve_the_riccati_equation_and_its_loop_settles(tmp_p
 def test_protocol_breaks_fail_their_run_in_one_line_and_the_others_go_on(tmp_path, capsys):
     (tmp_path / "user.py").write_text(USER)
     user = str(tmp_path / "user.py")
-    names = ["policy:P2", "wrong_ts", "raises", "not_finite", "broken_factory", "no_step"]
+    names = ["policy:P2", "wrong_ts", "raises", "not_finite", "broken_factory", "no_step",
+             "needs_rdd"]
     cfg = compare.resolve(compare.CompareConfig(
         **{**SHORT, "duration": 1.0, "load_times": (0.5,)},
         controllers=tuple(f"{user}:{n}" for n in names)))
     result = compare.run(cfg)
     assert set(result.metrics) == {"eADRC", "P2"}
     failed = result.failed
-    assert set(failed) == {"wrong_ts", "raises", "not_finite", "broken_factory", "no_step"}
+    assert set(failed) == {"wrong_ts", "raises", "not_finite", "broken_factory", "no_step",
+                           "needs_rdd"}
     assert "ts (0.002 s) and plant ts (0.001 s) must be equal" in failed["wrong_ts"]
     assert "RuntimeError: board fault at r > 0.5" in failed["raises"]
     assert "not finite: nan" in failed["not_finite"]
     assert "KeyError" in failed["broken_factory"] and "lacks step" in failed["no_step"]
+    # two-mass default order 1: the reference is filtered to give r' only; the way out named
+    assert "up to r^(2), the reference gives up to r^(1)" in failed["needs_rdd"]
+    assert "--order 2 or higher" in failed["needs_rdd"]
     assert all("\n" not in why for why in failed.values())
     p2 = result.trajectories["P2"]  # the policy's u is its law on what it saw
     assert np.array_equal(p2.u, 2.0 * (p2.r - p2.y_meas))

@@ -479,6 +479,11 @@ def _run_group(config: ResolvedCompare, labels: tuple[str, ...],
     controller = designs[0].batch(designs)
     scenarios = ([config.scenario(seed) for seed in config.seed_list]
                  + [config.twin_scenario()]) * len(labels)
+    need, top = max(d.ref_derivatives for d in designs), scenarios[0].reference.max_derivatives
+    if need > top:  # a user's controller observing more of r than the reference has
+        raise ValueError(f"{labels[0]} observes the reference up to r^({need}), the reference "
+                         f"gives up to r^({top:g}) (compare filters it to the ADRC order, "
+                         f"--order {config.order}): give --order {need} or higher")
     samples = round(config.setting.duration / config.ts) + 1
     firsts = [j * per for j in range(len(labels))]
     hook = FirstLane(", ".join(labels), per * len(labels), samples, progress, firsts)

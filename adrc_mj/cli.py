@@ -358,7 +358,8 @@ def _compare(args: argparse.Namespace) -> int:
         compare.write_outputs(result, json_path=paths["--json"], csv_path=paths["--csv"])
         if "--traces" in paths:
             _write_traces(result, paths["--traces"])
-    print(f"metrics over {config.seeds} seeds: mean +/- the distances to the ends of the "
+    print("metrics of 1 seed (no interval: --seeds 2 or more for one)" if config.seeds == 1
+          else f"metrics over {config.seeds} seeds: mean +/- the distances to the ends of the "
           "95 % BCa bootstrap interval of the mean (scipy.stats.bootstrap, 9999 resamples; "
           "percentiles in the JSON and CSV)")
     print(compare.format_table(result.metrics, units=compare.units(config)))

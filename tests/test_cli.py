@@ -326,3 +326,14 @@ def test_paper_refuses_a_folder_of_other_files_before_computing(tmp_path, capsys
     assert cli.main(["paper", "--out", str(tmp_path), "--grid", "reduced"]) == 2
     assert "did not write" in one_line(capsys.readouterr().err)
     assert files(tmp_path) == ["notes.txt"] and (tmp_path / "notes.txt").read_bytes() == b"mine"
+
+
+def test_one_seed_claims_no_interval(tmp_path, capsys):
+    """With one seed there is no bootstrap interval, and the header says so (it spoke of
+    'mean +/- ... BCa bootstrap interval' over '1 seeds')."""
+    code = cli.main(["compare", *GP2, "--duration", "1", "--structures", "eADRC",
+                     "--seeds", "1", *output_args(tmp_path)])
+    out = capsys.readouterr().out
+    assert code == 0 and "metrics of 1 seed (no interval: --seeds 2 or more for one)" in out
+    assert "bootstrap" not in out and "+/-" not in out
+

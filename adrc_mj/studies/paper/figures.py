@@ -75,6 +75,14 @@ def _legend_outside(ax: Any, **kw: Any) -> None:
               **kw)
 
 
+def _finish_time_axis(ax: Any, ylabel: str) -> None:
+    """A time-response panel's labels (t in s), grid and legend to its right."""
+    ax.set_xlabel("t (s)")
+    ax.set_ylabel(ylabel)
+    ax.grid(True, alpha=0.3)
+    _legend_outside(ax)
+
+
 def _free(curves: Sequence[tuple[Any, Any]], box: tuple[float, float, float, float]) -> bool:
     """Whether no point of ``curves`` ((t, y) arrays) lies in ``box`` (t0, t1, y0, y1)."""
     t0, t1, y0, y1 = box
@@ -279,10 +287,7 @@ def _plot_step_test(cases: Mapping[str, StepTestEntry], path: Path, title: str) 
     for ax, ylabel in ((ax_y, "y (-)"), (ax_u, "u (-)"), (ax_z, "u (-), zoom")):
         for t_event in (T_DISTURBANCE, T_NOISE):
             ax.axvline(t_event, color="grey", ls=":", lw=1)
-        ax.set_xlabel("t (s)")
-        ax.set_ylabel(ylabel)
-        ax.grid(True, alpha=0.3)
-        _legend_outside(ax)
+        _finish_time_axis(ax, ylabel)
     fig.suptitle(title, fontsize=10)
     fig.savefig(path, dpi=100)
 
@@ -304,10 +309,7 @@ def _plot_fig11(cases: Mapping[str, SineEntry], path: Path, title: str) -> None:
     c0 = next(iter(cases.values())).config
     ax_y.set_title(f"GP3, omega_CL = {c0.omega_cl} rad/s, k_ESO = {c0.k_eso}", fontsize=9)
     for ax, ylabel in ((ax_y, "r, y (-)"), (ax_e, "e = r - y (-)")):
-        ax.set_xlabel("t (s)")
-        ax.set_ylabel(ylabel)
-        ax.grid(True, alpha=0.3)
-        _legend_outside(ax)
+        _finish_time_axis(ax, ylabel)
     fig.suptitle(title, fontsize=10)
     fig.savefig(path, dpi=100)
 

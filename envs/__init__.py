@@ -10,10 +10,10 @@
 ``adrc_mj/DCMotor-v1``                the same on the DC motor
 ====================================  ===================================================
 
-The v1 envs (:class:`adrc_mj.envs.learning.TwoMassEnv`, ``DCMotorEnv``) register
-``max_episode_steps`` and a vector entry point on the batch engine
-(``gym.make_vec(id, n, vectorization_mode="vector_entry_point")``); the v0 envs are kept as
-they were. The v0 envs are :class:`adrc_mj.envs.tracking.TrackingEnv`; keyword arguments to ``gym.make`` choose
+The v1 envs (:class:`adrc_mj.envs.learning.TwoMassEnv`, ``DCMotorEnv``) carry their
+episode length in ``env.spec.max_episode_steps`` (``duration / control_dt``) and register a
+vector entry point on the batch engine (``gym.make_vec(id, n,
+vectorization_mode="vector_entry_point")``); the v0 envs are kept as they were. The v0 envs are :class:`adrc_mj.envs.tracking.TrackingEnv`; keyword arguments to ``gym.make`` choose
 the task (see its docstring) and ``xml_file=PATH`` your own MJCF of the model's layout. The
 ids come from the model registry (:data:`adrc_mj.studies.registry.MODELS`, ``env_id``). The env
 module is imported only when an env is made, so ``import adrc_mj`` does not import MuJoCo
@@ -35,15 +35,16 @@ for _env_id, _model in ENV_MODELS.items():
         register(id=_env_id, entry_point="adrc_mj.envs.tracking:TrackingEnv",
                  kwargs={"model": _model})
 
-#: The v1 envs: id -> (class in adrc_mj.envs.learning and in adrc_mj.envs.vector,
-#: max_episode_steps of the default duration and control_dt).
+#: The v1 envs: id -> (class in adrc_mj.envs.learning and in adrc_mj.envs.vector, the
+#: episode length in steps of the default duration and control_dt). Registered without
+#: max_episode_steps: a made env's spec carries its own episode's (duration / control_dt),
+#: and the env truncates there itself.
 LEARNING_ENVS: dict[str, tuple[str, int]] = {
     "adrc_mj/TwoMass-v1": ("TwoMass", 400),
     "adrc_mj/DCMotor-v1": ("DCMotor", 400),
 }
 
-for _env_id, (_name, _steps) in LEARNING_ENVS.items():
+for _env_id, (_name, _) in LEARNING_ENVS.items():
     if _env_id not in registry:
         register(id=_env_id, entry_point=f"adrc_mj.envs.learning:{_name}Env",
-                 vector_entry_point=f"adrc_mj.envs.vector:{_name}VectorEnv",
-                 max_episode_steps=_steps)
+                 vector_entry_point=f"adrc_mj.envs.vector:{_name}VectorEnv")

@@ -17,6 +17,7 @@ import os
 from typing import Any
 
 import gymnasium as gym
+from gymnasium.envs.registration import EnvSpec
 import mujoco
 import numpy as np
 
@@ -171,6 +172,8 @@ class LearningEnv(TrackingEnv):
         As :class:`~adrc_mj.envs.tracking.TrackingEnv`.
     """
 
+    _spec: EnvSpec | None = None
+
     def __init__(self, model: str = "two_mass", *, control_dt: float | None = None,
                  duration: float | None = None, reference: RandomReference | None = None,
                  load: EpisodeLoad | Disturbance | None = None,
@@ -219,6 +222,19 @@ class LearningEnv(TrackingEnv):
                                                 np.float32)
         self.action_space = gym.spaces.Box(-1.0, 1.0, (1,), np.float32)
         self.n_steps = self._n_steps
+
+    @property
+    def spec(self) -> EnvSpec | None:
+        """The spec ``gym.make`` gave, with ``max_episode_steps`` this env's episode length,
+        ``duration / control_dt`` steps (the registry entry has none: the length follows
+        those arguments; the env truncates itself there, so no ``TimeLimit`` can cut a
+        longer episode at a default's length)."""
+        return self._spec
+
+    @spec.setter
+    def spec(self, value: EnvSpec | None) -> None:
+        self._spec = None if value is None else dataclasses.replace(
+            value, max_episode_steps=self.n_steps)
 
     @property
     def max_step_cost(self) -> float:
@@ -318,8 +334,10 @@ _DOC = """
     At rest at the model's qpos0, zero current, t = 0.
 
     ## Episode end
-    Truncation after `duration / control_dt` steps ({steps} by default, registered as
-    `max_episode_steps`). Termination when {limit}, when the true `|r - y|` exceeds
+    Truncation after `duration / control_dt` steps ({steps} by default), by the env itself:
+    the made env's `spec.max_episode_steps` is that number for any `duration` and
+    `control_dt` (the registry entry has none, so no `TimeLimit` of a default length can cut
+    a longer episode short; `gym.make(..., max_episode_steps=N)` still cuts at N). Termination when {limit}, when the true `|r - y|` exceeds
     `error_limit` (4 rad), or when the physics diverges.
 
     ## Arguments
@@ -337,7 +355,9 @@ _DOC = """
 
     ## Version history
     - v1: scaled float32 spaces, no-trap reward, reference and loads drawn per episode,
-      derivative entries fixed at two, `max_episode_steps` registered.
+      derivative entries fixed at two, `spec.max_episode_steps` the episode's length (until
+      2026-12-24 registered as 400, so a longer `duration` or a shorter `control_dt` was cut
+      at 400 steps without a word).
     - v0: physical units (float64), reward `-(e^2 + w u^2) dt` (ending early paid), one
       fixed task per model; kept unchanged.
 """

@@ -82,7 +82,9 @@ CONFIG: dict = {
                             "ou_std": 0.01, "ou_tau": 0.2}},
     "algorithm": "SAC", "net_arch": [64, 64], "learning_rate": 5e-4, "buffer_size": 300_000,
     "batch_size": 256, "learning_starts": 5_000, "gamma": 0.99, "tau": 0.01,
-    "train_freq": 1, "gradient_steps": 1, "normalize": False, "discounted_penalty": True,
+    "train_freq": 1, "gradient_steps": 1, "ent_coef": "auto", "target_entropy": "auto",
+    "use_sde": False, "sde_sample_freq": -1, "policy_kwargs": {},
+    "normalize": False, "discounted_penalty": True,
     "validation": {"every": 10_000, "seeds": [10_000, 10_001, 10_002, 10_003, 10_004]},
 }
 
@@ -254,10 +256,11 @@ def main() -> None:
     env = make_env(args.seed, config, train=True)
     val_env = make_env(args.seed + 1, config)
     model = SAC("MlpPolicy", env, seed=args.seed, device="cpu", verbose=0,
-                policy_kwargs={"net_arch": config["net_arch"]},
+                policy_kwargs={"net_arch": config["net_arch"], **config["policy_kwargs"]},
                 **{k: config[k] for k in ("learning_rate", "buffer_size", "batch_size",
                                           "learning_starts", "gamma", "tau", "train_freq",
-                                          "gradient_steps")})
+                                          "gradient_steps", "ent_coef", "target_entropy",
+                                          "use_sde", "sde_sample_freq")})
     curve: dict = {"steps": [], "returns": [],
                    "validation": {"steps": [], "returns": [], "compare_iae": []}}
     best: dict = {"return": -np.inf}

@@ -36,6 +36,7 @@ def test_check_env_spaces_and_registration(env_id):
     assert env.action_space.low[0] == -1 and env.action_space.high[0] == 1
     assert env.spec.max_episode_steps == u.n_steps == round(u.duration / u.control_dt)
     assert env.spec.max_episode_steps == LEARNING_ENVS[env_id][1]
+    assert gym.spec(env_id).max_episode_steps is None  # no default length to cut at
     assert u.metadata["render_fps"] == round(1 / u.control_dt)
     for section in ("## Action space", "## Observation space", "## Rewards", "## Starting state",
                     "## Episode end", "## Arguments", "## Version history"):
@@ -46,6 +47,31 @@ def test_control_dt_refusal_names_it_and_the_allowed_values():
     with pytest.raises(ValueError, match=r"control_dt must be one of \[0.001, 0.002, 0.005, "
                                          r"0.01\] s.*got 0.0033"):
         gym.make("adrc_mj/TwoMass-v1", control_dt=0.0033)
+
+
+@pytest.mark.parametrize("kwargs, steps", [({}, 400), ({"duration": 6.0}, 600),
+                                           ({"control_dt": 0.001}, 4000)])
+def test_episode_runs_its_duration_whatever_duration_and_control_dt(kwargs, steps):
+    """An episode lasts duration / control_dt steps (4 s / 10 ms by default; 6 s / 10 ms;
+    4 s / 1 ms), and the made env's spec says so: the registered max_episode_steps of 400
+    cut the longer two at 400 steps without a word (gym.make's TimeLimit). Plain env and
+    vector lanes alike; an explicit max_episode_steps still cuts."""
+    env = gym.make("adrc_mj/TwoMass-v1", noise_std=0.0, **kwargs)
+    assert env.spec.max_episode_steps == steps
+    env.reset(seed=0)
+    for k in range(1, steps + 1):
+        _, _, terminated, truncated, info = env.step(np.zeros(1, np.float32))
+        assert not terminated and truncated == (k == steps)
+    assert info["t"] == pytest.approx(kwargs.get("duration", 4.0))
+    venv = gym.make_vec("adrc_mj/TwoMass-v1", num_envs=2, vectorization_mode="vector_entry_point",
+                        noise_std=0.0, **kwargs)
+    venv.reset(seed=0)
+    ends = [int(np.flatnonzero(venv.step(np.zeros((2, 1), np.float32))[3]).size)
+            for _ in range(steps)]
+    assert ends[-1] == 2 and sum(ends) == 2
+    short = gym.make("adrc_mj/TwoMass-v1", max_episode_steps=50, **kwargs)
+    short.reset(seed=0)
+    assert [short.step(np.zeros(1, np.float32))[3] for _ in range(50)][-1]
 
 
 def quiet_env(**kwargs):

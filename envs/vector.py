@@ -21,12 +21,16 @@ from adrc_mj.batch.mujoco import BatchMujocoPlant
 from adrc_mj.simulation.disturbances import Disturbance, angle_terms
 from adrc_mj.envs.learning import DCMotorEnv, LearningEnv, TwoMassEnv
 from adrc_mj.agents.features import REF_DERIVATIVES, FeatureState
-from adrc_mj.simulation.sensors import Sensor
+from adrc_mj.simulation.sensors import LaneSensors
 from adrc_mj.simulation.signals import Scenario
 from adrc_mj.simulation.simulate import change_samples
 from adrc_mj.core.validation import integer
 
 __all__ = ["LearningVectorEnv", "TwoMassVectorEnv", "DCMotorVectorEnv"]
+
+# constants as 0-d float64 arrays (the same numbers): numpy takes them faster than Python
+# floats, ~0.3 us a call
+_MINUS_ONE, _ONE = np.array(-1.0), np.array(1.0)
 
 
 class LearningVectorEnv(gym.vector.VectorEnv):
@@ -64,12 +68,16 @@ class LearningVectorEnv(gym.vector.VectorEnv):
         self._t = np.arange(steps + 1) * float(env.control_dt)
         self._ref = np.zeros((n, steps + 1, REF_DERIVATIVES + 1))
         self._d = np.zeros((n, steps + 1))
-        self._sensors: list[Sensor] = []
+        self._sensors: LaneSensors | None = None
         self._rngs: list[np.random.Generator] = []
+        self._lanes = np.arange(n)
         self._k = np.zeros(n, dtype=int)
         self._ended = np.zeros(n, dtype=bool)
-        self._safe = [(name, limit) for name, limit in env.safe_range.items()]
         self._changes = change_samples(self.plant, env.changes)  # (control period, change)
+        # the reward's constants, 0-d as the ones above
+        self._error_limit, self._y_scale, self._du_weight = (
+            np.array(v) for v in (env.error_limit, env.features.y_scale, env.du_weight))
+        self._safe = [(name, np.array(limit)) for name, limit in env.safe_range.items()]
 
     def reset(self, *, seed: int | list[int | None] | None = None,
               options: dict[str, Any] | None = None) -> tuple[np.ndarray, dict[str, Any]]:
@@ -79,54 +87,73 @@ class LearningVectorEnv(gym.vector.VectorEnv):
         if len(seeds) != self.num_envs:
             raise ValueError(f"seed must be an int, None or {self.num_envs} seeds, got {seed!r}")
         self._rngs = [seeding.np_random(s)[0] for s in seeds]
-        self._sensors = [None] * self.num_envs  # type: ignore[list-item]
         y = self.plant.reset()
-        for i in range(self.num_envs):
-            self._draw(i)
+        self._sensors = LaneSensors(self.env.sensor, self.env.control_dt,
+                                    [self._draw(i) for i in range(self.num_envs)])
         self.memory.reset()
         self._k[:] = 0
         self._ended[:] = False
-        return self._observe(np.arange(self.num_envs), y), {}
+        return self._observe(self._reference(), y), {}
 
     def step(self, actions: Any) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray,
                                           dict[str, Any]]:
         """Apply each lane's action (N, 1) in [-1, 1]; see the module for autoreset."""
-        a = np.asarray(actions, dtype=float).reshape(self.num_envs)
-        if not np.isfinite(a).all():
-            raise ValueError(f"actions must be finite, got {actions!r}")
-        a = np.clip(a, -1.0, 1.0)
-        env, lanes, restart = self.env, np.arange(self.num_envs), self._ended.copy()
+        a = self._actions(actions)
+        env, lanes, restart = self.env, self._lanes, self._ended
+        restarting = bool(np.count_nonzero(restart))
         u = env.volts(a)
-        k = np.minimum(self._k, env.n_steps - 1)
-        self._apply_changes(restart)
-        d = self._d[lanes, k]
+        d = self._d[lanes, np.minimum(self._k, env.n_steps - 1)]
+        if self._changes:
+            self._apply_changes(restart)
         if self._angle:  # as the plain env's loop: at the outputs at the period's start
             now = self.plant.outputs()
             d = d + np.array([sum(float(term.at({term.output: now[term.output][i]}))
                                   for term in self._angle) for i in lanes.tolist()])
-        y = self.plant.step(np.where(restart, 0.0, u), np.where(restart, 0.0, d))
+        if restarting:  # the lanes to restart idle this period
+            u, d = np.where(restart, 0.0, u), np.where(restart, 0.0, d)
+        y = self.plant.step(u, d)
         self._k += 1
-        e = self._ref[lanes, self._k.clip(max=env.n_steps), 0] - y
-        cost = np.minimum(np.abs(e), env.error_limit) / env.features.y_scale \
-            + env.u_weight * a * a + env.du_weight * (a - self.memory.a_prev) ** 2
-        outputs = self.plant.outputs()
-        terminated = self.plant.diverged | ~(np.abs(e) <= env.error_limit)
-        for name, limit in self._safe:
-            terminated |= ~(np.abs(outputs[name]) <= limit)
-        truncated = ~terminated & (self._k >= env.n_steps)
-        reward = -cost - np.where(terminated, env.max_step_cost * (env.n_steps - self._k), 0.0)
+        ref = self._reference()
+        reward, terminated, truncated = self._outcome(a, np.abs(ref[:, 0] - y))
         self.memory.act(a)
-        if restart.any():
+        if restarting:
             y = self._restart(np.flatnonzero(restart))
             reward[restart], terminated[restart], truncated[restart] = 0.0, False, False
-        obs = self._observe(lanes, y)
+            ref = self._reference()
+        obs = self._observe(ref, y)
         self._ended = terminated | truncated
         return obs, reward, terminated, truncated, {}
 
     # -- internals ------------------------------------------------------------------------
-    def _draw(self, i: int) -> None:
+    def _outcome(self, a: np.ndarray, abs_e: np.ndarray) -> tuple[np.ndarray, np.ndarray,
+                                                                  np.ndarray]:
+        """Reward, terminated and truncated of every lane after actions ``a`` (N,) with the
+        true ``|r - y|`` ``abs_e`` (N,) now, as the plain env's (same operations)."""
+        env = self.env
+        cost = np.minimum(abs_e, self._error_limit) / self._y_scale
+        if env.u_weight:  # (a zero weight adds exactly +-0 to a cost >= 0)
+            cost += env.u_weight * a * a
+        cost += self._du_weight * (a - self.memory.a_prev) ** 2
+        terminated = self.plant.diverged | ~(abs_e <= self._error_limit)
+        for name, limit in self._safe:
+            terminated |= ~(np.abs(self.plant.read(name)) <= limit)
+        truncated = ~terminated & (self._k >= env.n_steps)
+        reward = -cost
+        if np.count_nonzero(terminated):  # (else the penalty is 0 on every lane)
+            reward -= np.where(terminated, env.max_step_cost * (env.n_steps - self._k), 0.0)
+        return reward, terminated, truncated
+
+    def _actions(self, actions: Any) -> np.ndarray:
+        """The actions as a new float array (N,), clipped to [-1, 1] (ValueError unless
+        finite)."""
+        a = np.array(actions, dtype=float).reshape(self.num_envs)
+        if np.count_nonzero(np.isfinite(a)) < self.num_envs:
+            raise ValueError(f"actions must be finite, got {actions!r}")
+        return np.minimum(np.maximum(a, _MINUS_ONE, out=a), _ONE, out=a)
+
+    def _draw(self, i: int) -> np.random.Generator:
         """Lane i's next episode, drawn in the plain env's order (reference, scenario seed,
-        load) from its generator."""
+        load) from its generator; returns the generator of its sensor's noise."""
         env, rng = self.env, self._rngs[i]
         reference = env.reference_model.draw(rng)
         seed = int(rng.integers(2**63 - 1))
@@ -134,7 +161,7 @@ class LearningVectorEnv(gym.vector.VectorEnv):
         scenario = Scenario(reference, env.duration, load, env.sensor, seed)
         self._ref[i] = reference.evaluate(self._t, REF_DERIVATIVES)
         self._d[i] = scenario.run_disturbance(env.control_dt).evaluate(self._t)
-        self._sensors[i] = env.sensor.make(env.control_dt, scenario.rng())
+        return scenario.rng()
 
     def _apply_changes(self, restart: np.ndarray) -> None:
         """The plant changes due before this step's period in each running lane (as the
@@ -147,18 +174,23 @@ class LearningVectorEnv(gym.vector.VectorEnv):
                 self.plant.set_parameter(lanes, change.parameter, change.target(nominal))
 
     def _restart(self, lanes: np.ndarray) -> np.ndarray:
+        assert self._sensors is not None
         y = self.plant.reset_lanes(lanes)
         for i in lanes.tolist():
-            self._draw(i)
+            self._sensors.start(i, self._draw(i))
         self.memory.reset(lanes)
         self._k[lanes] = 0
         return y
 
-    def _observe(self, lanes: np.ndarray, y: np.ndarray) -> np.ndarray:
-        k = self._k.clip(max=self.env.n_steps)
-        ym = np.array([self._sensors[i].measure(y[i]) for i in lanes.tolist()])
-        obs = self.memory.observe(self._ref[lanes, k], ym)
-        return obs.astype(np.float32)
+    def _reference(self) -> np.ndarray:
+        """Every lane's ``r, r', r''`` at its sample now, (N, 3)."""
+        return self._ref[self._lanes, np.minimum(self._k, self.env.n_steps)]
+
+    def _observe(self, ref: np.ndarray, y: np.ndarray) -> np.ndarray:
+        """Every lane's observation (float32 (N, size)) of the reference ``ref`` (N, 3) and
+        the true outputs ``y`` (N,)."""
+        assert self._sensors is not None
+        return self.memory.observe(ref, self._sensors.measure(y)).astype(np.float32)
 
 
 class TwoMassVectorEnv(LearningVectorEnv):

@@ -146,6 +146,36 @@ def test_dropouts_hold_the_last_value_for_their_length():
     assert abs(delivered / (count - 1) - mean) < Z * sd / math.sqrt(count - 1)
 
 
+Q = 2.0 ** -8  # a quantum whose half steps are exact binary numbers (ties of the rounding)
+
+
+@pytest.mark.parametrize("model", [
+    S.SensorModel(noise_std=1e-3, noise_start=0.01, resolution=Q),
+    S.SensorModel(resolution=Q),
+    S.SensorModel(noise_std=1e-3),
+    S.SensorModel(noise_std=1e-3, resolution=Q, delay=2, dropout_rate=50.0,
+                  dropout_length=0.003, outlier_rate=50.0, outlier_std=0.01),
+], ids=["noise+quantiser", "quantiser", "noise", "delay+faults (lane by lane)"])
+def test_lane_sensors_measure_as_one_scalar_sensor_per_lane(model):
+    """LaneSensors (all lanes at once without delay and faults) against one scalar Sensor per
+    lane from the same seeds, bitwise: y on the quantiser's half steps (round half to
+    even), small negatives (a zero is +0.0), a lane restarted midway."""
+    from adrc_mj.simulation.sensors import LaneSensors
+
+    ts, n, steps = 1e-3, 4, 60
+    y = np.random.default_rng(0).uniform(-0.1, 0.1, (steps, n))
+    y[::3, 0] = (np.arange(-10, 10) + 0.5) * Q  # ties: 2.5 -> 2, -0.5 -> -0 -> +0
+    y[1::3, 1] = -0.2 * Q  # rounds to zero from below
+    lanes = LaneSensors(model, ts, [np.random.default_rng(seed) for seed in range(n)])
+    scalar = [model.make(ts, np.random.default_rng(seed)) for seed in range(n)]
+    for k in range(steps):
+        if k == 30:
+            lanes.start(2, np.random.default_rng(99))
+            scalar[2] = model.make(ts, np.random.default_rng(99))
+        expected = np.array([sensor.measure(v) for sensor, v in zip(scalar, y[k].tolist())])
+        assert lanes.measure(y[k]).tobytes() == expected.tobytes(), k
+
+
 def test_one_seed_one_run_in_simulate_and_simulate_batch():
     sensor = S.SensorModel(noise_std=0.002, outlier_rate=20.0, outlier_std=0.05,
                            dropout_rate=3.0, dropout_length=0.01)

@@ -107,9 +107,13 @@ class FeatureState:
     """
 
     def __init__(self, spec: ObservationSpec, n: int = 1) -> None:
-        self.spec, self.n = spec, n
+        self.spec, self.n, self._size = spec, n, spec.size
         self._inv = 1.0 / spec.scales()
-        self._z_max = spec.bound * spec.y_scale * spec.integral_time
+        # constants as 0-d float64 arrays (the same numbers): numpy takes them faster than
+        # Python floats, ~0.3 us a call
+        z_max = spec.bound * spec.y_scale * spec.integral_time
+        self._dt, self._z_range = np.array(spec.control_dt), (np.array(-z_max), np.array(z_max))
+        self._range = np.array(-spec.bound), np.array(spec.bound)
         self.y_prev = np.zeros(n)
         self.a_prev = np.zeros(n)
         self.z = np.zeros(n)
@@ -134,24 +138,37 @@ class FeatureState:
         -------
         ndarray (N, size), float64
         """
-        spec, dt = self.spec, self.spec.control_dt
-        e = ref[:, 0] - y_meas
-        cols = [e, ref[:, 0], ref[:, 1], ref[:, 2]]
+        spec, dt = self.spec, self._dt
+        fresh = np.count_nonzero(self.started) < self.n  # a lane without a previous sample
+        obs = np.empty((self.n, self._size))  # filled column by column, in spec.names' order
+        e = np.subtract(ref[:, 0], y_meas, out=obs[:, 0])
+        obs[:, 1:4] = ref
+        col = 4
         if spec.velocity:
-            cols.append(np.where(self.started, (y_meas - self.y_prev) / dt, 0.0))
+            v = np.divide(np.subtract(y_meas, self.y_prev, out=obs[:, col]), dt, out=obs[:, col])
+            if fresh:
+                v[~self.started] = 0.0
+            col += 1
         if spec.last_action:
-            cols.append(self.a_prev.copy())
+            obs[:, col] = self.a_prev
+            col += 1
         if spec.error_integral:
-            self.z = np.clip(self.z + e * dt, -self._z_max, self._z_max)
-            cols.append(self.z.copy())
-        self.y_prev = np.array(y_meas, dtype=float)
-        self.started[:] = True
-        obs = np.column_stack(cols) * self._inv
-        return np.clip(obs, -spec.bound, spec.bound, out=obs)
+            _clip(np.add(self.z, e * dt, out=self.z), *self._z_range)
+            obs[:, col] = self.z
+        self.y_prev[:] = y_meas
+        if fresh:
+            self.started[:] = True
+        return _clip(np.multiply(obs, self._inv, out=obs), *self._range)
 
     def act(self, a: np.ndarray) -> None:
         """Remember the actions taken (in [-1, 1]) for the next observation."""
-        self.a_prev = np.array(a, dtype=float).reshape(self.n)
+        self.a_prev[:] = np.asarray(a).reshape(self.n)
+
+
+def _clip(x: np.ndarray, low: np.ndarray, high: np.ndarray) -> np.ndarray:
+    """``x`` clipped to ``[low, high]`` in place (``np.clip``'s values without its Python
+    wrapper)."""
+    return np.minimum(np.maximum(x, low, out=x), high, out=x)
 
 
 class ScalarFeatures:

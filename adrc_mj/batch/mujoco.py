@@ -186,17 +186,19 @@ def _compile(path: str, params: dict[str, float], base: MujocoPlant, i: int) -> 
     return model
 
 
-def _lane_inputs(name: str, value: Any, live: np.ndarray) -> np.ndarray:
-    """``value`` as a float array of the lanes' shape, finite on the live lanes."""
+def _lane_inputs(name: str, value: Any, diverged: np.ndarray) -> np.ndarray:
+    """``value`` as a float array of the lanes' shape, finite on the lanes not diverged."""
     arr = np.asarray(value)
-    if arr.shape != live.shape or arr.dtype.kind not in "fiu":
-        raise ValueError(f"{name} must be an array of {live.size} real numbers (one per "
+    if arr.shape != diverged.shape or arr.dtype.kind not in "fiu":
+        raise ValueError(f"{name} must be an array of {diverged.size} real numbers (one per "
                          f"lane), got {arr.dtype} of shape {arr.shape}")
     arr = arr.astype(float, copy=False)
-    bad = np.flatnonzero(live & ~np.isfinite(arr))
-    if bad.size:
-        raise ValueError(f"{name} must be finite on every live lane, got {float(arr[bad[0]])!r} "
-                         f"at lane {bad[0]}")
+    finite = np.isfinite(arr)
+    if np.count_nonzero(finite) < arr.size:  # count_nonzero: the cheapest test of all lanes
+        bad = np.flatnonzero(~diverged & ~finite)
+        if bad.size:
+            raise ValueError(f"{name} must be finite on every live lane, got "
+                             f"{float(arr[bad[0]])!r} at lane {bad[0]}")
     return arr
 
 
@@ -266,6 +268,7 @@ class BatchMujocoPlant:
         self.ts, self.physics_dt, self.n_substeps = base.ts, base.physics_dt, base.n_substeps
         self.output, self.n_lanes = base.output, len(lanes)
         self.u_min, self.u_max = base.u_min, base.u_max  # no parameter changes the ctrlrange
+        self._u_range = np.array(self.u_min), np.array(self.u_max)  # 0-d: faster in ufuncs
         self._batch = mjbatch.Batch(base.model, nsim=self.n_lanes,
                                     nthread=integer("nthread", nthread, 1))
         if len(models) > 1:
@@ -295,15 +298,16 @@ class BatchMujocoPlant:
         b, base = self._batch, self._base
         self._state, self._warning = b.state, b.warning
         self._saved = np.empty_like(self._state)
-        self._time, self._ctrl = b.bind("time"), b.bind("ctrl")
-        self._qpos, self._qvel = b.bind("qpos"), b.bind("qvel")
-        self._qfrc, self._act = b.bind("qfrc_applied"), b.bind("act")
+        self._time, self._act = b.bind("time"), b.bind("act")
+        self._counts = self._warning[:, :, _NUMBER]  # (N, warnings)
         at = base.indices
-        self._load_dof, self._motor_dof = at.load_dof, at.motor_dof
-        arrays = {"qpos": self._qpos, "qvel": self._qvel}
-        self._reads = {name: (arrays[array], idx) for name, (array, idx) in at.reads.items()}
-        self._y_arr, self._y_idx = self._reads[self.output]
-        self._act_id = act = at.actuator  # dcmotor: gainprm = (R, sqrt(Kt Ke))
+        arrays = {"qpos": b.bind("qpos"), "qvel": b.bind("qvel")}
+        # views (N,) of the state rows: what step writes and reads
+        self._reads = {name: arrays[array][:, idx] for name, (array, idx) in at.reads.items()}
+        self._y, self._motor_speed = self._reads[self.output], arrays["qvel"][:, at.motor_dof]
+        self._load = b.bind("qfrc_applied")[:, at.load_dof]
+        act = at.actuator  # dcmotor: gainprm = (R, sqrt(Kt Ke))
+        self._v = b.bind("ctrl")[:, act]
         models = [self._models[key] for key in self._keys]
         self._R, self._K, self._N = (np.array([m.actuator_gainprm[act, 0] for m in models]),
                                      np.array([m.actuator_gainprm[act, 1] for m in models]),
@@ -328,7 +332,7 @@ class BatchMujocoPlant:
         self.diverged_at = np.full(self.n_lanes, math.nan)
         self.divergence_cause = [""] * self.n_lanes
         self._d = np.zeros(self.n_lanes)
-        return self._y_arr[:, self._y_idx].copy()
+        return self._y.copy()
 
     def reset_lanes(self, lanes: Any) -> np.ndarray:
         """Put only ``lanes`` (indices or a boolean mask (N,)) back at rest at qpos0 at t = 0,
@@ -350,7 +354,7 @@ class BatchMujocoPlant:
         self._d[index] = 0.0
         if [self._changed.pop(i) for i in index.tolist() if i in self._changed]:
             self._set_lane_models()
-        return self._y_arr[:, self._y_idx].copy()
+        return self._y.copy()
 
     def step(self, u: Any, d: Any) -> np.ndarray:
         """Hold each lane's voltage ``u[i]`` (V, clipped to its ctrlrange) and load torque
@@ -366,20 +370,24 @@ class BatchMujocoPlant:
         ndarray (N,)
             The outputs at the end of the period (a diverged lane's: its frozen output).
         """
-        live = ~self.diverged
-        u, d = _lane_inputs("u", u, live), _lane_inputs("d", d, live)
+        u, d = _lane_inputs("u", u, self.diverged), _lane_inputs("d", d, self.diverged)
         np.copyto(self._saved, self._state)
-        self._ctrl[:, self._act_id] = np.minimum(np.maximum(u, self.u_min), self.u_max)
-        self._qfrc[:, self._load_dof] = d
-        frozen = not live.all()
-        self._batch.step(np.flatnonzero(live) if frozen else None, nstep=self.n_substeps)
-        warned = self._warning[:, :, _NUMBER].any(axis=1)
-        if warned.any():
-            self._freeze(np.flatnonzero(warned))
+        low, high = self._u_range
+        np.minimum(np.maximum(u, low, out=self._v), high, out=self._v)
+        self._load[:] = d
+        frozen = bool(np.count_nonzero(self.diverged))
+        self._batch.step(np.flatnonzero(~self.diverged) if frozen else None,
+                         nstep=self.n_substeps)
+        warned = bool(np.count_nonzero(self._counts))
+        if warned:
+            self._freeze(np.flatnonzero(self._counts.any(axis=1)))
         if frozen:
             self._state[self.diverged] = self._saved[self.diverged]
-        np.copyto(self._d, d, where=~self.diverged)
-        return self._y_arr[:, self._y_idx].copy()
+        if frozen or warned:
+            np.copyto(self._d, d, where=~self.diverged)
+        else:
+            self._d[:] = d
+        return self._y.copy()
 
     def set_parameter(self, lanes: Any, name: str, value: float) -> None:
         """Change a model parameter of ``lanes`` (indices) from the next step on, as
@@ -427,20 +435,29 @@ class BatchMujocoPlant:
         """Every measured quantity now, each (N,), with MujocoPlant.outputs()' names and
         units: the sensors' joint angles and speeds, ``shaft_twist`` (two-mass),
         ``current``, ``voltage`` (applied) and ``load_torque``."""
-        out = {name: arr[:, idx].copy() for name, (arr, idx) in self._reads.items()}
+        out = {name: view.copy() for name, view in self._reads.items()}
         if "load_angle" in out:
-            out["shaft_twist"] = out["motor_angle"] - out["load_angle"]
-        v = self._ctrl[:, self._act_id].copy()
+            out["shaft_twist"] = self.read("shaft_twist")
+        v = self._v.copy()
         if self._base.rig is not None:  # any MJCF: no motor model
             out["ctrl"] = v
         elif self._act_adr >= 0:
             out["current"] = self._act[:, self._act_adr].copy()
         else:  # quasi-static armature: v = R i + K N omega
-            out["current"] = (v - self._K * self._N * self._qvel[:, self._motor_dof]) / self._R
+            out["current"] = (v - self._K * self._N * self._motor_speed) / self._R
         if self._base.rig is None:
             out["voltage"] = v
         out["load_torque"] = self._d.copy()
         return out
+
+    def read(self, name: str) -> np.ndarray:
+        """``outputs()[name]`` (a new array (N,)), reading a joint quantity or the shaft
+        twist without computing the others."""
+        if name in self._reads:
+            return self._reads[name].copy()
+        if name == "shaft_twist" and "load_angle" in self._reads:
+            return self._reads["motor_angle"] - self._reads["load_angle"]
+        return self.outputs()[name]
 
     def config(self, i: int) -> dict[str, Any]:
         """Plain-data description of lane ``i``: the scalar plant's config with its

@@ -14,8 +14,9 @@ probability ``p = 1 - exp(-rate ts)``, the probability that a Poisson process of
 from __future__ import annotations
 
 import math
+import operator
 from collections import deque
-from collections.abc import Iterator
+from collections.abc import Callable, Iterator, Sequence
 from dataclasses import dataclass
 from itertools import repeat
 from typing import ClassVar
@@ -25,7 +26,8 @@ import numpy as np
 from adrc_mj.core.limits import MAX_DELAY_SAMPLES
 from adrc_mj.core.validation import TIME_TOL, integer, real
 
-__all__ = ["SensorModel", "Sensor", "FaultStream", "fault_seed", "event_probability"]
+__all__ = ["SensorModel", "Sensor", "LaneSensors", "FaultStream", "fault_seed",
+           "event_probability"]
 
 #: Spawn key of the fault stream below the run's seed sequence.
 FAULT_STREAM = 7
@@ -209,6 +211,55 @@ class Sensor:
             y = self._last if hold and self._last is not None else y + spike
             self._last = y
         return y
+
+
+class LaneSensors:
+    """The sensors of N lanes of one model, each lane's of its own run, read together:
+    :meth:`measure` gives ``sensor_i.measure(y[i])`` of every lane, bitwise.
+
+    Without delay and faults the lanes are measured at once: quantisation by ``np.rint``
+    (half to even, as ``round``), then each lane's next noise sample from its own stream;
+    with either, lane by lane.
+
+    Parameters
+    ----------
+    model : SensorModel
+    ts : float
+        Sample period (s).
+    rngs : sequence of numpy.random.Generator
+        Each lane's source of noise (:meth:`SensorModel.make`), N of them.
+    """
+
+    def __init__(self, model: SensorModel, ts: float,
+                 rngs: Sequence[np.random.Generator]) -> None:
+        self.model, self.ts = model, ts
+        self.sensors = [model.make(ts, rng) for rng in rngs]
+        self._noise = [_noise_of(sensor) for sensor in self.sensors]
+        self._together = not model.delay and not model.has_faults
+        self._res = np.array(model.resolution)  # 0-d: numpy takes it faster than a float
+
+    def start(self, i: int, rng: np.random.Generator) -> None:
+        """A new run of lane ``i``: a new :class:`Sensor` from ``rng``."""
+        self.sensors[i] = self.model.make(self.ts, rng)
+        self._noise[i] = _noise_of(self.sensors[i])
+
+    def measure(self, y: np.ndarray) -> np.ndarray:
+        """Measured values (N,) of the true outputs ``y`` (N,) at every lane's next sample."""
+        if not self._together:
+            return np.array([s.measure(v) for s, v in zip(self.sensors, y.tolist())])
+        if self.model.resolution:
+            y_meas = self._res * np.rint(y / self._res)
+            y_meas += 0.0  # as Sensor.measure, whose round gives an int: a zero is +0.0
+        else:
+            y_meas = y.copy()
+        if self.model.noise_std:
+            y_meas += np.fromiter(map(operator.call, self._noise), float, len(self._noise))
+        return y_meas
+
+
+def _noise_of(sensor: Sensor) -> Callable[[], float]:
+    """The next noise sample of ``sensor`` (0 if it has no noise)."""
+    return sensor._noise or repeat(0.0).__next__
 
 
 def _noise_stream(std: float, k_noise: int, rng: np.random.Generator,

@@ -83,7 +83,8 @@ CONFIG: dict = {
     "algorithm": "SAC", "net_arch": [64, 64], "learning_rate": 5e-4, "buffer_size": 300_000,
     "batch_size": 256, "learning_starts": 5_000, "gamma": 0.99, "tau": 0.01,
     "train_freq": 1, "gradient_steps": 1, "ent_coef": "auto", "target_entropy": "auto",
-    "use_sde": False, "sde_sample_freq": -1, "policy_kwargs": {},
+    "use_sde": False, "sde_sample_freq": -1, "policy_kwargs": {}, "privileged_critic": {},
+    "frame_stack": 1,
     "normalize": False, "discounted_penalty": True,
     "validation": {"every": 10_000, "seeds": [10_000, 10_001, 10_002, 10_003, 10_004]},
 }
@@ -122,6 +123,58 @@ def discounted_penalty(env, gamma: float):  # type: ignore[no-untyped-def]
     return DiscountedPenalty(env)
 
 
+def privileged(env, scales: dict[str, float]):  # type: ignore[no-untyped-def]
+    """The env with the true signals ``info["outputs"][name] / scale`` (clipped to the
+    observation bound) appended to its observation, for the critic only: the actor of
+    :func:`asymmetric_policy` reads the env's own entries, which is all a deployed policy
+    gets (asymmetric actor-critic, Pinto et al. 2018, "Asymmetric Actor Critic for
+    Image-Based Robot Learning")."""
+    import gymnasium as gym
+
+    names, scale = list(scales), np.array(list(scales.values()), dtype=float)
+    bound = float(env.observation_space.high[0])
+
+    class Privileged(gym.Wrapper):  # type: ignore[misc]
+        def __init__(self, inner):  # type: ignore[no-untyped-def]
+            super().__init__(inner)
+            n = inner.observation_space.shape[0] + len(names)
+            self.observation_space = gym.spaces.Box(-bound, bound, (n,), np.float32)
+
+        def _with(self, obs, info):  # type: ignore[no-untyped-def]
+            true = np.array([info["outputs"][k] for k in names]) / scale
+            return np.concatenate([obs, np.clip(true, -bound, bound)]).astype(np.float32)
+
+        def reset(self, **kwargs):  # type: ignore[no-untyped-def]
+            obs, info = self.env.reset(**kwargs)
+            return self._with(obs, info), info
+
+        def step(self, action):  # type: ignore[no-untyped-def]
+            obs, reward, terminated, truncated, info = self.env.step(action)
+            return self._with(obs, info), reward, terminated, truncated, info
+
+    return Privileged(env)
+
+
+def asymmetric_policy(n_public: int):  # type: ignore[no-untyped-def]
+    """SB3's SAC policy whose actor reads only the first ``n_public`` observation entries
+    (the env's own; the critics read all of them, :func:`privileged`)."""
+    from stable_baselines3.common.torch_layers import BaseFeaturesExtractor
+    from stable_baselines3.sac.policies import SACPolicy
+
+    class PublicPart(BaseFeaturesExtractor):  # type: ignore[misc]
+        def __init__(self, observation_space):  # type: ignore[no-untyped-def]
+            super().__init__(observation_space, n_public)
+
+        def forward(self, obs):  # type: ignore[no-untyped-def]
+            return obs[:, :n_public]
+
+    class AsymmetricSACPolicy(SACPolicy):  # type: ignore[misc]
+        def make_actor(self, features_extractor=None):  # type: ignore[no-untyped-def]
+            return super().make_actor(PublicPart(self.observation_space))
+
+    return AsymmetricSACPolicy
+
+
 def make_env(seed: int, config: dict | None = None, *, train: bool = False
              ):  # type: ignore[no-untyped-def]
     """The env: the v1 env, ``NormalizeObservation`` if ``config["normalize"]``, SB3's
@@ -135,8 +188,13 @@ def make_env(seed: int, config: dict | None = None, *, train: bool = False
     if config["normalize"]:
         env = gym.wrappers.NormalizeObservation(env)
     env = Monitor(env)  # logs the env's own returns
+    if config.get("frame_stack", 1) > 1:  # the last k observations, oldest first
+        env = gym.wrappers.FlattenObservation(
+            gym.wrappers.FrameStackObservation(env, config["frame_stack"]))
     if train and config.get("discounted_penalty"):
         env = discounted_penalty(env, config["gamma"])
+    if train and config.get("privileged_critic"):
+        env = privileged(env, config["privileged_critic"])
     env.reset(seed=seed)
     env.action_space.seed(seed)
     return env
@@ -162,7 +220,9 @@ def export(model, norm, steps: int, meta: dict) -> MLPPolicy:  # type: ignore[no
 def check_export(model, policy, seed: int) -> float:  # type: ignore[no-untyped-def]
     """Largest |numpy actor - SB3 predict(deterministic=True)| on normalised observations."""
     x = np.random.default_rng(seed).normal(size=(2000, policy.n_obs)).astype(np.float32)
-    sb3, _ = model.predict(x, deterministic=True)
+    hidden = model.observation_space.shape[0] - policy.n_obs  # the critic's privileged part
+    sb3, _ = model.predict(np.hstack([x, np.zeros((len(x), hidden), np.float32)]),
+                           deterministic=True)
     return float(np.max(np.abs(policy.actor(x.astype(float)) - sb3)))
 
 
@@ -255,7 +315,9 @@ def main() -> None:
     load = os.getloadavg()
     env = make_env(args.seed, config, train=True)
     val_env = make_env(args.seed + 1, config)
-    model = SAC("MlpPolicy", env, seed=args.seed, device="cpu", verbose=0,
+    public = val_env.observation_space.shape[0]
+    policy_class = asymmetric_policy(public) if config["privileged_critic"] else "MlpPolicy"
+    model = SAC(policy_class, env, seed=args.seed, device="cpu", verbose=0,
                 policy_kwargs={"net_arch": config["net_arch"], **config["policy_kwargs"]},
                 **{k: config[k] for k in ("learning_rate", "buffer_size", "batch_size",
                                           "learning_starts", "gamma", "tau", "train_freq",
@@ -268,7 +330,8 @@ def main() -> None:
 
     def validation_point() -> None:
         policy = export(model, None, int(model.num_timesteps),
-                        {"features": env.unwrapped.features.config()})
+                        {"features": env.unwrapped.features.config(),
+                         "frame_stack": config["frame_stack"]})
         ret = validate(policy, val_env, config["validation"]["seeds"])
         iae = compare_iae(policy) if config["env"] == "adrc_mj/TwoMass-v1" else float("nan")
         v = curve["validation"]

@@ -254,6 +254,35 @@ def test_mlp_as_env_policy_and_as_controller_give_the_same_run():
     assert np.ptp(traj.u) > 0.1
 
 
+def test_frame_stacked_mlp_controller_is_gymnasiums_frame_stack_on_the_env():
+    """A policy of 3 stacked observations: MLPController's stack against gymnasium's
+    FrameStackObservation (padding with the reset observation) + FlattenObservation on the
+    env, over an episode; a stack of the wrong size is refused."""
+    from adrc_mj.plants.mujoco_plant import MujocoPlant
+
+    rng = np.random.default_rng(5)
+    sizes = [21, 8, 1]
+    policy = MLPPolicy([(0.15 * rng.normal(size=(a, b)), 0.05 * rng.normal(size=b))
+                        for a, b in zip(sizes, sizes[1:])], meta={"frame_stack": 3})
+    env = gym.make("adrc_mj/TwoMass-v1", duration=1.0,
+                   load=EpisodeLoad(1, (0.2, 0.8), (-0.05, 0.05), ou_std=0.01))
+    stacked = gym.wrappers.FlattenObservation(gym.wrappers.FrameStackObservation(env, 3))
+    obs, _ = stacked.reset(seed=8)
+    u_env = []
+    for _ in range(100):
+        obs, _, term, trunc, info = stacked.step(policy(obs).astype(np.float32))
+        u_env.append(info["u"])
+        assert not term, info["termination"]
+    controller = MLPController(policy, features=ObservationSpec(0.01, time_scale=0.2))
+    assert controller.frame_stack == 3
+    traj = simulate(controller, MujocoPlant("two_mass", output="load_angle", control_dt=0.01),
+                    env.unwrapped.scenario)
+    assert np.allclose(traj.u[:100], u_env, rtol=0, atol=1e-9)
+    assert np.ptp(traj.u) > 0.1
+    with pytest.raises(ValueError, match="frame_stack 2, the policy takes 21"):
+        MLPController(policy, features=ObservationSpec(0.01, time_scale=0.2), frame_stack=2)
+
+
 def _small_policy(seed=4):
     rng = np.random.default_rng(seed)
     sizes = [7, 8, 1]

@@ -27,7 +27,7 @@ from typing import Any
 import numpy as np
 
 from adrc_mj.agents.features import REF_DERIVATIVES, ObservationSpec, ScalarFeatures
-from adrc_mj.core.validation import limit, real
+from adrc_mj.core.validation import integer, limit, real
 
 __all__ = ["MLPPolicy", "MLPController", "policy_factory"]
 
@@ -166,6 +166,10 @@ class MLPController:
         The observation it was trained on; default from ``policy.meta["features"]``.
     u_min, u_max : float
         The voltage range that actions [-1, 1] map to (V), linearly (the env's ctrlrange).
+    frame_stack : int, optional
+        Observations the policy reads at once, the last ``frame_stack`` ones oldest first
+        (gymnasium's ``FrameStackObservation``, padded at the start with the first one, then
+        flattened); default ``policy.meta["frame_stack"]``, else 1.
     ts : float, optional
         The period (s) it is stepped at; default the policy's ``control_dt``. A shorter one
         must divide ``control_dt`` (whole multiple within 1e-9): the policy then acts on
@@ -178,16 +182,19 @@ class MLPController:
     ref_derivatives = REF_DERIVATIVES
 
     def __init__(self, policy: MLPPolicy | str | os.PathLike[str], *,
-                 features: ObservationSpec | None = None, u_min: float = -10.0,
-                 u_max: float = 10.0, ts: float | None = None, label: str = "SAC") -> None:
+                 features: ObservationSpec | None = None, frame_stack: int | None = None,
+                 u_min: float = -10.0, u_max: float = 10.0, ts: float | None = None,
+                 label: str = "SAC") -> None:
         self.policy = policy if isinstance(policy, MLPPolicy) else MLPPolicy.load(policy)
         if features is None:
             if "features" not in self.policy.meta:
                 raise ValueError("features must be given: the policy's meta has no 'features'")
             features = ObservationSpec(**self.policy.meta["features"])
-        if features.size != self.policy.n_obs:
-            raise ValueError(f"features give {features.size} observations, the policy takes "
-                             f"{self.policy.n_obs}")
+        self.frame_stack = integer("frame_stack", self.policy.meta.get("frame_stack", 1)
+                                   if frame_stack is None else frame_stack, 1)
+        if features.size * self.frame_stack != self.policy.n_obs:
+            raise ValueError(f"features give {features.size} observations x frame_stack "
+                             f"{self.frame_stack}, the policy takes {self.policy.n_obs}")
         self.features = features
         self.ts = features.control_dt if ts is None else real("ts", ts, positive=True)
         hold = features.control_dt / self.ts
@@ -202,6 +209,7 @@ class MLPController:
             raise ValueError(f"u_min must be < u_max, got {u_min!r}, {u_max!r}")
         self.label = label
         self._memory = ScalarFeatures(features)
+        self._frames: list[float] = []
 
     @property
     def state(self) -> np.ndarray | None:
@@ -211,7 +219,7 @@ class MLPController:
 
     def reset(self, y0: float = 0.0) -> None:
         self._memory.reset()
-        self._k, self._u = 0, 0.0
+        self._k, self._u, self._frames = 0, 0.0, []
 
     def step(self, r: float, y: float, rd: Sequence[float] = ()) -> float:
         """Voltage u[k] (V) from reference r, measurement y and ``rd = (r', r'')`` (held
@@ -220,6 +228,10 @@ class MLPController:
         if k % self.hold:
             return self._u
         obs = self._memory.observe(r, rd[0], rd[1], y)
+        if self.frame_stack > 1:  # the last frame_stack observations, oldest first
+            self._frames = self._frames[len(obs):] + obs if self._frames else \
+                obs * self.frame_stack
+            obs = self._frames
         # as in the env: float32 observation and action
         a = float(np.float32(self.policy.act1(obs)))
         self._memory.a_prev = a
@@ -229,7 +241,8 @@ class MLPController:
     def config(self) -> dict[str, Any]:
         """Plain-data description: the features, the limits and the policy's meta."""
         return {"controller": "MLPController", "label": self.label,
-                "features": self.features.config(), "u_min": self.u_min, "u_max": self.u_max,
+                "features": self.features.config(), "frame_stack": self.frame_stack,
+                "u_min": self.u_min, "u_max": self.u_max,
                 "ts": self.ts,
                 "policy": {k: v for k, v in self.policy.meta.items() if k != "curve"}}
 

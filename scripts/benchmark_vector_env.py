@@ -8,7 +8,8 @@ only``, runs nothing but the ``mj_step`` calls of one env step (``n_substeps`` p
 of the same model, one MjData): the rate no env on one thread can pass. Its ratio to the
 plain env times the threads used bounds what any vector env of these lanes can reach
 (lanes are independent; a lane must stay bitwise the plain env, so its physics is the
-same).
+same). Last, the Python of one vector step: its wall time less the time inside the batch's
+C call (``perf_counter`` around ``Batch.step``), over ``--seconds`` after the repeats.
 
     nice -n 10 .venv/bin/python scripts/benchmark_vector_env.py
 """
@@ -60,6 +61,40 @@ class PhysicsOnly:
         return None, 0.0, False, False, {}
 
 
+class TimedBatch:
+    """A ``mujoco.batch.Batch`` whose ``step`` adds its wall time to ``seconds``."""
+
+    def __init__(self, batch) -> None:  # type: ignore[no-untyped-def]
+        self.batch, self.seconds = batch, 0.0
+
+    def step(self, *args, **kwargs):  # type: ignore[no-untyped-def]
+        start = time.perf_counter()
+        self.batch.step(*args, **kwargs)
+        self.seconds += time.perf_counter() - start
+
+    def __getattr__(self, name):  # type: ignore[no-untyped-def]
+        return getattr(self.batch, name)
+
+
+def python_per_step(env, n: int, seconds: float, rng: np.random.Generator) -> float:  # type: ignore[no-untyped-def]
+    """Wall time (us) of one step of the vector env ``env`` (``n`` lanes) outside the batch's
+    C call, over ``seconds`` of steps (the actions drawn beforehand)."""
+    actions = rng.uniform(-1, 1, (50, n, 1)).astype(np.float32)
+    plant = env.unwrapped.plant
+    timed = plant._batch = TimedBatch(plant._batch)
+    try:
+        env.reset(seed=0)
+        steps, start = 0, time.perf_counter()
+        while time.perf_counter() - start < seconds:
+            for action in actions:
+                env.step(action)
+            steps += len(actions)
+        wall = time.perf_counter() - start
+    finally:
+        plant._batch = timed.batch
+    return (wall - timed.seconds) / steps * 1e6
+
+
 def main() -> None:
     p = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
     p.add_argument("--num-envs", type=int, default=8)
@@ -70,9 +105,10 @@ def main() -> None:
     args = p.parse_args()
     n, rng = args.num_envs, np.random.default_rng(0)
     kwargs = {"control_dt": args.control_dt}
+    vector = f"make_vec vector_entry_point ({n} lanes, nthread {args.nthread})"
     envs = {
         "plain gym.make": (gym.make("adrc_mj/TwoMass-v1", **kwargs), 0),
-        f"make_vec vector_entry_point ({n} lanes, nthread {args.nthread})": (
+        vector: (
             gym.make_vec("adrc_mj/TwoMass-v1", num_envs=n, vectorization_mode="vector_entry_point",
                          nthread=args.nthread, **kwargs), n),
         f"make_vec sync ({n} envs)": (
@@ -94,6 +130,8 @@ def main() -> None:
     physics = statistics.median(rates["physics only (mj_step of one env step)"])
     print(f"  bound of a vector env on {args.nthread} thread(s): {args.nthread} x physics only "
           f"/ plain = {args.nthread * physics / plain:.2f}")
+    print(f"  Python of a vector step beside its C call (Batch.step): "
+          f"{python_per_step(envs[vector][0], n, args.seconds, rng):.1f} us")
 
 
 if __name__ == "__main__":

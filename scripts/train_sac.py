@@ -72,7 +72,18 @@ def configure(overrides: list[str]) -> dict:
 #: learning; episodes of 6 s (two reference steps and two load steps each, levels held
 #: longer). Against the second run (1e-3, the env's whole penalty: its validation return
 #: fell from -93 at 10 k steps to -247 at 80 k): the termination penalty capped at its
-#: discounted worst case (:func:`discounted_penalty`) and a learning rate of 5e-4.
+#: discounted worst case (:func:`discounted_penalty`) and a learning rate of 5e-4. That
+#: third run (123,783 steps in 29 min) still did not learn: its validation return stayed
+#: between -80 and -560, no better than doing nothing. The cause is the hidden state: the
+#: load angle alone does not tell the critic the shaft's twist and the motor's speed, which
+#: decide where a flexible mode goes (7-minute probes, seed 0, validation return at the
+#: end: -420 without the twist limit, -61 with the true speeds and twist in the actor's and
+#: critic's observation, -37 with the last 8 observations stacked). Now: the critics read
+#: the true motor and load speeds, the twist and the load torque as well
+#: (``privileged_critic``, :func:`privileged`; never the actor, which sees what a deployed
+#: policy gets), and the actor reads the last 4 observations (``frame_stack``, as
+#: :class:`adrc_mj.agents.mlp.MLPController` rebuilds them): -4.4 after 400,000 steps in
+#: 23 min, against -18 with the critics' signals alone.
 CONFIG: dict = {
     "env": "adrc_mj/TwoMass-v1",
     "env_kwargs": {"noise_std": 2e-4, "du_weight": 0.1, "duration": 6.0,
@@ -83,8 +94,9 @@ CONFIG: dict = {
     "algorithm": "SAC", "net_arch": [64, 64], "learning_rate": 5e-4, "buffer_size": 300_000,
     "batch_size": 256, "learning_starts": 5_000, "gamma": 0.99, "tau": 0.01,
     "train_freq": 1, "gradient_steps": 1, "ent_coef": "auto", "target_entropy": "auto",
-    "use_sde": False, "sde_sample_freq": -1, "policy_kwargs": {}, "privileged_critic": {},
-    "frame_stack": 1,
+    "use_sde": False, "sde_sample_freq": -1, "policy_kwargs": {}, "privileged_critic": {"motor_speed": 5.0, "load_speed": 5.0, "shaft_twist": 0.5,
+                          "load_torque": 0.05},
+    "frame_stack": 4,
     "normalize": False, "discounted_penalty": True,
     "validation": {"every": 10_000, "seeds": [10_000, 10_001, 10_002, 10_003, 10_004]},
 }
@@ -141,6 +153,10 @@ def privileged(env, scales: dict[str, float]):  # type: ignore[no-untyped-def]
             self.observation_space = gym.spaces.Box(-bound, bound, (n,), np.float32)
 
         def _with(self, obs, info):  # type: ignore[no-untyped-def]
+            unknown = set(names) - set(info["outputs"])
+            if unknown:
+                raise ValueError(f"privileged_critic must name outputs of the env's plant "
+                                 f"{sorted(info['outputs'])}, got {sorted(unknown)}")
             true = np.array([info["outputs"][k] for k in names]) / scale
             return np.concatenate([obs, np.clip(true, -bound, bound)]).astype(np.float32)
 
@@ -288,7 +304,7 @@ def plot_curve(path: str, curve: dict, title: str) -> None:
     ax_iae.semilogy(v["steps"], np.where(np.isfinite(iae), iae, np.nan), "s-", ms=4,
                     color="tab:red", label="SAC, compare default seed 0 (20 s)")
     if not np.isfinite(iae).any():
-        ax_iae.text(0.5, 0.5, "compare scenario: two-mass env only", ha="center",
+        ax_iae.text(0.5, 0.5, "no compare-scenario IAE recorded in this run", ha="center",
                     transform=ax_iae.transAxes)
     ax_iae.set_ylabel("IAE (rad s)")
     ax_iae.set_xlabel("env steps")

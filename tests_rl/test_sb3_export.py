@@ -22,7 +22,8 @@ def test_export_equals_sb3_predict(tmp_path):
     from stable_baselines3 import SAC
 
     script = train_script()
-    env = script.make_env(seed=1, config={**script.CONFIG, "normalize": True})
+    env = script.make_env(seed=1, config={**script.CONFIG, "normalize": True, "frame_stack": 1,
+                                          "privileged_critic": {}})
     model = SAC("MlpPolicy", env, seed=1, device="cpu", learning_starts=50, batch_size=32,
                 policy_kwargs={"net_arch": [32, 32]})
     model.learn(total_timesteps=150)  # weights moved away from their initialisation

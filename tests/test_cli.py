@@ -171,10 +171,14 @@ def _wait_for_a_run(pattern, folder, proc, timeout=120):
 def test_ctrl_c_exits_130_in_one_line_keeping_the_partial_recording(tmp_path):
     """Ctrl-C while the one batch of both structures runs: exit 130 in one line, the partial
     recording holds each structure's seed 0 as far as it ran, marked failed."""
+    # SIGINT's default disposition in the child, as in a terminal: a suite started as a
+    # background job without job control inherits SIGINT ignored, and Python then keeps
+    # ignoring it (the run finished with 0)
     proc = subprocess.Popen(
         [ADRC_MJ, "compare", *GP2, "--duration", "400", "--structures", "oADRC-A", "eADRC",
          "--seeds", "2", *output_args(tmp_path)], stdout=subprocess.PIPE,
-        stderr=subprocess.PIPE, text=True)
+        stderr=subprocess.PIPE, text=True,
+        preexec_fn=lambda: signal.signal(signal.SIGINT, signal.SIG_DFL))
     try:
         assert proc.stdout is not None
         for line in proc.stdout:  # printed just before the simulation starts

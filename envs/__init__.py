@@ -35,16 +35,12 @@ for _env_id, _model in ENV_MODELS.items():
         register(id=_env_id, entry_point="adrc_mj.envs.tracking:TrackingEnv",
                  kwargs={"model": _model})
 
-#: The v1 envs: id -> (class in adrc_mj.envs.learning and in adrc_mj.envs.vector, the
-#: episode length in steps of the default duration and control_dt). Registered without
-#: max_episode_steps: a made env's spec carries its own episode's (duration / control_dt),
-#: and the env truncates there itself.
-LEARNING_ENVS: dict[str, tuple[str, int]] = {
-    "adrc_mj/TwoMass-v1": ("TwoMass", 400),
-    "adrc_mj/DCMotor-v1": ("DCMotor", 400),
-}
+#: The v1 envs: id -> class name in adrc_mj.envs.learning and adrc_mj.envs.vector.
+#: Registered without max_episode_steps: a made env's spec carries its own episode's
+#: (duration / control_dt), and the env truncates there itself.
+LEARNING_ENVS: dict[str, str] = {"adrc_mj/TwoMass-v1": "TwoMass", "adrc_mj/DCMotor-v1": "DCMotor"}
 
-for _env_id, (_name, _) in LEARNING_ENVS.items():
+for _env_id, _name in LEARNING_ENVS.items():
     if _env_id not in registry:
         register(id=_env_id, entry_point=f"adrc_mj.envs.learning:{_name}Env",
                  vector_entry_point=f"adrc_mj.envs.vector:{_name}VectorEnv")

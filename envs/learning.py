@@ -26,10 +26,10 @@ from adrc_mj.envs.tasks import RandomLoadSteps, TrackingTask, pair
 from adrc_mj.envs.tracking import TrackingEnv
 from adrc_mj.agents.features import REF_DERIVATIVES, FeatureState, ObservationSpec
 from adrc_mj.simulation.signals import FilteredSteps, Scenario
-from adrc_mj.core.validation import integer, real
+from adrc_mj.core.validation import real
 
 __all__ = ["RandomReference", "EpisodeLoad", "LearningConfig", "LearningEnv", "TwoMassEnv",
-           "DCMotorEnv", "CONTROL_DTS", "CONFIGS", "max_episode_steps"]
+           "DCMotorEnv", "CONTROL_DTS", "CONFIGS"]
 
 #: Control periods (s) a v1 env accepts.
 CONTROL_DTS = (0.001, 0.002, 0.005, 0.01)
@@ -384,9 +384,3 @@ class DCMotorEnv(LearningEnv):
 
     def __init__(self, **kwargs: Any) -> None:
         super().__init__("dc_motor", **kwargs)
-
-
-def max_episode_steps(model: str) -> int:
-    """Steps of a default episode of the v1 env on ``model``."""
-    cfg = CONFIGS[model]
-    return integer("steps", round(cfg.duration / cfg.control_dt), 1)

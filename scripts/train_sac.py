@@ -153,15 +153,15 @@ def privileged(env, scales: dict[str, float]):  # type: ignore[no-untyped-def]
             self.observation_space = gym.spaces.Box(-bound, bound, (n,), np.float32)
 
         def _with(self, obs, info):  # type: ignore[no-untyped-def]
-            unknown = set(names) - set(info["outputs"])
-            if unknown:
-                raise ValueError(f"privileged_critic must name outputs of the env's plant "
-                                 f"{sorted(info['outputs'])}, got {sorted(unknown)}")
             true = np.array([info["outputs"][k] for k in names]) / scale
             return np.concatenate([obs, np.clip(true, -bound, bound)]).astype(np.float32)
 
         def reset(self, **kwargs):  # type: ignore[no-untyped-def]
             obs, info = self.env.reset(**kwargs)
+            unknown = set(names) - set(info["outputs"])  # the plant's outputs: once, here
+            if unknown:
+                raise ValueError(f"privileged_critic must name outputs of the env's plant "
+                                 f"{sorted(info['outputs'])}, got {sorted(unknown)}")
             return self._with(obs, info), info
 
         def step(self, action):  # type: ignore[no-untyped-def]

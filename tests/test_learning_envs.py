@@ -23,8 +23,9 @@ from adrc_mj.agents.features import ObservationSpec
 from adrc_mj.agents.mlp import MLPController, MLPPolicy
 
 
-@pytest.mark.parametrize("env_id", sorted(LEARNING_ENVS))
-def test_check_env_spaces_and_registration(env_id):
+@pytest.mark.parametrize("env_id, steps", [("adrc_mj/DCMotor-v1", 400),   # 2 s at 5 ms
+                                           ("adrc_mj/TwoMass-v1", 400)])  # 4 s at 10 ms
+def test_check_env_spaces_and_registration(env_id, steps):
     env = gym.make(env_id)
     with warnings.catch_warnings(record=True) as caught:
         warnings.simplefilter("always")
@@ -35,7 +36,8 @@ def test_check_env_spaces_and_registration(env_id):
     assert np.all(np.isfinite(env.observation_space.low)) and env.observation_space.high[0] == 10
     assert env.action_space.low[0] == -1 and env.action_space.high[0] == 1
     assert env.spec.max_episode_steps == u.n_steps == round(u.duration / u.control_dt)
-    assert env.spec.max_episode_steps == LEARNING_ENVS[env_id][1]
+    assert env.spec.max_episode_steps == steps and sorted(LEARNING_ENVS) == [
+        "adrc_mj/DCMotor-v1", "adrc_mj/TwoMass-v1"]
     assert gym.spec(env_id).max_episode_steps is None  # no default length to cut at
     assert u.metadata["render_fps"] == round(1 / u.control_dt)
     for section in ("## Action space", "## Observation space", "## Rewards", "## Starting state",

@@ -76,14 +76,14 @@ def configure(overrides: list[str]) -> dict:
 #: third run (123,783 steps in 29 min) still did not learn: its validation return stayed
 #: between -80 and -560, no better than doing nothing. The cause is the hidden state: the
 #: load angle alone does not tell the critic the shaft's twist and the motor's speed, which
-#: decide where a flexible mode goes (7-minute probes, seed 0, validation return at the
-#: end: -420 without the twist limit, -61 with the true speeds and twist in the actor's and
+#: decide where a flexible mode goes (7-minute probes, seed 0, validation returns: -600 to
+#: -370 without the twist limit, -61 with the true speeds and twist in the actor's and
 #: critic's observation, -37 with the last 8 observations stacked). Now: the critics read
 #: the true motor and load speeds, the twist and the load torque as well
 #: (``privileged_critic``, :func:`privileged`; never the actor, which sees what a deployed
 #: policy gets), and the actor reads the last 4 observations (``frame_stack``, as
 #: :class:`adrc_mj.agents.mlp.MLPController` rebuilds them): -4.4 after 400,000 steps in
-#: 23 min, against -18 with the critics' signals alone.
+#: 23 min, against -10.6 with the critics' signals alone.
 CONFIG: dict = {
     "env": "adrc_mj/TwoMass-v1",
     "env_kwargs": {"noise_std": 2e-4, "du_weight": 0.1, "duration": 6.0,
@@ -94,7 +94,8 @@ CONFIG: dict = {
     "algorithm": "SAC", "net_arch": [64, 64], "learning_rate": 5e-4, "buffer_size": 300_000,
     "batch_size": 256, "learning_starts": 5_000, "gamma": 0.99, "tau": 0.01,
     "train_freq": 1, "gradient_steps": 1, "ent_coef": "auto", "target_entropy": "auto",
-    "use_sde": False, "sde_sample_freq": -1, "policy_kwargs": {}, "privileged_critic": {"motor_speed": 5.0, "load_speed": 5.0, "shaft_twist": 0.5,
+    "use_sde": False, "sde_sample_freq": -1, "policy_kwargs": {},
+    "privileged_critic": {"motor_speed": 5.0, "load_speed": 5.0, "shaft_twist": 0.5,
                           "load_torque": 0.05},
     "frame_stack": 4,
     "normalize": False, "discounted_penalty": True,
@@ -194,8 +195,10 @@ def asymmetric_policy(n_public: int):  # type: ignore[no-untyped-def]
 def make_env(seed: int, config: dict | None = None, *, train: bool = False
              ):  # type: ignore[no-untyped-def]
     """The env: the v1 env, ``NormalizeObservation`` if ``config["normalize"]``, SB3's
-    ``Monitor`` (the env's own returns), in training (``train``) :func:`discounted_penalty`
-    if ``config["discounted_penalty"]``; reset with ``seed``."""
+    ``Monitor`` (the env's own returns), the last ``config["frame_stack"]`` observations
+    flattened (if more than 1), in training (``train``) :func:`discounted_penalty` if
+    ``config["discounted_penalty"]`` and :func:`privileged` if
+    ``config["privileged_critic"]``; reset with ``seed``."""
     import gymnasium as gym
     from stable_baselines3.common.monitor import Monitor
 
